@@ -1,0 +1,1 @@
+"""rfgrasp-bt: RF-visual mechanical search as behaviour trees."""

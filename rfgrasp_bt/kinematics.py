@@ -1,0 +1,133 @@
+"""UR5e kinematics from its published DH parameters: the one table everything else derives from.
+
+The simulator generates its URDF from :data:`UR5E`, this module computes numeric forward kinematics
+from it, and the servoing planner builds its symbolic (casadi) forward kinematics from it too.
+Standard (distal) DH convention, as in Universal Robots' published table: each link transform is
+``Rz(theta) Tz(d) Tx(a) Rx(alpha)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "DHJoint",
+    "ArmModel",
+    "UR5E",
+    "dh_matrix",
+    "forward_kinematics",
+    "link_frames",
+    "tool_pose",
+    "camera_pose",
+]
+
+
+@dataclass(frozen=True)
+class DHJoint:
+    d: float
+    a: float
+    alpha: float
+    lower: float
+    upper: float
+    max_velocity: float  # rad/s
+    max_effort: float  # N m
+
+
+@dataclass(frozen=True)
+class ArmModel:
+    """A serial arm: DH joints, base pose, and the tool and camera mounts on the flange."""
+
+    name: str
+    joints: tuple[DHJoint, ...]
+    #: Flange to tool centre point (between the fingertips of a 2F-85-like gripper).
+    flange_to_tool: np.ndarray
+    #: Flange to the wrist camera's optical frame (OpenCV: z forward, x right, y down).
+    flange_to_camera: np.ndarray
+
+    @property
+    def dof(self) -> int:
+        return len(self.joints)
+
+    @property
+    def lower_limits(self) -> np.ndarray:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper_limits(self) -> np.ndarray:
+        return np.array([j.upper for j in self.joints])
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        return np.array([j.max_velocity for j in self.joints])
+
+
+def _translation(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _camera_mount() -> np.ndarray:
+    # Camera beside the gripper body, looking along the tool axis; image x along the flange x.
+    return _translation(0.0, 0.075, 0.045)
+
+
+_PI = np.pi
+# UR5e data sheet: every joint +-360 deg at 180 deg/s. The elbow is kept to +-180 deg, as in
+# Universal Robots' own ROS description, because beyond that the forearm folds through the upper arm.
+_VEL = np.deg2rad(180.0)
+
+UR5E = ArmModel(
+    name="ur5e",
+    joints=(
+        DHJoint(d=0.1625, a=0.0, alpha=_PI / 2, lower=-2 * _PI, upper=2 * _PI, max_velocity=_VEL, max_effort=150.0),
+        DHJoint(d=0.0, a=-0.425, alpha=0.0, lower=-2 * _PI, upper=2 * _PI, max_velocity=_VEL, max_effort=150.0),
+        DHJoint(d=0.0, a=-0.3922, alpha=0.0, lower=-_PI, upper=_PI, max_velocity=_VEL, max_effort=150.0),
+        DHJoint(d=0.1333, a=0.0, alpha=_PI / 2, lower=-2 * _PI, upper=2 * _PI, max_velocity=_VEL, max_effort=28.0),
+        DHJoint(d=0.0997, a=0.0, alpha=-_PI / 2, lower=-2 * _PI, upper=2 * _PI, max_velocity=_VEL, max_effort=28.0),
+        DHJoint(d=0.0996, a=0.0, alpha=0.0, lower=-2 * _PI, upper=2 * _PI, max_velocity=_VEL, max_effort=28.0),
+    ),
+    flange_to_tool=_translation(0.0, 0.0, 0.150),
+    flange_to_camera=_camera_mount(),
+)
+
+
+def dh_matrix(theta: float, joint: DHJoint) -> np.ndarray:
+    """``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` for one joint."""
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(joint.alpha), np.sin(joint.alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, joint.a * ct],
+            [st, ct * ca, -ct * sa, joint.a * st],
+            [0.0, sa, ca, joint.d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def link_frames(q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E) -> list[np.ndarray]:
+    """World poses of the base and of each DH frame 1..n (the last one is the flange)."""
+    T = np.eye(4) if base is None else np.asarray(base, dtype=float).copy()
+    frames = [T.copy()]
+    for theta, joint in zip(np.asarray(q, dtype=float), arm.joints, strict=True):
+        T = T @ dh_matrix(theta, joint)
+        frames.append(T.copy())
+    return frames
+
+
+def forward_kinematics(q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E) -> np.ndarray:
+    """World pose of the flange."""
+    return link_frames(q, base, arm)[-1]
+
+
+def tool_pose(q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E) -> np.ndarray:
+    """World pose of the tool centre point."""
+    return forward_kinematics(q, base, arm) @ arm.flange_to_tool
+
+
+def camera_pose(q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E) -> np.ndarray:
+    """World pose of the wrist camera's optical frame."""
+    return forward_kinematics(q, base, arm) @ arm.flange_to_camera

@@ -1,0 +1,234 @@
+"""Skills: py_trees behaviours with declared, typed ports.
+
+A skill declares its ports as a class attribute (BehaviorTree.CPP's ``providedPorts``)::
+
+    @register_skill
+    class LocateRFID(Skill):
+        \"\"\"Inventory the reader and estimate one tag's position.\"\"\"
+
+        NAME = "locate_rfid"
+        PORTS = {
+            "tag": InputPort(str, doc="EPC of the tag to locate"),
+            "estimate": OutputPort(TagEstimate, doc="where the tag is"),
+        }
+
+        def update(self) -> Status:
+            estimate = self.context.rfid.locate(self.get("tag"))
+            ...
+            self.set("estimate", estimate)
+            return Status.SUCCESS
+
+In a tree every port is bound either to a literal or to a blackboard entry written ``"{key}"``.
+Output ports must be bound to a blackboard entry. The tree loader validates bindings against the
+declared types before anything runs; the skill reads them with :meth:`Skill.get` and writes
+with :meth:`Skill.set`.
+
+Hardware and shared algorithms reach a skill through :class:`SkillContext`, handed to every node by
+``BehaviourTree.setup(context=...)``; :meth:`Skill.update` must never block: it does a bounded
+amount of work and returns RUNNING while a motion is under way.
+"""
+
+from __future__ import annotations
+
+import typing
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import py_trees
+from py_trees.common import Access, Status
+
+from .interfaces import Camera, RFIDReader, Robot, World
+from .viz.logger import NULL_LOGGER, RerunLogger
+
+__all__ = [
+    "REQUIRED",
+    "Port",
+    "InputPort",
+    "OutputPort",
+    "BlackboardRef",
+    "Skill",
+    "SkillContext",
+    "Metrics",
+    "Status",
+]
+
+
+class _Required:
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+REQUIRED: Any = _Required()
+
+
+@dataclass(frozen=True)
+class Port:
+    """A declared skill port: its type, default, and what it is for."""
+
+    type: Any
+    default: Any = REQUIRED
+    doc: str = ""
+    direction: str = "input"  # "input" | "output"
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED and self.direction == "input"
+
+
+def InputPort(type_: Any, default: Any = REQUIRED, doc: str = "") -> Port:  # noqa: N802 - BT.CPP name
+    """A value the skill reads: a literal in the tree, or ``{key}``."""
+    return Port(type_, default, doc, "input")
+
+
+def OutputPort(type_: Any, doc: str = "") -> Port:  # noqa: N802 - BT.CPP name
+    """A value the skill writes: always bound to ``{key}``."""
+    return Port(type_, REQUIRED, doc, "output")
+
+
+@dataclass(frozen=True)
+class BlackboardRef:
+    """A port bound to a blackboard entry (an absolute key, namespaces already applied)."""
+
+    key: str
+
+
+class Metrics:
+    """Counters and sums skills report (grasp attempts, replans, ...), summed over a run."""
+
+    def __init__(self) -> None:
+        self.values: dict[str, float] = {}
+
+    def add(self, name: str, amount: float = 1.0) -> None:
+        self.values[name] = self.values.get(name, 0.0) + amount
+
+    def set(self, name: str, value: float) -> None:
+        self.values[name] = value
+
+    def as_dict(self) -> dict[str, float]:
+        return dict(self.values)
+
+
+@dataclass
+class SkillContext:
+    """Everything a skill may use: the interfaces, the logger, metrics, and shared algorithm state.
+
+    ``ground truth`` is deliberately absent: skills see the world only through the interfaces.
+    """
+
+    world: World
+    logger: RerunLogger = NULL_LOGGER
+    metrics: Metrics = field(default_factory=Metrics)
+    resources: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def robot(self) -> Robot:
+        return self.world.robot
+
+    @property
+    def camera(self) -> Camera:
+        return self.world.camera
+
+    @property
+    def rfid(self) -> RFIDReader:
+        return self.world.rfid
+
+    def resource(self, name: str, factory: Callable[[], Any]) -> Any:
+        """A shared object (the workspace map, a loaded policy) created once per run on first use."""
+        if name not in self.resources:
+            self.resources[name] = factory()
+        return self.resources[name]
+
+
+class Skill(py_trees.behaviour.Behaviour):
+    """Base class of every registered skill."""
+
+    NAME: ClassVar[str] = ""
+    PORTS: ClassVar[dict[str, Port]] = {}
+
+    def __init__(self, name: str, bindings: dict[str, Any] | None = None) -> None:
+        super().__init__(name=name)
+        self._bindings: dict[str, Any] = {}
+        self.context: SkillContext | None = None
+        self._blackboard = self.attach_blackboard_client(name=f"{name}")
+        bindings = dict(bindings or {})
+        unknown = set(bindings) - set(self.PORTS)
+        if unknown:
+            raise ValueError(f"{self.NAME}: unknown port(s) {sorted(unknown)}; ports are {sorted(self.PORTS)}")
+        for port_name, port in self.PORTS.items():
+            if port_name in bindings:
+                value = bindings[port_name]
+            elif port.default is not REQUIRED:
+                value = port.default
+            else:
+                raise ValueError(f"{self.NAME}: missing required port '{port_name}'")
+            if isinstance(value, BlackboardRef):
+                access = Access.WRITE if port.direction == "output" else Access.READ
+                self._blackboard.register_key(key=value.key, access=access)
+            elif port.direction == "output":
+                raise ValueError(f"{self.NAME}: output port '{port_name}' must be bound to a {{key}}")
+            self._bindings[port_name] = value
+
+    # Lifecycle ----------------------------------------------------------------------------------
+
+    def setup(self, **kwargs: Any) -> None:
+        context = kwargs.get("context")
+        if context is not None:
+            self.context = context
+
+    @property
+    def ctx(self) -> SkillContext:
+        """The context, which must have been given through ``setup(context=...)``."""
+        if self.context is None:
+            raise RuntimeError(f"skill '{self.name}' was ticked before setup(context=...)")
+        return self.context
+
+    # Ports --------------------------------------------------------------------------------------
+
+    def get(self, port: str) -> Any:
+        """The value bound to an input port (a literal, or the blackboard entry's current value)."""
+        value = self._bindings[port]
+        if isinstance(value, BlackboardRef):
+            return self._blackboard.get(value.key)
+        return value
+
+    def has(self, port: str) -> bool:
+        """Whether the port's blackboard entry exists yet (always True for literals)."""
+        value = self._bindings[port]
+        if isinstance(value, BlackboardRef):
+            return bool(self._blackboard.exists(value.key))
+        return True
+
+    def set(self, port: str, value: Any) -> None:
+        """Write an output port's blackboard entry."""
+        ref = self._bindings[port]
+        if not isinstance(ref, BlackboardRef):
+            raise RuntimeError(f"{self.NAME}: port '{port}' is not bound to a blackboard entry")
+        self._blackboard.set(ref.key, value, overwrite=True)
+
+    def binding(self, port: str) -> Any:
+        return self._bindings[port]
+
+    @classmethod
+    def describe(cls) -> dict[str, Any]:
+        """Machine-readable description: used by ``rfgrasp skills --json`` and the JSON Schema."""
+        return {
+            "name": cls.NAME,
+            "doc": (cls.__doc__ or "").strip(),
+            "ports": {
+                name: {
+                    "type": _type_name(port.type),
+                    "direction": port.direction,
+                    "required": port.required,
+                    "default": None if port.default is REQUIRED else port.default,
+                    "doc": port.doc,
+                }
+                for name, port in cls.PORTS.items()
+            },
+        }
+
+
+def _type_name(t: Any) -> str:
+    if t is typing.Any:
+        return "any"
+    return getattr(t, "__name__", str(t))
