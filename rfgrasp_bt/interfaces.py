@@ -26,6 +26,7 @@ __all__ = [
     "Robot",
     "Camera",
     "RFIDReader",
+    "Place",
     "World",
 ]
 
@@ -84,6 +85,23 @@ class TagInfo:
     attributes: dict[str, Any] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class Place:
+    """A named, known location of the work cell (a sorting bin, a set-aside area)."""
+
+    name: str
+    center: np.ndarray  # (3,) world frame: centre of the opening at rim height
+    half_extents: np.ndarray  # (3,) inner half sizes
+
+    def contains(self, point: np.ndarray, margin: float = 0.0) -> bool:
+        """Whether a point lies inside the place's box (below the rim, inside the walls)."""
+        low = self.center - self.half_extents - margin
+        high = self.center + self.half_extents + margin
+        low[2] = self.center[2] - 2 * self.half_extents[2] - margin
+        high[2] = self.center[2] + margin
+        return bool(np.all(point >= low) and np.all(point <= high))
+
+
 @runtime_checkable
 class Robot(Protocol):
     """A 6-DOF arm with a parallel-jaw gripper, commanded without blocking."""
@@ -103,8 +121,12 @@ class Robot(Protocol):
         """Start moving to a joint target; the world interpolates within the velocity limits."""
         ...
 
-    def command_tool_pose(self, pose: np.ndarray) -> bool:
-        """Start moving the tool to a world pose through IK; False when no IK solution is found."""
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        """Start moving the tool to a world pose through IK; False when no IK solution is found.
+
+        ``linear=True`` moves the tool along a straight Cartesian line (approach and descent);
+        otherwise the motion is interpolated in joint space.
+        """
         ...
 
     def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray | None:
@@ -167,6 +189,10 @@ class World(Protocol):
 
     def step(self) -> None:
         """Advance one control period."""
+        ...
+
+    def places(self) -> dict[str, Place]:
+        """The work cell's known places (bins, set-aside areas), as a deployment would configure them."""
         ...
 
     def metrics(self) -> dict[str, float]:
