@@ -15,10 +15,11 @@ import pkgutil
 from collections.abc import Iterator
 from typing import TypeVar
 
-from .skill import Skill
+from .skill import Port, Skill
 
 __all__ = [
     "ENTRY_POINT_GROUP",
+    "RESERVED_PORT_NAMES",
     "RegistryError",
     "SkillRegistry",
     "REGISTRY",
@@ -27,6 +28,8 @@ __all__ = [
 ]
 
 ENTRY_POINT_GROUP = "rfgrasp_bt.skills"
+#: keys every node of a tree file accepts, so no skill port may use them
+RESERVED_PORT_NAMES = frozenset({"name"})
 
 S = TypeVar("S", bound=type[Skill])
 
@@ -47,6 +50,11 @@ class SkillRegistry:
         if not name or not name.isidentifier():
             raise RegistryError(f"{cls.__qualname__}: NAME must be a snake_case identifier, got {name!r}")
         origin = origin or f"{cls.__module__}.{cls.__qualname__}"
+        for port_name, port in cls.PORTS.items():
+            if not isinstance(port, Port):
+                raise RegistryError(f"{origin}: PORTS['{port_name}'] must be an InputPort(...) or OutputPort(...)")
+            if port_name in RESERVED_PORT_NAMES or not port_name.isidentifier():
+                raise RegistryError(f"{origin}: '{port_name}' cannot be a port name (reserved or not an identifier)")
         existing = self._skills.get(name)
         if existing is not None and existing is not cls:
             raise RegistryError(
@@ -119,7 +127,15 @@ def default_registry() -> SkillRegistry:
         import rfgrasp_bt.skills as builtin
 
         for module in pkgutil.iter_modules(builtin.__path__):
-            importlib.import_module(f"{builtin.__name__}.{module.name}")
+            module_name = f"{builtin.__name__}.{module.name}"
+            try:
+                importlib.import_module(module_name)
+            except RegistryError:
+                raise
+            except Exception as exc:  # a broken skill module must say which one it is
+                raise RegistryError(
+                    f"skill module {module_name} failed to import: {type(exc).__name__}: {exc}"
+                ) from exc
         REGISTRY.load_entry_points()
         _loaded = True
     return REGISTRY

@@ -30,6 +30,7 @@ amount of work and returns RUNNING while a motion is under way.
 
 from __future__ import annotations
 
+import inspect
 import typing
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -214,7 +215,7 @@ class Skill(py_trees.behaviour.Behaviour):
         """Machine-readable description: used by ``rfgrasp skills --json`` and the JSON Schema."""
         return {
             "name": cls.NAME,
-            "doc": (cls.__doc__ or "").strip(),
+            "doc": inspect.cleandoc(cls.__doc__ or ""),
             "ports": {
                 name: {
                     "type": _type_name(port.type),

@@ -1,0 +1,31 @@
+"""Perception: RGB-D frames -> TSDF -> occluded-region Gaussians, frontiers, visibility; heightmaps.
+
+Entry point: :class:`WorkspaceMap`. Heightmap helpers for grasping: :func:`rf_crop`, :func:`rf_kernel`;
+the baseline's colour attention: :func:`green_mask`, :func:`sees_green_target`.
+"""
+
+from rfgrasp_bt.perception.color import count_green_pixels, green_mask, sees_green_target
+from rfgrasp_bt.perception.heightmap import HeightMaps, rf_crop, rf_kernel
+from rfgrasp_bt.perception.regions import OccludedRegion
+from rfgrasp_bt.perception.workspace_map import (
+    CRITERION_BOTH,
+    CRITERION_TRACE,
+    CRITERION_VISIBILITY,
+    TerminationResult,
+    WorkspaceMap,
+)
+
+__all__ = [
+    "WorkspaceMap",
+    "TerminationResult",
+    "OccludedRegion",
+    "HeightMaps",
+    "rf_crop",
+    "rf_kernel",
+    "green_mask",
+    "count_green_pixels",
+    "sees_green_target",
+    "CRITERION_TRACE",
+    "CRITERION_VISIBILITY",
+    "CRITERION_BOTH",
+]

@@ -1,0 +1,21 @@
+"""RF-visual servoing planner: Gaussian belief-space trajectory optimisation (paper Sec. IV)."""
+
+from .belief import CameraModel
+from .gbsp import GBSPPlanner, PlannerConfig, PlanResult
+from .ik import solve_pose_ik
+from .obstacles import ObstacleBox, fit_boxes
+from .seed import look_at_viewpoint, straight_line_seed
+from .symbolic_kinematics import SymbolicArm
+
+__all__ = [
+    "CameraModel",
+    "GBSPPlanner",
+    "PlannerConfig",
+    "PlanResult",
+    "ObstacleBox",
+    "fit_boxes",
+    "solve_pose_ik",
+    "look_at_viewpoint",
+    "straight_line_seed",
+    "SymbolicArm",
+]

@@ -1,0 +1,157 @@
+"""Perception timings (medians): TSDF + heightmap integration per frame, region extraction, heightmaps.
+
+    .venv/bin/python benchmarks/bench_perception.py [--repeats 15] [--voxel 0.01] [--open3d]
+
+Frames are exact synthetic renders (``tests/synthetic_scenes.py``) of three occluders on the table
+from a wrist-camera-like pose, at 320 x 240 (the default) and 640 x 480. ``--open3d`` also times the
+alternative the design notes weighed: an open3d VoxelBlockGrid pre-allocated over the workspace,
+integration plus reading the per-voxel weights back (what occlusion reasoning needs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from synthetic_scenes import Box, Scene, view  # noqa: E402
+
+from rfgrasp_bt.config import WORKSPACE  # noqa: E402
+from rfgrasp_bt.interfaces import CameraFrame  # noqa: E402
+from rfgrasp_bt.perception import WorkspaceMap  # noqa: E402
+
+SCENE = Scene(
+    [
+        Box.on_table((0.05, -0.25), (0.06, 0.15, 0.15)),
+        Box.on_table((0.05, 0.25), (0.06, 0.15, 0.15)),
+        Box.on_table((0.20, 0.00), (0.20, 0.20, 0.08)),
+    ]
+)
+POSES = [
+    ((-0.30, 0.0, 0.55), (0.1, 0.0, 0.0)),
+    ((0.0, -0.35, 0.50), (0.1, 0.0, 0.0)),
+    ((0.0, 0.35, 0.50), (0.1, 0.0, 0.0)),
+]
+
+
+def median_ms(fn: Callable[[], object], repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return 1000.0 * statistics.median(times)
+
+
+def frames(width: int, height: int) -> list[CameraFrame]:
+    return [view(SCENE, eye, target, width, height) for eye, target in POSES]
+
+
+def bench_resolution(width: int, height: int, voxel: float, repeats: int) -> None:
+    shots = frames(width, height)
+    world_map = WorkspaceMap(voxel_size=voxel)
+    counter = iter(range(10**9))
+
+    def next_frame() -> CameraFrame:
+        return shots[next(counter) % len(shots)]
+
+    tsdf = median_ms(lambda: world_map.grid.integrate(next_frame()), repeats)
+    heights = median_ms(lambda: world_map.heights.integrate(next_frame()), repeats)
+    both = median_ms(lambda: world_map.integrate(next_frame()), repeats)
+    tag = np.array([0.15, 0.25, 0.03])
+
+    def extract() -> None:
+        world_map.invalidate()
+        world_map.occluded_regions(tag)
+
+    regions = median_ms(extract, repeats)
+    regions_found = len(world_map.occluded_regions(tag))
+
+    def termination() -> None:
+        world_map.invalidate()
+        world_map.termination(tag)
+
+    term = median_ms(termination, repeats)
+
+    def frontier() -> None:
+        world_map.invalidate()
+        world_map.frontiers()
+
+    front = median_ms(frontier, repeats)
+
+    def maps() -> None:
+        world_map.invalidate()
+        world_map.heightmaps()
+
+    hm = median_ms(maps, repeats)
+    print(f"{width}x{height} voxel {voxel * 100:.1f} cm grid {world_map.grid.shape}:")
+    print(f"  TSDF integrate              {tsdf:7.1f} ms/frame")
+    print(f"  heightmap integrate         {heights:7.1f} ms/frame")
+    print(f"  WorkspaceMap.integrate      {both:7.1f} ms/frame (TSDF + heightmap)")
+    print(f"  occluded regions (extract)  {regions:7.1f} ms ({regions_found} regions)")
+    print(f"  termination (eq. 2)         {term:7.1f} ms (re-extracts the regions)")
+    print(f"  frontiers                   {front:7.1f} ms")
+    print(f"  heightmaps()                {hm:7.1f} ms (copy of the fused maps)")
+    print(f"  integrate + extract         {both + regions:7.1f} ms/frame (target < 50 ms)")
+
+
+def bench_open3d(width: int, height: int, voxel: float, repeats: int) -> None:
+    import open3d as o3d
+    import open3d.core as o3c
+
+    shots = frames(width, height)
+    block = 8
+    size = np.array(WORKSPACE.size)
+    origin = np.array([WORKSPACE.x_range[0], WORKSPACE.y_range[0], WORKSPACE.z_range[0]])
+    counts = np.ceil(size / (voxel * block)).astype(int)
+    first = np.floor(origin / (voxel * block)).astype(int)
+    coords = np.stack(np.meshgrid(*[first[i] + np.arange(counts[i]) for i in range(3)], indexing="ij"), -1)
+    blocks = o3c.Tensor(coords.reshape(-1, 3).astype(np.int32))
+    grid = o3d.t.geometry.VoxelBlockGrid(
+        attr_names=("tsdf", "weight"),
+        attr_dtypes=(o3c.float32, o3c.float32),
+        attr_channels=((1), (1)),
+        voxel_size=voxel,
+        block_resolution=block,
+        block_count=int(len(blocks) * 1.2),
+        device=o3c.Device("CPU:0"),
+    )
+    counter = iter(range(10**9))
+
+    def integrate() -> None:
+        frame = shots[next(counter) % len(shots)]
+        depth = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(frame.depth)))
+        K = o3c.Tensor(frame.intrinsics)
+        T = o3c.Tensor(frame.extrinsic)
+        grid.integrate(blocks, depth, K, T, 1.0, 3.0, 3.0)
+
+    def read_back() -> None:
+        grid.voxel_coordinates_and_flattened_indices()
+        grid.attribute("weight").numpy()
+
+    print(f"open3d VoxelBlockGrid {width}x{height}, {len(blocks)} blocks pre-allocated:")
+    print(f"  integrate                   {median_ms(integrate, repeats):7.1f} ms/frame")
+    print(f"  read voxel weights back     {median_ms(read_back, repeats):7.1f} ms")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--voxel", type=float, default=0.01)
+    parser.add_argument("--open3d", action="store_true", help="also time open3d's VoxelBlockGrid")
+    args = parser.parse_args()
+    for width, height in [(320, 240), (640, 480)]:
+        bench_resolution(width, height, args.voxel, args.repeats)
+        if args.open3d:
+            bench_open3d(width, height, args.voxel, args.repeats)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,218 @@
+"""The ``rfgrasp`` command line: run, validate and show trees, list skills, print the JSON Schema.
+
+Exit codes: 0 SUCCESS; 1 FAILURE, a limit, or a run that could not start (a missing component);
+2 bad input (tree files, ``--set`` values, usage), reported as ``path:line:col: message`` without a
+traceback; 130 interrupted (Ctrl-C). Commands that other parts of the project own are imported
+lazily, so a missing or broken module only breaks its own command.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from . import registry as _registry
+from . import runtime
+from .errors import EXIT_BAD_INPUT, InputError, Problem
+from .registry import RegistryError
+from .runtime import RunLimits, WorldUnavailable, run_tree
+from .schema import tree_schema
+from .tree import build_tree, load_tree, parse_assignments, resolve_parameters, validate_tree
+from .tree.render import render_document
+from .tree.typecheck import describe_type
+from .viz.logger import RerunLogger
+
+__all__ = ["main"]
+
+EXIT_INTERRUPTED = 130
+
+#: command name -> "module:attribute" of a click command, imported on first use
+LAZY_COMMANDS = {
+    "show-scenario": "rfgrasp_bt.sim.cli:show_scenario",
+    "train-grasp": "rfgrasp_bt.grasping.cli:train_grasp",
+    "bench": "rfgrasp_bt.eval.cli:bench",
+}
+
+
+class _Group(click.Group):
+    """A group with lazily imported commands that turns bad input into exit code 2 and clean messages."""
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted([*super().list_commands(ctx), *LAZY_COMMANDS])
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in LAZY_COMMANDS:
+            return super().get_command(ctx, cmd_name)
+        module_name, _, attribute = LAZY_COMMANDS[cmd_name].partition(":")
+        try:
+            command = getattr(importlib.import_module(module_name), attribute)
+        except Exception as exc:  # any import failure must stay inside its own command
+            return _unavailable(cmd_name, f"{module_name}:{attribute} cannot be loaded ({type(exc).__name__}: {exc})")
+        if not isinstance(command, click.Command):
+            return _unavailable(cmd_name, f"{module_name}:{attribute} is not a click command")
+        return command
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except InputError as exc:
+            for problem in exc.problems:
+                click.echo(str(problem), err=True)
+            ctx.exit(EXIT_BAD_INPUT)
+        except RegistryError as exc:
+            click.echo(f"error: {exc}", err=True)
+            ctx.exit(EXIT_BAD_INPUT)
+
+
+def _unavailable(name: str, reason: str) -> click.Command:
+    def callback(**_: Any) -> None:
+        raise click.ClickException(f"'rfgrasp {name}' is unavailable: {reason}")
+
+    return click.Command(
+        name,
+        callback=callback,
+        help=f"(unavailable: {reason})",
+        short_help="(unavailable)",
+        context_settings={"ignore_unknown_options": True, "allow_extra_args": True},
+    )
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+def main() -> None:
+    """rfgrasp-bt: RF-visual mechanical search (RF-Grasp) as YAML behaviour trees."""
+
+
+def _registry_now() -> _registry.SkillRegistry:
+    return _registry.default_registry()
+
+
+@main.command()
+@click.argument("tree", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--scenario", type=click.Path(path_type=Path, dir_okay=False), help="World (default: the tree's).")
+@click.option("--seed", type=int, default=0, show_default=True, help="Scenario and sensor-noise seed.")
+@click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Override a tree parameter.")
+@click.option("--rerun", "rerun_target", metavar="FILE.rrd|spawn", help="Record to a file, or open the viewer.")
+@click.option("--max-ticks", type=click.IntRange(min=1), default=RunLimits.max_ticks, show_default=True)
+@click.option("--max-sim-time", type=click.FloatRange(min=0, min_open=True), help="Simulated seconds.")
+@click.option("--max-wall-time", type=click.FloatRange(min=0, min_open=True), help="Wall-clock seconds.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of the summary.")
+def run(
+    tree: Path,
+    scenario: Path | None,
+    seed: int,
+    assignments: tuple[str, ...],
+    rerun_target: str | None,
+    max_ticks: int,
+    max_sim_time: float | None,
+    max_wall_time: float | None,
+    as_json: bool,
+) -> None:
+    """Run TREE on a scenario until SUCCESS, FAILURE or a limit."""
+    document = load_tree(tree, _registry_now())
+    parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True)
+    built = build_tree(document, parameters)
+    scenario_path = scenario or document.scenario_path()
+    if scenario_path is None:
+        raise InputError(Problem(str(tree), 1, 1, "the tree names no default 'scenario:': give --scenario FILE"))
+    from .viz.tree_view import default_blueprint
+
+    logger = RerunLogger.from_option(rerun_target, default_blueprint())
+    world = None
+    try:
+        world = runtime.make_world(scenario_path, seed, logger)
+        limits = RunLimits(max_ticks=max_ticks, max_sim_time=max_sim_time, max_wall_time=max_wall_time)
+        result = run_tree(built, world, limits=limits, logger=logger)
+    except WorldUnavailable as exc:
+        raise click.ClickException(str(exc)) from None
+    except KeyboardInterrupt:  # while the world was being made: run_tree handles its own
+        click.echo(f"{document.name}: INTERRUPTED before the first tick", err=True)
+        sys.exit(EXIT_INTERRUPTED)
+    finally:
+        if world is not None:
+            world.close()
+        logger.close()
+    if as_json:
+        data = {**result.to_dict(), "scenario": str(scenario_path), "seed": seed, "recording": rerun_target}
+        click.echo(json.dumps(data, sort_keys=True))
+    else:
+        click.echo(result.summary())
+        if rerun_target and rerun_target != "spawn":
+            click.echo(f"  recording: {rerun_target}")
+    codes = {"SUCCESS": 0, "INTERRUPTED": EXIT_INTERRUPTED}
+    sys.exit(codes.get(result.status, 1))
+
+
+@main.command()
+@click.argument("trees", nargs=-1, required=True, type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+def validate(trees: tuple[Path, ...], as_json: bool) -> None:
+    """Check tree files; print every problem as path:line:col: message."""
+    registry = _registry_now()
+    results = {str(path): validate_tree(path, registry) for path in trees}
+    if as_json:
+        data = {
+            "ok": not any(results.values()),
+            "files": {
+                path: [{"line": p.line, "col": p.col, "path": p.path, "message": p.message} for p in problems]
+                for path, problems in results.items()
+            },
+        }
+        click.echo(json.dumps(data, sort_keys=True))
+    else:
+        for path, problems in results.items():
+            if problems:
+                for problem in problems:
+                    click.echo(str(problem), err=True)
+            else:
+                click.echo(f"{path}: ok")
+    if any(results.values()):
+        sys.exit(EXIT_BAD_INPUT)
+
+
+@main.command()
+@click.argument("tree", type=click.Path(path_type=Path, dir_okay=False))
+@click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Show with a parameter overridden.")
+def show(tree: Path, assignments: tuple[str, ...]) -> None:
+    """Print TREE as text: its parameters and every node with its bindings."""
+    document = load_tree(tree, _registry_now())
+    parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True)
+    click.echo(render_document(document, parameters))
+
+
+@main.command()
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object (name -> description).")
+def skills(as_json: bool) -> None:
+    """List every registered skill with its ports and documentation."""
+    registry = _registry_now()
+    if as_json:
+        data = {name: {**registry.get(name).describe(), "origin": registry.origin(name)} for name in registry}
+        click.echo(json.dumps(data, sort_keys=True, default=repr))
+        return
+    if not len(registry):
+        click.echo("no skills registered")
+    for name in registry:
+        cls = registry.get(name)
+        doc = inspect.cleandoc(cls.__doc__ or "")
+        click.echo(f"{name}  ({registry.origin(name)})")
+        if doc:
+            for line in doc.splitlines():
+                click.echo(f"    {line}".rstrip())
+        for port_name, port in cls.PORTS.items():
+            if port.direction == "output":
+                kind = "output"
+            else:
+                kind = "input, required" if port.required else f"input, default {port.default!r}"
+            click.echo(f"  {port_name}: {describe_type(port.type)} [{kind}]  {port.doc}".rstrip())
+        click.echo("")
+
+
+@main.command()
+def schema() -> None:
+    """Print the JSON Schema of tree files (for editor completion and checks)."""
+    click.echo(json.dumps(tree_schema(_registry_now()), indent=2, default=repr))

@@ -1,0 +1,86 @@
+"""From height maps and an attention source to the network's input, and from a chosen pixel back to the world.
+
+RF attention (Sec. V-B): crop the maps to ``crop_size`` around the tag's estimate, and an RF kernel: a
+2D Gaussian at the tag whose std is the estimate's (x, y) std, floored at ``min_kernel_std`` so an
+over-confident estimate cannot shrink the attention below the reader's real resolution.
+Colour attention (the baseline, Yang et al. 2020): crop around the centroid of the largest green blob
+in the colour height map; the kernel is that crop's green mask, dilated a few cells so the jaw centre
+may sit on the blob's edge. No green blob in view means the baseline has nothing to attend to.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from ..config import GraspingConfig
+from ..interfaces import TagEstimate
+from ..perception.color import green_mask
+from ..perception.heightmap import HeightMaps, rf_crop, rf_kernel
+from .replay import GraspObservation
+
+__all__ = ["AttentionCrop", "rf_attention", "color_attention", "pixel_to_grasp", "rotation_to_yaw"]
+
+
+@dataclass(frozen=True)
+class AttentionCrop:
+    """A network input plus the cropped maps it came from (for pixel -> world) and the attention centre."""
+
+    observation: GraspObservation
+    crop: HeightMaps
+    center_xy: np.ndarray
+
+
+def rf_attention(
+    heightmaps: HeightMaps, tag: TagEstimate, config: GraspingConfig = GraspingConfig(), min_kernel_std: float = 0.01
+) -> AttentionCrop:
+    center = np.asarray(tag.position, dtype=float)[:2]
+    crop = rf_crop(heightmaps, center, config.crop_size)
+    std = np.maximum(tag.std[:2], min_kernel_std) / crop.resolution
+    pixel = crop.world_to_pixel(center)
+    kernel = rf_kernel(crop.shape, pixel, std)
+    return AttentionCrop(GraspObservation(crop.color.copy(), crop.height.copy(), kernel), crop, center)
+
+
+def color_attention(
+    heightmaps: HeightMaps, config: GraspingConfig = GraspingConfig(), dilation: int = 3, min_cells: int = 10
+) -> AttentionCrop | None:
+    """Colour attention, or None when no green blob of at least ``min_cells`` cells is in the maps."""
+    mask = green_mask(heightmaps.color) & heightmaps.observed & (heightmaps.height > 0.003)
+    labels, count = ndimage.label(mask)
+    if count == 0:
+        return None
+    sizes = ndimage.sum(mask, labels, index=np.arange(1, count + 1))
+    largest = int(np.argmax(sizes)) + 1
+    if sizes[largest - 1] < min_cells:
+        return None
+    rows, cols = np.nonzero(labels == largest)
+    center = heightmaps.pixel_to_world(np.array([rows.mean(), cols.mean()]))
+    crop = rf_crop(heightmaps, center, config.crop_size)
+    crop_mask = green_mask(crop.color) & crop.observed & (crop.height > 0.003)
+    kernel = ndimage.binary_dilation(crop_mask, iterations=dilation).astype(np.float32)
+    return AttentionCrop(GraspObservation(crop.color.copy(), crop.height.copy(), kernel), crop, center)
+
+
+def rotation_to_yaw(angle: float) -> float:
+    """World yaw of the jaw-closing direction for a rotation angle (rows run along x, columns along y)."""
+    d_col, d_row = math.cos(angle), math.sin(angle)
+    return math.atan2(d_col, d_row)
+
+
+def pixel_to_grasp(
+    crop: HeightMaps, row: int, col: int, grasp_depth: float = 0.02, min_height: float = 0.012, window: int = 2
+) -> np.ndarray:
+    """World grasp point for a crop cell: ``grasp_depth`` below the local top, never below ``min_height``.
+
+    The local top is the highest cell within ``window`` cells, so a grasp aimed at an object's edge
+    still closes around it instead of driving the fingertips into its top face.
+    """
+    xy = crop.pixel_to_world(np.array([row, col], dtype=float))
+    r0, r1 = max(row - window, 0), min(row + window + 1, crop.shape[0])
+    c0, c1 = max(col - window, 0), min(col + window + 1, crop.shape[1])
+    top = float(crop.height[r0:r1, c0:c1].max())
+    return np.array([xy[0], xy[1], max(top - grasp_depth, min_height)])

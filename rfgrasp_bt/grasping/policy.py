@@ -1,0 +1,135 @@
+"""Grasp decisions: the trained Q network (RF or colour attention), or a clearly named heuristic.
+
+``decide`` picks the (rotation, row, col) with the highest Q over all 16 rotations (epsilon-greedy
+when exploring, for training), and turns it into a world grasp point and jaw yaw.
+The heuristic policy (``"heuristic"``: an ablation and a fallback, no learning) grasps the highest
+point under the attention kernel and closes the jaws across the local object's narrow axis.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..config import GraspingConfig
+from .checkpoint import load_network
+from .network import GraspQNetwork
+from .observation import AttentionCrop, pixel_to_grasp, rotation_to_yaw
+from .rotations import rotation_angles
+from .trainer import to_tensors
+
+__all__ = ["POLICIES", "GraspDecision", "GraspPolicy", "shipped_model_path", "load_policy"]
+
+POLICIES = ("rf", "color", "heuristic")
+
+
+@dataclass(frozen=True)
+class GraspDecision:
+    rotation: int
+    row: int
+    col: int
+    q_value: float
+    q_map: np.ndarray  # (c, c) Q map of the chosen rotation
+    position: np.ndarray  # (3,) world grasp point
+    yaw: float  # world yaw of the jaw-closing direction
+    explored: bool = False
+
+
+def shipped_model_path(attention: str) -> Path:
+    """The model shipped in ``rfgrasp_bt/models`` for an attention kind (``rf`` or ``color``)."""
+    return Path(str(resources.files("rfgrasp_bt") / "models" / f"grasp_{attention}.pt"))
+
+
+class GraspPolicy:
+    """A network-backed (``rf``/``color``) or heuristic policy over attention crops."""
+
+    def __init__(
+        self, kind: str, network: GraspQNetwork | None = None, config: GraspingConfig = GraspingConfig()
+    ) -> None:
+        if kind not in POLICIES:
+            raise ValueError(f"unknown grasp policy {kind!r}; choose one of {', '.join(POLICIES)}")
+        if kind != "heuristic" and network is None:
+            raise ValueError(f"policy {kind!r} needs a network")
+        self.kind = kind
+        self.network = network
+        self.config = config
+        self.angles = rotation_angles(config.rotations).numpy()
+
+    @torch.no_grad()
+    def q_maps(self, attention: AttentionCrop) -> np.ndarray:
+        """``(R, c, c)`` Q values (heuristic: a score map with the same layout)."""
+        if self.network is None:
+            return self._heuristic_maps(attention)
+        self.network.eval()
+        return self.network(*to_tensors([attention.observation]))[0].numpy()
+
+    def decide(
+        self, attention: AttentionCrop, epsilon: float = 0.0, rng: np.random.Generator | None = None
+    ) -> GraspDecision:
+        q = self.q_maps(attention)
+        explored = False
+        if epsilon > 0 and rng is not None and rng.random() < epsilon:
+            rotation, row, col = self._explore(attention, rng)
+            explored = True
+        else:
+            rotation, row, col = (int(i) for i in np.unravel_index(int(np.argmax(q)), q.shape))
+        return GraspDecision(
+            rotation=rotation,
+            row=row,
+            col=col,
+            q_value=float(q[rotation, row, col]),
+            q_map=q[rotation],
+            position=pixel_to_grasp(attention.crop, row, col),
+            yaw=rotation_to_yaw(float(self.angles[rotation])),
+            explored=explored,
+        )
+
+    def _explore(self, attention: AttentionCrop, rng: np.random.Generator) -> tuple[int, int, int]:
+        """A random action on something: cells weighted by the kernel where the map shows an object."""
+        obs = attention.observation
+        weights = obs.kernel * (obs.height > 0.005) + 1e-6 * obs.kernel
+        flat = weights.ravel() / weights.sum()
+        cell = int(rng.choice(flat.size, p=flat))
+        row, col = divmod(cell, obs.kernel.shape[1])
+        return int(rng.integers(len(self.angles))), row, col
+
+    def _heuristic_maps(self, attention: AttentionCrop) -> np.ndarray:
+        obs = attention.observation
+        score = obs.kernel * np.clip(obs.height / 0.05, 0.0, 1.0)
+        row, col = np.unravel_index(int(np.argmax(score)), score.shape)
+        # Jaws close across the object's narrow axis: the minor principal axis of the cells of similar
+        # height around the chosen cell.
+        top = obs.height[row, col]
+        near = (np.abs(obs.height - top) < 0.01) & (obs.height > 0.005)
+        rows, cols = np.nonzero(near)
+        keep = (np.abs(rows - row) <= 20) & (np.abs(cols - col) <= 20)
+        rows, cols = rows[keep], cols[keep]
+        rotation = 0
+        if len(rows) >= 3:
+            cov = np.cov(np.stack([cols, rows]).astype(float))
+            values, vectors = np.linalg.eigh(cov)
+            d_col, d_row = vectors[:, 0]
+            angle = math.atan2(d_row, d_col) % math.pi
+            rotation = int(np.argmin(np.abs(np.angle(np.exp(2j * (self.angles - angle))))))
+        maps = np.zeros((len(self.angles), *score.shape), dtype=np.float32)
+        maps[:] = score * 0.5
+        maps[rotation] = score
+        return maps
+
+
+def load_policy(kind: str, model_path: str | Path | None = None, config: GraspingConfig = GraspingConfig()) -> GraspPolicy:
+    """A policy by name; ``rf``/``color`` load ``model_path`` or the shipped model (weights only)."""
+    if kind == "heuristic":
+        return GraspPolicy("heuristic", config=config)
+    if kind not in POLICIES:
+        raise ValueError(f"unknown grasp policy {kind!r}; choose one of {', '.join(POLICIES)}")
+    path = Path(model_path) if model_path else shipped_model_path(kind)
+    network, payload = load_network(path)
+    if payload["attention"] != kind:
+        raise ValueError(f"{path}: a {payload['attention']!r}-attention model cannot run policy {kind!r}")
+    return GraspPolicy(kind, network, config)

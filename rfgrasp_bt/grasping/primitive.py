@@ -1,0 +1,156 @@
+"""The top-down parallel-jaw grasp primitive, advanced one control tick at a time.
+
+approach (joint-space move to a pose above the grasp point, jaws open) -> descend (straight line)
+-> close -> lift (straight line) -> done. Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
+:meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
+settled and returns whether the primitive is still running. A phase that does not settle within its
+time budget (:data:`PHASE_TIMEOUTS`: a descent stalled on something, an arm tracking a load) is
+stopped where it is and the next phase starts from there, as a force-limited controller would. Whether something is held is read from the
+jaw opening after the lift: a closed gripper has (nearly) zero opening, a held object keeps it apart.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..interfaces import Robot
+
+__all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose"]
+
+OPEN = 0.085
+#: Seconds each phase may take before the primitive moves on from wherever the robot is.
+PHASE_TIMEOUTS = {"open": 2.0, "approach": 6.0, "descend": 3.0, "close": 2.0, "lift": 3.0}
+
+
+def top_down_pose(position: np.ndarray, yaw: float) -> np.ndarray:
+    """Tool pose pointing straight down (tool z = world -z) with the tool x axis at ``yaw`` in the table plane.
+
+    The jaws close along the tool's x axis, so ``yaw`` is the world direction of the closing motion.
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    pose = np.eye(4)
+    pose[:3, :3] = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]]
+    pose[:3, 3] = position
+    return pose
+
+
+@dataclass
+class GraspOutcome:
+    """What the primitive did: ``holding`` is True when the jaws stayed apart after the lift."""
+
+    holding: bool
+    opening: float
+    reason: str
+    grasp_position: np.ndarray
+    yaw: float
+    tool_lift_start: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    tool_lift_end: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class GraspPrimitive:
+    """One grasp attempt at a world point and jaw yaw."""
+
+    PHASES = ("open", "approach", "descend", "close", "lift", "done")
+
+    def __init__(
+        self,
+        robot: Robot,
+        position: np.ndarray,
+        yaw: float,
+        control_period: float,
+        approach_height: float = 0.12,
+        lift_height: float = 0.15,
+        held_opening: float = 0.004,
+    ) -> None:
+        self.robot = robot
+        self.position = np.asarray(position, dtype=float)
+        self.yaw = _yaw_near(float(yaw), robot.tool_pose())
+        self.approach_height = approach_height
+        self.lift_height = lift_height
+        self.held_opening = held_opening
+        self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
+        self.phase = "open"
+        self._phase_ticks = 0
+        self._commanded = False
+        self._flipped = False
+        self._lift_start = np.zeros(3)
+        self.outcome: GraspOutcome | None = None
+
+    @property
+    def running(self) -> bool:
+        return self.outcome is None
+
+    def _pose(self, height_above: float) -> np.ndarray:
+        return top_down_pose(self.position + np.array([0.0, 0.0, height_above]), self.yaw)
+
+    def _finish(self, reason: str) -> None:
+        opening = float(self.robot.gripper_opening())
+        holding = reason == "lifted" and opening > self.held_opening
+        self.outcome = GraspOutcome(
+            holding=holding,
+            opening=opening,
+            reason=reason if holding or reason != "lifted" else "nothing held",
+            grasp_position=self.position.copy(),
+            yaw=self.yaw,
+            tool_lift_start=self._lift_start,
+            tool_lift_end=self.robot.tool_pose()[:3, 3].copy(),
+        )
+        self.phase = "done"
+
+    def _command(self) -> bool:
+        """Issue the current phase's command; False when the pose is unreachable."""
+        if self.phase == "open":
+            self.robot.command_gripper(OPEN)
+        elif self.phase == "approach":
+            return self.robot.command_tool_pose(self._pose(self.approach_height), linear=False)
+        elif self.phase == "descend":
+            return self.robot.command_tool_pose(self._pose(0.0), linear=True)
+        elif self.phase == "close":
+            self.robot.command_gripper(0.0)
+        elif self.phase == "lift":
+            self._lift_start = self.robot.tool_pose()[:3, 3].copy()
+            return self.robot.command_tool_pose(self._pose(self.lift_height), linear=True)
+        return True
+
+    def tick(self) -> bool:
+        """Advance by one control period's worth of decisions; True while still running."""
+        if self.outcome is not None:
+            return False
+        if not self._commanded:
+            if not self._command():
+                if self.phase in ("approach", "descend") and not self._flipped:
+                    # The same grasp with the wrist turned half a turn may be reachable.
+                    self._flipped = True
+                    self.yaw += math.pi
+                    self.phase = "approach"
+                    return True
+                self._finish(f"no IK solution for the {self.phase} pose")
+                return False
+            self._commanded = True
+            self._phase_ticks = 0
+            return True
+        self._phase_ticks += 1
+        settled = self.robot.motion_done()
+        if not settled and self._phase_ticks < self.max_phase_ticks[self.phase]:
+            return True
+        if not settled and self.phase in ("open", "approach", "descend"):
+            # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
+            # the fingers where they are, which would stop them squeezing what they hold.
+            self.robot.stop()
+        following = self.PHASES[self.PHASES.index(self.phase) + 1]
+        if following == "done":
+            self._finish("lifted")
+            return False
+        self.phase = following
+        self._commanded = False
+        return True
+
+
+def _yaw_near(yaw: float, current_tool_pose: np.ndarray) -> float:
+    """The jaw yaw equivalent to ``yaw`` (a half turn is the same grasp) closest to the tool's current one."""
+    current = math.atan2(current_tool_pose[1, 0], current_tool_pose[0, 0])
+    candidates = [yaw + k * math.pi for k in (-2, -1, 0, 1, 2)]
+    return min(candidates, key=lambda a: abs(math.atan2(math.sin(a - current), math.cos(a - current))))

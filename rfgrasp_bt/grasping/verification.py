@@ -1,0 +1,76 @@
+"""Did the tag move with the gripper? A noise-aware test on RF estimates, never on ground truth.
+
+Several reads before the lift and several after are each fused (information-weighted mean; the
+covariance also takes the reads' scatter, so a reader whose covariance is optimistic does not make
+the test over-confident). With ``d`` the tag's displacement, ``t`` the tool's and ``S`` the sum of
+the two fused covariances, the tag moved with the tool when ``(d - t)^T S^-1 (d - t)`` is within the
+chi-square(3) quantile at ``confidence`` *and* ``d^T S^-1 d`` is beyond it (it did move, so a lift
+too short to tell apart from noise is not counted as a success). The follow test adds ``slack``
+(m, isotropic std) to ``S``: a held object may slip or swing a little in the jaws.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2
+
+from ..interfaces import TagEstimate
+
+__all__ = ["FusedEstimate", "fuse_estimates", "MoveTest", "moved_with_tool"]
+
+
+@dataclass(frozen=True)
+class FusedEstimate:
+    position: np.ndarray
+    covariance: np.ndarray
+    reads: int
+
+
+def fuse_estimates(estimates: list[TagEstimate]) -> FusedEstimate:
+    """Information-weighted fusion of several reads, widened by their sample scatter."""
+    if not estimates:
+        raise ValueError("no RF estimates to fuse")
+    informations = [np.linalg.inv(e.covariance + 1e-12 * np.eye(3)) for e in estimates]
+    covariance = np.linalg.inv(sum(informations))
+    position = covariance @ sum(info @ e.position for info, e in zip(informations, estimates, strict=True))
+    if len(estimates) >= 3:
+        scatter = np.cov(np.stack([e.position for e in estimates]).T) / len(estimates)
+        covariance = covariance + scatter
+    return FusedEstimate(np.asarray(position, float), covariance, len(estimates))
+
+
+@dataclass(frozen=True)
+class MoveTest:
+    moved_with_tool: bool
+    follow_distance: float  # Mahalanobis distance of (tag displacement - tool displacement)
+    static_distance: float  # Mahalanobis distance of the tag displacement from zero
+    threshold: float  # the distance (sqrt of the chi-square quantile) both are compared with
+    tag_displacement: np.ndarray
+    tool_displacement: np.ndarray
+
+    def describe(self) -> str:
+        verdict = "moved with the gripper" if self.moved_with_tool else "did not move with the gripper"
+        return (
+            f"tag {verdict}: displacement {np.round(self.tag_displacement, 3).tolist()} m vs tool "
+            f"{np.round(self.tool_displacement, 3).tolist()} m (Mahalanobis {self.follow_distance:.1f} from the "
+            f"tool's, {self.static_distance:.1f} from rest; threshold {self.threshold:.1f})"
+        )
+
+
+def moved_with_tool(
+    before: FusedEstimate,
+    after: FusedEstimate,
+    tool_displacement: np.ndarray,
+    confidence: float = 0.99,
+    slack: float = 0.01,
+) -> MoveTest:
+    d = after.position - before.position
+    t = np.asarray(tool_displacement, float)
+    noise = before.covariance + after.covariance
+    follow_information = np.linalg.inv(noise + slack**2 * np.eye(3))
+    follow = float(np.sqrt((d - t) @ follow_information @ (d - t)))
+    static = float(np.sqrt(d @ np.linalg.inv(noise) @ d))
+    threshold = float(np.sqrt(chi2.ppf(confidence, df=3)))
+    return MoveTest(follow <= threshold and static > threshold, follow, static, threshold, d, t)

@@ -1,0 +1,185 @@
+"""Orthographic colour and height maps of the table, and the RF attention inputs of Sec. V.
+
+Heightmaps are what VPG-style grasping networks see: every valid depth pixel is back-projected to
+the world and dropped straight down onto a grid over the table (row = x index, col = y index, cell
+``(r, c)`` centred at ``origin + (r + 0.5, c + 0.5) * resolution``).
+
+Fusion rule: per frame, each cell takes the highest point that fell into it (and that point's
+colour); holes between one frame's pixels (a pixel covers about 2 mm at 0.5 m for 320 x 240) take
+the highest neighbour within ``fill_radius`` cells, which grows objects by at most that many cells
+rather than inventing ramps. A cell a frame covered *replaces* what older frames said about it, so
+the map follows the scene (an object the robot removed is gone from the first fresh view of its
+footprint). Cells no frame has covered stay ``observed = False`` with height 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from rfgrasp_bt.config import WORKSPACE, Workspace
+from rfgrasp_bt.interfaces import CameraFrame
+
+__all__ = ["HeightMaps", "HeightMapFusion", "rf_crop", "rf_kernel", "world_image"]
+
+_HEIGHT_STEPS_PER_M = 100_000
+
+
+@dataclass(frozen=True)
+class HeightMaps:
+    """Orthographic maps over the table; heights in metres above the table top."""
+
+    color: np.ndarray  # (H, W, 3) uint8
+    height: np.ndarray  # (H, W) float32
+    observed: np.ndarray  # (H, W) bool
+    origin: np.ndarray  # (2,) world x, y of the corner of cell (0, 0)
+    resolution: float  # m per cell
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (int(self.height.shape[0]), int(self.height.shape[1]))
+
+    def world_to_pixel(self, xy: np.ndarray) -> np.ndarray:
+        """Integer (row, col) of the cell containing world point(s) ``xy`` (..., 2); not clipped."""
+        xy = np.asarray(xy, dtype=np.float64)[..., :2]
+        return np.floor((xy - self.origin) / self.resolution).astype(np.int64)
+
+    def pixel_to_world(self, rc: np.ndarray) -> np.ndarray:
+        """World (x, y) of cell centre(s) ``rc`` (..., 2), row/col possibly fractional."""
+        rc = np.asarray(rc, dtype=np.float64)
+        return self.origin + (rc + 0.5) * self.resolution
+
+    def contains(self, rc: np.ndarray) -> np.ndarray:
+        rc = np.asarray(rc)
+        return np.all((rc >= 0) & (rc < np.array(self.shape)), axis=-1)
+
+
+def world_image(frame: CameraFrame) -> tuple[np.ndarray, np.ndarray]:
+    """World coordinates (H, W, 3) of every pixel, and the mask of pixels with a valid depth.
+
+    Works on whole images with broadcasting (the ray of pixel (u, v) is R @ [(u-cx)/fx, (v-cy)/fy, 1]),
+    which is several times faster than gathering the valid pixels first.
+    """
+    depth = np.asarray(frame.depth, dtype=np.float32)
+    near, far = frame.depth_range
+    valid = (depth > 0) & (depth >= near) & (depth <= far) & np.isfinite(depth)
+    height, width = depth.shape
+    K = np.asarray(frame.intrinsics, dtype=np.float64)
+    T = np.asarray(frame.T_world_camera, dtype=np.float64)
+    a = ((np.arange(width) - K[0, 2]) / K[0, 0]).astype(np.float32)[None, :]
+    b = ((np.arange(height) - K[1, 2]) / K[1, 1]).astype(np.float32)[:, None]
+    points = np.empty((height, width, 3), dtype=np.float32)
+    for axis in range(3):
+        r = T[axis, :3].astype(np.float32)
+        points[..., axis] = depth * (r[0] * a + r[1] * b + r[2]) + np.float32(T[axis, 3])
+    return points, valid
+
+
+class HeightMapFusion:
+    """Accumulates heightmaps frame by frame (see the module docstring for the fusion rule)."""
+
+    def __init__(self, workspace: Workspace = WORKSPACE, resolution: float = 0.002, fill_radius: int = 2) -> None:
+        if resolution <= 0:
+            raise ValueError(f"heightmap resolution must be positive, got {resolution}")
+        self.workspace = workspace
+        self.resolution = float(resolution)
+        self.fill_radius = int(fill_radius)
+        self.origin = np.array([workspace.x_range[0], workspace.y_range[0]], dtype=np.float64)
+        size = np.array(workspace.size[:2])
+        self.shape = tuple(int(n) for n in np.maximum(np.round(size / resolution), 1))
+        self._height = np.zeros(self.shape, dtype=np.float32)
+        self._color = np.zeros((*self.shape, 3), dtype=np.uint8)
+        self._observed = np.zeros(self.shape, dtype=bool)
+
+    def integrate(self, frame: CameraFrame) -> None:
+        points, valid = world_image(frame)
+        table_z = np.float32(self.workspace.z_range[0])
+        inverse = np.float32(1.0 / self.resolution)
+        rows = np.floor((points[..., 0] - np.float32(self.origin[0])) * inverse).astype(np.int32)
+        cols = np.floor((points[..., 1] - np.float32(self.origin[1])) * inverse).astype(np.int32)
+        heights = points[..., 2] - table_z
+        # Points a little below the table top are depth noise on the table; far below is the floor.
+        keep = valid & (heights >= -0.01) & (heights <= np.float32(self.workspace.size[2]))
+        keep &= (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
+        if not keep.any():
+            return
+        rc = np.stack([rows[keep], cols[keep]], axis=1)
+        heights = heights[keep]
+        colors = np.asarray(frame.rgb)[keep]
+        # One key per point orders by height (10 um steps) and carries the point's colour along, so a
+        # single maximum gives each cell its highest point and that point's colour.
+        quantised = np.round(np.maximum(heights, 0.0) * _HEIGHT_STEPS_PER_M).astype(np.int64)
+        colors = colors.astype(np.int64)
+        keys = (quantised << 24) | (colors[:, 0] << 16) | (colors[:, 1] << 8) | colors[:, 2]
+        pad = self.fill_radius
+        low = np.maximum(rc.min(axis=0) - pad, 0)
+        high = np.minimum(rc.max(axis=0) + pad + 1, np.array(self.shape))
+        window = np.full(tuple(high - low), -1, dtype=np.int64)
+        local = rc - low
+        np.maximum.at(window.reshape(-1), local[:, 0] * window.shape[1] + local[:, 1], keys)
+        if pad > 0:
+            # Holes between this frame's pixels take the highest neighbour within fill_radius cells.
+            neighbours = ndimage.maximum_filter(window, size=2 * pad + 1, mode="constant", cval=-1)
+            window = np.where(window >= 0, window, neighbours)
+        seen = window >= 0
+        target = (slice(low[0], high[0]), slice(low[1], high[1]))
+        key = window[seen]
+        self._height[target][seen] = (key >> 24).astype(np.float32) / _HEIGHT_STEPS_PER_M
+        self._color[target][seen] = np.stack([(key >> 16) & 255, (key >> 8) & 255, key & 255], axis=1).astype(np.uint8)
+        self._observed[target][seen] = True
+
+    def maps(self) -> HeightMaps:
+        return HeightMaps(
+            color=self._color.copy(),
+            height=self._height.copy(),
+            observed=self._observed.copy(),
+            origin=self.origin.copy(),
+            resolution=self.resolution,
+        )
+
+    def reset(self) -> None:
+        self._height.fill(0.0)
+        self._color.fill(0)
+        self._observed.fill(False)
+
+
+def rf_crop(heightmaps: HeightMaps, center_xy: np.ndarray, size: float = 0.11) -> HeightMaps:
+    """The square crop of side ``size`` (m) centred on the tag's cell (Sec. V, RF-based binary mask).
+
+    The crop has an odd number of cells so the tag's cell is exactly the middle one; parts that
+    fall off the table are padded with height 0, colour 0 and ``observed = False``.
+    """
+    n = max(int(round(size / heightmaps.resolution)), 1)
+    n += 1 - n % 2
+    half = n // 2
+    centre = heightmaps.world_to_pixel(np.asarray(center_xy, dtype=np.float64)[:2])
+    start = centre - half
+    rows, cols = heightmaps.shape
+    src_r = slice(max(start[0], 0), min(start[0] + n, rows))
+    src_c = slice(max(start[1], 0), min(start[1] + n, cols))
+    dst_r = slice(src_r.start - start[0], src_r.stop - start[0])
+    dst_c = slice(src_c.start - start[1], src_c.stop - start[1])
+    height = np.zeros((n, n), dtype=np.float32)
+    color = np.zeros((n, n, 3), dtype=np.uint8)
+    observed = np.zeros((n, n), dtype=bool)
+    if src_r.stop > src_r.start and src_c.stop > src_c.start:
+        height[dst_r, dst_c] = heightmaps.height[src_r, src_c]
+        color[dst_r, dst_c] = heightmaps.color[src_r, src_c]
+        observed[dst_r, dst_c] = heightmaps.observed[src_r, src_c]
+    origin = heightmaps.origin + start * heightmaps.resolution
+    return HeightMaps(color=color, height=height, observed=observed, origin=origin, resolution=heightmaps.resolution)
+
+
+def rf_kernel(shape: tuple[int, int], center: np.ndarray, std: float | np.ndarray) -> np.ndarray:
+    """A 2D Gaussian (peak 1, float32) at pixel ``center`` (row, col) with std in pixels (Sec. V, RF kernel).
+
+    ``std`` is a scalar or per-axis (row, col); callers derive it from the tag estimate's covariance,
+    ``tag.std[:2] / resolution`` (x along rows, y along columns), so a less certain tag spreads the
+    network's attention wider. Stds below half a pixel are raised to it to keep the peak on a cell.
+    """
+    sigma = np.maximum(np.broadcast_to(np.asarray(std, dtype=np.float64), (2,)), 0.5)
+    rows = (np.arange(shape[0]) - center[0]) / sigma[0]
+    cols = (np.arange(shape[1]) - center[1]) / sigma[1]
+    return np.exp(-0.5 * (rows[:, None] ** 2 + cols[None, :] ** 2)).astype(np.float32)

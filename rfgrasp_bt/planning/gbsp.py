@@ -1,0 +1,564 @@
+"""RF-biased Gaussian belief-space trajectory optimisation (the paper's Sec. IV, eq. (1)) in casadi.
+
+Decision variables are the joint steps ``u_0 .. u_{T-1}`` (``u_T = 0``, ``x_{t+1} = x_t + u_t``, so the
+joint trajectory is their running sum: single shooting). The cost is
+``alpha * sum ||u_t||^2 + sum_t sum_m beta_t^m tr(Sigma_t^m)`` with the covariances propagated by the
+EKF of :mod:`rfgrasp_bt.planning.belief`; with RF on, ``beta^1`` (the tag's region) is much larger than
+the others and grows over time. Constraints: joint limits, per-step joint limits (velocity), and the
+arm's collision spheres above the table and outside every obstacle box.
+
+The problem is built once per (regions, boxes) shape as an SX graph and cached; the sigmoid slope is
+raised in an outer loop (each stage warm-started); replans are warm-started from the previous plan
+shifted by the executed steps. When the solver fails, the planner returns the seed clipped to the
+constraints and says so (``PlanResult.used_fallback``, ``message``).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import casadi as ca
+import numpy as np
+
+from ..config import WORKSPACE
+from ..interfaces import TagEstimate
+from ..kinematics import UR5E, ArmModel, camera_pose
+from .belief import CameraModel, box_distance, ekf_update_eigenvalues, visibility
+from .obstacles import ObstacleBox, boxes_matrix
+from .seed import look_at_viewpoint, straight_line_seed
+from .symbolic_kinematics import SymbolicArm, symbolic_frames
+
+__all__ = ["PlannerConfig", "PlanResult", "GBSPPlanner", "RegionLike"]
+
+_HARD_SLOPE = 1e4  # a sigmoid this steep is the 0/1 visibility indicator, for reporting
+
+
+class RegionLike(Protocol):
+    """What the planner reads from a perception ``OccludedRegion``."""
+
+    mean: np.ndarray
+    covariance: np.ndarray
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Weights, limits and solver settings of the servoing planner."""
+
+    horizon: int = 10
+    #: eq. (1) alpha: control effort (per rad^2 of joint step).
+    alpha: float = 1.0
+    #: eq. (1) beta^1 (tag's region) at full strength, and beta^m of every other region (RF on).
+    beta_target: float = 2000.0
+    beta_other: float = 100.0
+    #: Without RF every region gets the same weight.
+    beta_uniform: float = 2000.0
+    #: beta^1 starts at this fraction of beta_target and reaches it after ``beta_ramp_steps`` steps.
+    beta_start_fraction: float = 0.3
+    beta_ramp_steps: int = 30
+    #: Largest joint step per planning step (rad): the velocity limit times the step duration.
+    step_limit: float = 0.12
+    #: Kept inside the arm's joint limits by this much (rad).
+    joint_limit_margin: float = 0.05
+    #: Clearance of every collision sphere from the table top and from obstacle boxes (m).
+    table_margin: float = 0.02
+    obstacle_margin: float = 0.02
+    #: Virtual observation noise (m^2) at ``noise_range``; it grows with the squared range.
+    noise: float = 3e-4
+    noise_range: float = 0.35
+    #: Sigmoid slopes of the visibility model (1/m), raised in this order until the model is sharp.
+    slopes: tuple[float, ...] = (15.0, 45.0, 135.0)
+    sharpness_tolerance: float = 0.1
+    max_regions: int = 5
+    max_boxes: int = 8
+    line_samples: int = 6
+    solver: str = "sqpmethod"  # "sqpmethod" (qpOASES, BFGS) or "ipopt" (L-BFGS)
+    max_iterations: int = 40
+    solver_options: dict[str, Any] = field(default_factory=dict)
+    #: RF seed viewpoint: distance from the tag and lean toward the robot.
+    standoff: float = 0.38
+    lean: float = 0.35
+
+
+@dataclass
+class PlanResult:
+    """One solve: the trajectory to execute and what the solver did."""
+
+    joint_trajectory: np.ndarray  # (T + 1, 6) x_0 .. x_T
+    controls: np.ndarray  # (T + 1, 6) u_0 .. u_T (u_T = 0)
+    cost: float  # predicted cost of the returned trajectory (sharpest slope used)
+    seed_cost: float  # predicted cost of the seed under the same model
+    cost_terms: dict[str, float]  # "control", "uncertainty"
+    predicted_traces: np.ndarray  # (T + 1, M) tr(Sigma_t^m), 0/1 visibility, regions in input order
+    seed_traces: np.ndarray  # (T + 1, M)
+    seed_trajectory: np.ndarray  # (T + 1, 6)
+    camera_path: np.ndarray  # (T + 1, 3) camera positions along the plan
+    status: str
+    iterations: int
+    solve_time: float  # s, wall time of the whole plan() call
+    used_fallback: bool
+    message: str
+    slope: float
+    target_index: int | None  # index of the tag's region in the input list
+
+    @property
+    def horizon(self) -> int:
+        return len(self.controls) - 1
+
+
+@dataclass
+class _Problem:
+    solver: Any
+    evaluate: ca.Function  # (U, P) -> (control cost, uncertainty cost, traces (M x T+1), g)
+    lbg: np.ndarray
+    ubg: np.ndarray
+    block: int  # constraints per time step
+
+
+#: Built problems, shared by every planner of the process (building one takes seconds; solving, ms).
+_PROBLEMS: dict[tuple[Any, ...], _Problem] = {}
+
+
+class GBSPPlanner:
+    """Plans a joint trajectory for the wrist camera that shrinks the occluded regions' uncertainty."""
+
+    def __init__(
+        self,
+        config: PlannerConfig | None = None,
+        camera: CameraModel | None = None,
+        arm: ArmModel = UR5E,
+        base: np.ndarray | None = None,
+    ) -> None:
+        self.config = config or PlannerConfig()
+        self.camera = camera or CameraModel()
+        self.arm = arm
+        self.base = WORKSPACE.base_pose() if base is None else np.asarray(base, dtype=float)
+        self._arm_sym = SymbolicArm(arm, self.base)
+        self._previous: dict[str, Any] | None = None
+        self.lower = arm.lower_limits + self.config.joint_limit_margin
+        self.upper = arm.upper_limits - self.config.joint_limit_margin
+
+    # Problem construction -------------------------------------------------------------------------
+
+    def _problem(self, n_regions: int, n_boxes: int) -> _Problem:
+        key = (repr(self.config), self.camera, self.arm.name, self.base.tobytes(), n_regions, n_boxes)
+        if key not in _PROBLEMS:
+            _PROBLEMS[key] = self._build(n_regions, n_boxes)
+        return _PROBLEMS[key]
+
+    def _step_function(self, M: int, B: int) -> ca.Function:
+        """One time step as an SX function: (q, Sigma eigenvalues, parameters) -> (next eigenvalues, g_t).
+
+        Built once and called T times from the MX problem graph, so construction and derivative
+        generation cost one step's worth instead of T.
+        """
+        cfg, n = self.config, self.arm.dof
+        q = ca.SX.sym("q", n)
+        lam = ca.SX.sym("lam", 3, M)
+        means = ca.SX.sym("means", 3, M)
+        boxes = ca.SX.sym("boxes", 6, B)
+        skip = ca.SX.sym("skip", M, B)
+        slope = ca.SX.sym("slope")
+        frames = symbolic_frames(q, self.base, self.arm)
+        cam = ca.mtimes(frames[-1], ca.DM(self.arm.flange_to_camera))
+        columns = []
+        for m in range(M):
+            skips = [skip[m, b] for b in range(B)]
+            delta = visibility(cam, means[:, m], boxes, slope, self.camera, cfg.line_samples, skips)
+            noise = cfg.noise * (1.0 + ca.sumsqr(means[:, m] - cam[:3, 3]) / cfg.noise_range**2)
+            columns.append(ekf_update_eigenvalues(lam[:, m], delta, noise))
+        # Constraints of the state: joints, spheres above the table, spheres outside boxes.
+        g = [q]
+        centres = [ca.mtimes(frames[s.frame], ca.DM([*s.offset, 1.0]))[:3] for s in self._arm_sym.spheres]
+        radii = self._arm_sym.sphere_radii
+        g += [c[2] - r for c, r in zip(centres, radii, strict=True)]
+        for b in range(B):
+            g += [box_distance(c, boxes[:3, b], boxes[3:, b]) - r for c, r in zip(centres, radii, strict=True)]
+        return ca.Function("step", [q, lam, means, boxes, skip, slope], [ca.horzcat(*columns), ca.vertcat(*g)])
+
+    def _build(self, M: int, B: int) -> _Problem:
+        cfg, n, T = self.config, self.arm.dof, self.config.horizon
+        step = self._step_function(M, B)
+        U = ca.MX.sym("U", n, T)
+        q0 = ca.MX.sym("q0", n)
+        means = ca.MX.sym("means", 3, M)
+        lam0 = ca.MX.sym("lam0", 3, M)
+        betas = ca.MX.sym("betas", M, T)
+        boxes = ca.MX.sym("boxes", 6, B)
+        skip = ca.MX.sym("skip", M, B)
+        slope = ca.MX.sym("slope")
+        P = ca.vertcat(q0, ca.vec(means), ca.vec(lam0), ca.vec(betas), ca.vec(boxes), ca.vec(skip), slope)
+
+        n_spheres = len(self._arm_sym.spheres)
+        block = n + n_spheres * (1 + B)
+        lbg_t = np.concatenate([self.lower, np.full(n_spheres, cfg.table_margin), np.full(n_spheres * B, cfg.obstacle_margin)])
+        ubg_t = np.concatenate([self.upper, np.full(n_spheres * (1 + B), np.inf)])
+        uncertainty = 0
+        lam = lam0
+        traces = [ca.sum1(lam0)]
+        g = []
+        q = q0
+        for t in range(T):
+            q = q + U[:, t]
+            lam, g_t = step(q, lam, means, boxes, skip, slope)
+            trace = ca.sum1(lam)
+            traces.append(trace)
+            uncertainty = uncertainty + ca.dot(betas[:, t], trace.T)
+            g.append(g_t)
+        g_all = ca.vertcat(*g)
+        control = ca.sumsqr(U) * cfg.alpha
+        x = ca.vec(U)
+        evaluate = ca.Function("evaluate", [x, P], [control, uncertainty, ca.vertcat(*traces), g_all])
+        # The solver works on joint steps in units of the step limit (each in [-1, 1]): better scaled.
+        v = ca.MX.sym("v", x.shape[0])
+        scaled = ca.Function("scaled", [x, P], [control + uncertainty, g_all])(cfg.step_limit * v, P)
+        nlp = {"x": v, "p": P, "f": scaled[0], "g": scaled[1]}
+        solver = ca.nlpsol("gbsp", cfg.solver, nlp, self._solver_options())
+        return _Problem(solver, evaluate, np.tile(lbg_t, T), np.tile(ubg_t, T), block)
+
+    def _solver_options(self) -> dict[str, Any]:
+        cfg = self.config
+        if cfg.solver == "ipopt":
+            opts: dict[str, Any] = {
+                "ipopt.print_level": 0,
+                "print_time": False,
+                "ipopt.sb": "yes",
+                "ipopt.hessian_approximation": "limited-memory",
+                "ipopt.max_iter": cfg.max_iterations,
+                "ipopt.tol": 1e-4,
+                "ipopt.acceptable_tol": 1e-3,
+            }
+        elif cfg.solver == "sqpmethod":
+            opts = {
+                "qpsol": "qpoases",
+                "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+                "hessian_approximation": "limited-memory",
+                "max_iter": cfg.max_iterations,
+                "print_header": False,
+                "print_iteration": False,
+                "print_status": False,
+                "print_time": False,
+                "error_on_fail": False,
+                "tol_du": 1e-4,
+                "tol_pr": 1e-6,
+            }
+        else:
+            opts = {"print_time": False}
+        opts.update(cfg.solver_options)
+        return opts
+
+    # Planning -------------------------------------------------------------------------------------
+
+    def reset(self) -> None:
+        """Forget the previous plan (no warm start at the next call)."""
+        self._previous = None
+
+    def plan(
+        self,
+        q0: np.ndarray,
+        regions: Sequence[RegionLike],
+        tag_estimate: TagEstimate | None = None,
+        obstacles: Sequence[ObstacleBox] = (),
+        rf_bias: bool = True,
+        elapsed_steps: int = 0,
+        executed_steps: int | None = None,
+    ) -> PlanResult:
+        """Optimise a T-step joint trajectory from ``q0``.
+
+        ``regions`` are the occluded-region Gaussians (perception's ``OccludedRegion`` or anything with
+        ``mean`` and ``covariance``); with ``rf_bias`` the one holding or nearest the tag (``is_target``
+        when given) is the paper's m = 1. ``elapsed_steps`` (steps executed so far in this search) drives
+        the growth of beta^1. ``executed_steps`` of the previous plan were executed since the last call:
+        the previous solution shifted by that much warm-starts this one (None: no warm start).
+        """
+        started = time.perf_counter()
+        cfg, T = self.config, self.config.horizon
+        q0 = np.asarray(q0, dtype=float)
+        if rf_bias and tag_estimate is None:
+            raise ValueError("rf_bias=True needs a tag estimate")
+        order, target_index = self._select_regions(regions, tag_estimate if rf_bias else None)
+        chosen = [regions[i] for i in order]
+        M = cfg.max_regions  # padded with weightless regions: one problem shape serves every map
+        boxes = self._select_boxes(obstacles, q0, chosen, tag_estimate)
+        B = _bucket(len(boxes), cfg.max_boxes)
+        problem = self._problem(M, B)
+
+        means, lam0 = np.zeros((3, M)), np.zeros((3, M))
+        means[2, :] = -10.0
+        for m, region in enumerate(chosen):
+            means[:, m] = region.mean
+            lam0[:, m] = np.clip(np.linalg.eigvalsh(np.asarray(region.covariance, dtype=float)), 0.0, None)
+        betas = self._betas(M, rf_bias and target_index is not None, elapsed_steps)
+        betas[len(chosen) :] = 0.0
+        box_mat = boxes_matrix(boxes, B)
+        skip = np.array(
+            [
+                [float(ObstacleBox(box_mat[:3, b], box_mat[3:, b]).distance(means[:, m]) < 0.0) for b in range(B)]
+                for m in range(M)
+            ]
+        )
+
+        # casadi's vec() is column-major: the parameter vector follows that order.
+        def pvec(slope: float) -> np.ndarray:
+            return np.concatenate(
+                [
+                    q0,
+                    means.ravel(order="F"),
+                    lam0.ravel(order="F"),
+                    betas.ravel(order="F"),
+                    box_mat.ravel(order="F"),
+                    skip.ravel(order="F"),
+                    [slope],
+                ]
+            )
+
+        # A start that already breaks a bound (the map grew a box next to the camera, a joint sits in its
+        # margin) would make every trajectory infeasible: such a bound is relaxed to "no worse than now".
+        g_start = np.asarray(problem.evaluate(np.zeros(T * self.arm.dof), pvec(cfg.slopes[0]))[3]).ravel()
+        bounds = (np.minimum(problem.lbg, g_start - 1e-4), np.maximum(problem.ubg, g_start + 1e-4))
+        relaxed = int(np.count_nonzero(bounds[0] < problem.lbg) + np.count_nonzero(bounds[1] > problem.ubg)) // T
+
+        seed = self._seed(q0, chosen, tag_estimate if rf_bias else None)
+        seed_u = np.diff(seed, axis=0)
+        seed_x = seed_u.ravel()
+
+        x_init, lam_g, lam_x, slopes = seed_x, None, None, list(cfg.slopes)
+        warm = self._previous is not None and executed_steps is not None and self._previous["key"] == (M, B)
+        if warm:
+            prev_u = self._previous["U"]
+            k = min(executed_steps, T)
+            shifted = np.vstack([prev_u[k:], np.zeros((k, prev_u.shape[1]))])
+            candidate = shifted.ravel()
+            final = cfg.slopes[-1]
+            if self._cost(problem, candidate, pvec(final)) < self._cost(problem, seed_x, pvec(final)):
+                x_init = candidate
+                lam_g = _shift_blocks(self._previous["lam_g"], k, problem.block)
+                lam_x = _shift_blocks(self._previous["lam_x"], k, self.arm.dof)
+                slopes = [self._previous["slope"]]
+
+        status, iterations, failure = "not run", 0, ""
+        x_opt, slope_done = None, slopes[0]
+        for slope in slopes:
+            args: dict[str, Any] = {
+                "x0": x_init / cfg.step_limit,
+                "p": pvec(slope),
+                "lbg": bounds[0],
+                "ubg": bounds[1],
+                "lbx": -1.0,
+                "ubx": 1.0,
+            }
+            if lam_g is not None:
+                args["lam_g0"], args["lam_x0"] = lam_g, lam_x
+            try:
+                sol = problem.solver(**args)
+            except RuntimeError as exc:  # casadi raises on evaluation errors (NaN, solver crash)
+                status, failure = "exception", f"solver {cfg.solver} raised: {exc}"
+                break
+            stats = problem.solver.stats()
+            status = str(stats.get("return_status", "unknown"))
+            iterations += int(stats.get("iter_count", 0))
+            x = np.asarray(sol["x"]).ravel() * cfg.step_limit
+            # An unconverged but feasible iterate is still a usable plan in a receding horizon (it is
+            # compared with the seed below); an infeasible or non-finite one is a failure.
+            if not np.all(np.isfinite(x)) or not self._feasible(problem, x, pvec(slope), bounds):
+                failure = f"solver {cfg.solver} returned an infeasible trajectory ({status})"
+                break
+            x_opt, x_init, slope_done = x, x, slope
+            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+            if self._sharp_enough(problem, x, pvec(slope), pvec(_HARD_SLOPE)):
+                break
+
+        final_p = pvec(slope_done)
+        fallback_x = self._clip_to_constraints(problem, seed, final_p, bounds)
+        if x_opt is None:
+            chosen_x, used_fallback, message = fallback_x, True, f"{failure}; fell back to the clipped seed"
+            self._previous = None
+        else:
+            self._previous = {
+                "U": x_opt.reshape(T, -1),
+                "lam_g": lam_g,
+                "lam_x": lam_x,
+                "key": (M, B),
+                "slope": slope_done,
+            }
+            if self._cost(problem, x_opt, final_p) > self._cost(problem, fallback_x, final_p) + 1e-9:
+                chosen_x, used_fallback = fallback_x, True
+                message = f"optimised trajectory ({status}) costlier than the clipped seed; kept the seed"
+            else:
+                chosen_x, used_fallback = x_opt, False
+                message = f"optimised ({status}, {iterations} iterations, slope {slope_done:g})"
+                if failure:
+                    message += f"; a sharper stage failed: {failure}"
+        if relaxed:
+            message += f"; {relaxed} bound(s) the start breaks relaxed to no-worse-than-now"
+        return self._result(
+            problem,
+            chosen_x,
+            seed_x,
+            seed,
+            final_p,
+            pvec(_HARD_SLOPE),
+            q0,
+            order,
+            len(regions),
+            target_index,
+            status,
+            iterations,
+            started,
+            used_fallback,
+            message,
+            slope_done,
+        )
+
+    # Helpers ----------------------------------------------------------------------------------------
+
+    def _select_regions(self, regions: Sequence[RegionLike], tag: TagEstimate | None) -> tuple[list[int], int | None]:
+        """Region indices to plan for (the tag's first), and the tag's region index."""
+        if not regions:
+            return [], None
+        traces = [float(np.trace(r.covariance)) for r in regions]
+        target = None
+        if tag is not None:
+            flagged = [i for i, r in enumerate(regions) if getattr(r, "is_target", False)]
+            if flagged:
+                target = flagged[0]
+            else:
+                target = int(np.argmin([np.linalg.norm(np.asarray(r.mean) - tag.position) for r in regions]))
+        others = sorted((i for i in range(len(regions)) if i != target), key=lambda i: -traces[i])
+        order = ([target] if target is not None else []) + others
+        return order[: self.config.max_regions], target
+
+    def _select_boxes(self, obstacles: Sequence[ObstacleBox], q0: np.ndarray, regions: list, tag: TagEstimate | None):
+        """The ``max_boxes`` boxes nearest the camera, the regions and the tag (the ones that matter)."""
+        boxes = list(obstacles)
+        if len(boxes) <= self.config.max_boxes:
+            return boxes
+        anchors = [camera_pose(q0, self.base, self.arm)[:3, 3]] + [np.asarray(r.mean) for r in regions]
+        if tag is not None:
+            anchors.append(tag.position)
+        score = [min(b.distance(a) for a in anchors) for b in boxes]
+        return [boxes[i] for i in np.argsort(score)[: self.config.max_boxes]]
+
+    def _betas(self, M: int, biased: bool, elapsed: int) -> np.ndarray:
+        """beta_t^m for t = 1..T: RF on, the tag's region (m = 0 here) heavy and growing; else uniform."""
+        cfg, T = self.config, self.config.horizon
+        if not biased:
+            return np.full((M, T), cfg.beta_uniform)
+        betas = np.full((M, T), cfg.beta_other)
+        ramp = np.clip((elapsed + np.arange(1, T + 1)) / max(cfg.beta_ramp_steps, 1), 0.0, 1.0)
+        betas[0] = cfg.beta_target * (cfg.beta_start_fraction + (1.0 - cfg.beta_start_fraction) * ramp)
+        return betas
+
+    def _seed(self, q0: np.ndarray, regions: list, tag: TagEstimate | None) -> np.ndarray:
+        """RF on: straight line toward a viewpoint on the tag; off: toward the regions' centroid (or hold)."""
+        cfg = self.config
+        if tag is not None:
+            aim = np.asarray(tag.position, dtype=float)
+        elif regions:
+            aim = np.mean([np.asarray(r.mean, dtype=float) for r in regions], axis=0)
+        else:
+            return np.repeat(q0[None], cfg.horizon + 1, axis=0)
+        start = camera_pose(q0, self.base, self.arm)
+        goal = look_at_viewpoint(aim, start, cfg.standoff, cfg.lean, self.base)
+        seed = straight_line_seed(q0, goal, cfg.horizon, cfg.step_limit, self.base, self.arm)
+        return np.clip(seed, self.lower, self.upper)
+
+    def _cost(self, problem: _Problem, x: np.ndarray, p: np.ndarray) -> float:
+        control, uncertainty, _, _ = problem.evaluate(x, p)
+        return float(control) + float(uncertainty)
+
+    def _feasible(self, problem: _Problem, x: np.ndarray, p: np.ndarray, bounds: tuple, tol: float = 1e-4) -> bool:
+        g = np.asarray(problem.evaluate(x, p)[3]).ravel()
+        steps_ok = np.all(np.abs(x) <= self.config.step_limit + tol)
+        return bool(steps_ok and np.all(g >= bounds[0] - tol) and np.all(g <= bounds[1] + tol))
+
+    def _sharp_enough(self, problem: _Problem, x: np.ndarray, p: np.ndarray, p_hard: np.ndarray) -> bool:
+        """Kahn et al.'s stop test: the soft traces are close to those of the 0/1 visibility model."""
+        soft = np.asarray(problem.evaluate(x, p)[2])
+        hard = np.asarray(problem.evaluate(x, p_hard)[2])
+        scale = np.maximum(hard[0], 1e-12)
+        return bool(np.max(np.abs(soft - hard) / scale) < self.config.sharpness_tolerance)
+
+    def _clip_to_constraints(
+        self, problem: _Problem, trajectory: np.ndarray, p: np.ndarray, bounds: tuple
+    ) -> np.ndarray:
+        """Seed steps clipped to the step limit; from the first waypoint that breaks a constraint, hold."""
+        T = self.config.horizon
+        u = np.clip(np.diff(trajectory, axis=0), -self.config.step_limit, self.config.step_limit)
+        g = np.asarray(problem.evaluate(u.T.ravel(order="F"), p)[3]).ravel().reshape(T, problem.block)
+        lbg, ubg = bounds[0].reshape(T, problem.block), bounds[1].reshape(T, problem.block)
+        bad = np.flatnonzero(np.any((g < lbg - 1e-6) | (g > ubg + 1e-6), axis=1))
+        if len(bad):
+            u[bad[0] :] = 0.0
+        return u.ravel()
+
+    def _result(
+        self,
+        problem,
+        x,
+        seed_x,
+        seed,
+        p,
+        p_hard,
+        q0,
+        order,
+        n_regions,
+        target_index,
+        status,
+        iterations,
+        started,
+        used_fallback,
+        message,
+        slope,
+    ) -> PlanResult:
+        T, n = self.config.horizon, self.arm.dof
+        U = x.reshape(T, n)
+        controls = np.vstack([U, np.zeros((1, n))])
+        trajectory = q0 + np.vstack([np.zeros((1, n)), np.cumsum(U, axis=0)])
+        control, uncertainty, _, _ = problem.evaluate(x, p)
+
+        def traces(xx: np.ndarray) -> np.ndarray:
+            tr = np.asarray(problem.evaluate(xx, p_hard)[2]).reshape(T + 1, -1)
+            out = np.full((T + 1, n_regions), np.nan)
+            for m, i in enumerate(order):
+                out[:, i] = tr[:, m]
+            return out
+
+        cams = np.array([camera_pose(qq, self.base, self.arm)[:3, 3] for qq in trajectory])
+        return PlanResult(
+            joint_trajectory=trajectory,
+            controls=controls,
+            cost=float(control) + float(uncertainty),
+            seed_cost=self._cost(problem, seed_x, p),
+            cost_terms={"control": float(control), "uncertainty": float(uncertainty)},
+            predicted_traces=traces(x),
+            seed_traces=traces(seed_x),
+            seed_trajectory=seed,
+            camera_path=cams,
+            status=status,
+            iterations=iterations,
+            solve_time=time.perf_counter() - started,
+            used_fallback=used_fallback,
+            message=message,
+            slope=slope,
+            target_index=target_index,
+        )
+
+
+def _bucket(count: int, cap: int) -> int:
+    """Padded box count, so that a few problem shapes serve every scene (each shape builds once)."""
+    for size in (1, 2, 4, 6, 8, 12, 16):
+        if count <= size:
+            return min(size, max(cap, 1))
+    return cap
+
+
+def _shift_blocks(values: np.ndarray, k: int, block: int) -> np.ndarray:
+    """Shift per-time-step blocks of a multiplier vector k steps earlier, padding with zeros."""
+    if k == 0:
+        return values
+    out = np.zeros_like(values)
+    out[: len(values) - k * block] = values[k * block :]
+    return out

@@ -1,0 +1,148 @@
+"""The built-in node types of the tree language: their parameters, children and documentation.
+
+One table drives validation (:mod:`.loader`), construction (:mod:`.build`), the JSON Schema
+(:mod:`rfgrasp_bt.schema`) and the language reference. Every composite and decorator is a py_trees
+class underneath; only ``timeout`` is a subclass (it measures simulated time, see
+:mod:`.behaviours`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from ..skill import REQUIRED
+
+__all__ = ["NodeParam", "NodeType", "BUILTIN_NODES", "ALIASES", "CONDITION_OPERATORS", "canonical"]
+
+
+@dataclass(frozen=True)
+class NodeParam:
+    type: Any
+    default: Any = REQUIRED
+    doc: str = ""
+    #: may be ``"{parameter}"``: resolved from the tree's parameters when the tree is built
+    parameter_ref: bool = False
+
+    @property
+    def required(self) -> bool:
+        return self.default is REQUIRED
+
+
+@dataclass(frozen=True)
+class NodeType:
+    name: str
+    kind: Literal["composite", "decorator", "leaf", "subtree", "for_each"]
+    doc: str
+    params: dict[str, NodeParam] = field(default_factory=dict)
+
+    @property
+    def children_key(self) -> str | None:
+        """``children`` (a list) for composites, ``child`` (one node) for decorators and for_each."""
+        if self.kind == "composite":
+            return "children"
+        if self.kind in ("decorator", "for_each"):
+            return "child"
+        return None
+
+
+_MEMORY = NodeParam(bool, doc="true: resume at the running child; false: re-check from the first child every tick")
+
+
+def _decorator(name: str, doc: str, **params: NodeParam) -> NodeType:
+    return NodeType(name, "decorator", doc, dict(params))
+
+
+_NODES = [
+    NodeType("sequence", "composite", "Run children in order; fail as soon as one fails.", {"memory": _MEMORY}),
+    NodeType("selector", "composite", "Try children in order; succeed as soon as one succeeds.", {"memory": _MEMORY}),
+    NodeType(
+        "parallel",
+        "composite",
+        "Tick all children every tick.",
+        {
+            "policy": NodeParam(
+                Literal["success_on_all", "success_on_one"],
+                "success_on_all",
+                "succeed when all children have succeeded, or when one has",
+            ),
+            "synchronise": NodeParam(bool, True, "success_on_all: do not re-tick children that already succeeded"),
+        },
+    ),
+    _decorator(
+        "retry",
+        "Re-run the child after a failure, up to `attempts` tries in total.",
+        attempts=NodeParam(int, doc="tries in total (>= 1)", parameter_ref=True),
+    ),
+    _decorator(
+        "repeat",
+        "Re-run the child after each success, `count` successes in total (-1: forever); fails when it fails.",
+        count=NodeParam(int, doc="successes in total, -1 for forever", parameter_ref=True),
+    ),
+    _decorator(
+        "timeout",
+        "Fail (and stop the child) when it runs longer than `seconds` of simulated time.",
+        seconds=NodeParam(float, doc="seconds of simulated (world) time", parameter_ref=True),
+    ),
+    _decorator("inverter", "Swap the child's SUCCESS and FAILURE."),
+    _decorator("until_success", "Re-run the child until it succeeds (failure becomes RUNNING)."),
+    _decorator("until_failure", "Re-run the child until it fails (success becomes RUNNING)."),
+    _decorator("failure_is_success", "Report the child's FAILURE as SUCCESS."),
+    _decorator("success_is_failure", "Report the child's SUCCESS as FAILURE."),
+    _decorator("failure_is_running", "Report the child's FAILURE as RUNNING."),
+    _decorator("success_is_running", "Report the child's SUCCESS as RUNNING."),
+    _decorator("running_is_success", "Report the child's RUNNING as SUCCESS."),
+    _decorator("running_is_failure", "Report the child's RUNNING as FAILURE."),
+    _decorator("pass_through", "Report the child's status unchanged (a named grouping)."),
+    _decorator(
+        "one_shot",
+        "Run the child to completion once; afterwards return that result without ticking it.",
+        policy=NodeParam(
+            Literal["on_completion", "on_success"],
+            "on_completion",
+            "on_completion: keep the first result; on_success: re-run after failures until one success",
+        ),
+    ),
+    NodeType(
+        "condition",
+        "leaf",
+        "Check a blackboard entry: SUCCESS when the comparison holds, FAILURE otherwise or when it is missing.",
+        {
+            "key": NodeParam(str, doc='the entry to check, as "{key}"'),
+            "equals": NodeParam(Any, None, "entry == value"),
+            "not_equals": NodeParam(Any, None, "entry != value"),
+            "less": NodeParam(Any, None, "entry < value"),
+            "less_equal": NodeParam(Any, None, "entry <= value"),
+            "greater": NodeParam(Any, None, "entry > value"),
+            "greater_equal": NodeParam(Any, None, "entry >= value"),
+            "exists": NodeParam(bool, None, "true: the entry has been written (the default check)"),
+        },
+    ),
+    NodeType(
+        "subtree",
+        "subtree",
+        "Include another tree file, with its own blackboard namespace and explicit remapping.",
+        {
+            "file": NodeParam(str, doc="path of the tree file, relative to this file"),
+            "with": NodeParam(dict, {}, "the subtree's parameters: literals or {key} of this file (remapped)"),
+        },
+    ),
+    NodeType(
+        "for_each",
+        "for_each",
+        "Run the child once per item of a list, the item bound to `as` in the child's scope.",
+        {
+            "items": NodeParam(list, doc='the list, as "{key}" or a literal list'),
+            "as": NodeParam(str, doc="name of the item's key inside the child"),
+        },
+    ),
+]
+
+BUILTIN_NODES: dict[str, NodeType] = {node.name: node for node in _NODES}
+ALIASES: dict[str, str] = {"fallback": "selector"}
+CONDITION_OPERATORS = ("equals", "not_equals", "less", "less_equal", "greater", "greater_equal", "exists")
+
+
+def canonical(type_name: str) -> NodeType | None:
+    """The built-in node type a YAML key names (aliases resolved), or None for skills."""
+    return BUILTIN_NODES.get(ALIASES.get(type_name, type_name))

@@ -1,0 +1,258 @@
+"""The simulated UR5e + gripper: :class:`rfgrasp_bt.interfaces.Robot` over pybullet motors.
+
+Commands never block. A joint command becomes a straight line in joint space, a ``linear=True`` tool
+command a dense chain of IK solutions along the Cartesian line (5 mm apart); :meth:`SimRobot.substep`
+advances a set-point along that path within the joint velocity limits (scaled by
+``joint_speed_scale``) and, for Cartesian paths, at ``linear_speed``; the joint motors (position
+control, UR5e torque limits) track the set-point, so the arm is a dynamic body that can push and be
+blocked, never teleported. The fingers are position-controlled with a force limit, so they stop on
+an object and keep squeezing it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+import pybullet as p
+
+from rfgrasp_bt.kinematics import UR5E, ArmModel, forward_kinematics, tool_pose
+from rfgrasp_bt.kinematics import camera_pose as fk_camera_pose
+
+from .ik import solve_ik
+from .urdf import ARM_JOINT_NAMES, FINGER_JOINT_NAMES, GRIPPER, GripperGeometry
+
+__all__ = ["SimRobot", "pose_interpolation"]
+
+
+def _slerp_matrix(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
+    """Rotation a fraction ``s`` of the way from R0 to R1 (about the fixed relative axis)."""
+    dR = R0.T @ R1
+    angle = math.acos(float(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
+    if angle < 1e-9:
+        return R0.copy()
+    axis = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
+    norm = np.linalg.norm(axis)
+    if norm < 1e-9:  # angle ~ pi: pick the axis from the symmetric part
+        w, v = np.linalg.eigh((dR + np.eye(3)) / 2)
+        axis = v[:, int(np.argmax(w))]
+    else:
+        axis = axis / norm
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    a = s * angle
+    return R0 @ (np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * K @ K)
+
+
+def pose_interpolation(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
+    """Straight-line position and constant-axis rotation between two poses."""
+    T = np.eye(4)
+    T[:3, :3] = _slerp_matrix(T0[:3, :3], T1[:3, :3], s)
+    T[:3, 3] = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
+    return T
+
+
+class SimRobot:
+    """The arm and gripper of a :class:`~rfgrasp_bt.sim.world.SimWorld` (built by the world)."""
+
+    #: Cartesian waypoint spacing for linear motions (m).
+    LINEAR_STEP = 0.005
+    #: Joint distance (rad) under which a motion counts as settled.
+    SETTLE_TOLERANCE = 0.004
+    #: IK never returns a branch with the elbow or the first wrist joint lower than this (world z, m).
+    MIN_ELBOW_HEIGHT = 0.10
+
+    def __init__(
+        self,
+        client: int,
+        body_id: int,
+        base_pose: np.ndarray,
+        start_joints: np.ndarray,
+        physics_dt: float,
+        arm: ArmModel = UR5E,
+        gripper: GripperGeometry = GRIPPER,
+        joint_speed_scale: float = 0.5,
+        linear_speed: float = 0.15,
+    ) -> None:
+        self._client = client
+        self.body_id = body_id
+        self.base_pose = np.asarray(base_pose, dtype=float)
+        self.arm = arm
+        self.gripper = gripper
+        self._dt = physics_dt
+        self.joint_speed_scale = float(joint_speed_scale)
+        self.linear_speed = float(linear_speed)
+        names = {
+            p.getJointInfo(body_id, i, physicsClientId=client)[1].decode(): i
+            for i in range(p.getNumJoints(body_id, physicsClientId=client))
+        }
+        links = {
+            p.getJointInfo(body_id, i, physicsClientId=client)[12].decode(): i
+            for i in range(p.getNumJoints(body_id, physicsClientId=client))
+        }
+        self.link_index = links
+        self._arm_joints = [names[n] for n in ARM_JOINT_NAMES]
+        self._finger_joints = [names[n] for n in FINGER_JOINT_NAMES]
+        self.finger_links = {links["left_finger"], links["right_finger"]}
+        self.tcp_link = links["tcp"]
+        self.camera_link = links["camera_optical"]
+        q0 = np.asarray(start_joints, dtype=float)
+        for j, q in zip(self._arm_joints, q0, strict=True):
+            p.resetJointState(body_id, j, q, physicsClientId=client)
+        for j in self._finger_joints:
+            p.resetJointState(body_id, j, gripper.stroke / 2, physicsClientId=client)
+        self._setpoint = q0.copy()
+        self._setpoint_velocity = np.zeros(arm.dof)
+        self._path: list[np.ndarray] = []
+        self._path_linear = False
+        self._gripper_target = gripper.stroke
+        #: Jaw openings of the last 12 physics steps: the fingers have stalled when they barely change.
+        self._recent_openings: deque[float] = deque(maxlen=12)
+        self.grasp_commands = 0
+        self._apply_motors()
+
+    # Robot protocol --------------------------------------------------------------------------------
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return ARM_JOINT_NAMES
+
+    def joint_positions(self) -> np.ndarray:
+        states = p.getJointStates(self.body_id, self._arm_joints, physicsClientId=self._client)
+        return np.array([s[0] for s in states])
+
+    def joint_velocities(self) -> np.ndarray:
+        states = p.getJointStates(self.body_id, self._arm_joints, physicsClientId=self._client)
+        return np.array([s[1] for s in states])
+
+    def tool_pose(self) -> np.ndarray:
+        return tool_pose(self.joint_positions(), self.base_pose, self.arm)
+
+    def flange_pose(self) -> np.ndarray:
+        return forward_kinematics(self.joint_positions(), self.base_pose, self.arm)
+
+    def camera_pose(self) -> np.ndarray:
+        return fk_camera_pose(self.joint_positions(), self.base_pose, self.arm)
+
+    def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray | None:
+        seed = self.joint_positions() if seed is None else np.asarray(seed, dtype=float)
+        return solve_ik(
+            pose, seed, self.base_pose, self.arm.flange_to_tool, self.arm, min_elbow_height=self.MIN_ELBOW_HEIGHT
+        )
+
+    def command_joints(self, q_target: np.ndarray) -> None:
+        q = np.clip(np.asarray(q_target, dtype=float), self.arm.lower_limits, self.arm.upper_limits)
+        self._path = [q]
+        self._path_linear = False
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        pose = np.asarray(pose, dtype=float)
+        start_q = self._path[-1] if self._path else self._setpoint
+        if not linear:
+            q = self.solve_ik(pose, start_q)
+            if q is None:
+                return False
+            self.command_joints(q)
+            return True
+        start = tool_pose(start_q, self.base_pose, self.arm)
+        distance = float(np.linalg.norm(pose[:3, 3] - start[:3, 3]))
+        dR = start[:3, :3].T @ pose[:3, :3]
+        angle = math.acos(float(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
+        n = max(1, math.ceil(max(distance / self.LINEAR_STEP, angle / 0.02)))
+        path, q = [], start_q
+        for k in range(1, n + 1):
+            q_next = self.solve_ik(pose_interpolation(start, pose, k / n), q)
+            # A jump means the IK switched branch mid-line: that would not be a straight line.
+            if q_next is None or np.max(np.abs(q_next - q)) > 0.3:
+                return False
+            path.append(q_next)
+            q = q_next
+        self._path = path
+        self._path_linear = True
+        return True
+
+    def motion_done(self) -> bool:
+        if self._path:
+            return False
+        arm_settled = np.max(np.abs(self.joint_positions() - self._setpoint)) < self.SETTLE_TOLERANCE
+        arm_still = np.max(np.abs(self.joint_velocities())) < 0.05
+        return bool(arm_settled and arm_still and self.gripper_settled())
+
+    def command_gripper(self, opening: float) -> None:
+        opening = float(np.clip(opening, 0.0, self.gripper.stroke))
+        if opening < self.gripper_opening() - 0.002:
+            self.grasp_commands += 1
+        self._gripper_target = opening
+        self._recent_openings.clear()
+
+    def gripper_opening(self) -> float:
+        states = p.getJointStates(self.body_id, self._finger_joints, physicsClientId=self._client)
+        return float(sum(s[0] for s in states))
+
+    def gripper_settled(self) -> bool:
+        """At the commanded opening, or stalled on something (an object between the fingers)."""
+        if abs(self.gripper_opening() - self._gripper_target) < 0.002:
+            return True
+        recent = self._recent_openings
+        return len(recent) == recent.maxlen and max(recent) - min(recent) < 0.001
+
+    def stop(self) -> None:
+        self._path = []
+        self._setpoint = self.joint_positions()
+        self._setpoint_velocity = np.zeros(self.arm.dof)
+        self._gripper_target = self.gripper_opening()
+
+    # Simulation ------------------------------------------------------------------------------------
+
+    @property
+    def commanded_gripper_opening(self) -> float:
+        return self._gripper_target
+
+    def substep(self) -> None:
+        """Advance the set-point by one physics step and send the motor commands."""
+        previous = self._setpoint.copy()
+        budget = self._dt
+        limits = self.arm.velocity_limits * self.joint_speed_scale
+        while self._path and budget > 1e-12:
+            goal = self._path[0]
+            delta = goal - self._setpoint
+            needed = float(np.max(np.abs(delta) / limits))
+            if self._path_linear:
+                start_tcp = tool_pose(self._setpoint, self.base_pose, self.arm)[:3, 3]
+                goal_tcp = tool_pose(goal, self.base_pose, self.arm)[:3, 3]
+                needed = max(needed, float(np.linalg.norm(goal_tcp - start_tcp)) / self.linear_speed)
+            if needed <= budget:
+                self._setpoint = goal.copy()
+                self._path.pop(0)
+                budget -= needed
+            else:
+                self._setpoint = self._setpoint + delta * (budget / needed)
+                budget = 0.0
+        self._setpoint_velocity = (self._setpoint - previous) / self._dt
+        self._apply_motors()
+        self._recent_openings.append(self.gripper_opening())
+
+    def _apply_motors(self) -> None:
+        p.setJointMotorControlArray(
+            self.body_id,
+            self._arm_joints,
+            p.POSITION_CONTROL,
+            targetPositions=self._setpoint.tolist(),
+            targetVelocities=self._setpoint_velocity.tolist(),
+            forces=[j.max_effort for j in self.arm.joints],
+            positionGains=[0.6] * self.arm.dof,
+            velocityGains=[1.0] * self.arm.dof,
+            physicsClientId=self._client,
+        )
+        half = self._gripper_target / 2
+        for j in self._finger_joints:
+            p.setJointMotorControl2(
+                self.body_id,
+                j,
+                p.POSITION_CONTROL,
+                targetPosition=half,
+                force=self.gripper.max_force,
+                maxVelocity=self.gripper.max_speed,
+                positionGain=0.5,
+                physicsClientId=self._client,
+            )

@@ -1,0 +1,190 @@
+"""Grasping skills: ``attempt_grasp`` (RF-visual DQN grasp) and ``verify_rfid_moved`` (RF check of the lift).
+
+``attempt_grasp`` refreshes the shared workspace map with a wrist-camera frame, builds the height
+maps, crops them around the attention centre (the tag estimate, or the green blob for the colour
+baseline), lets the policy choose a pixel, height and rotation, and runs the top-down grasp
+primitive tick by tick. It records a :class:`GraspReport` (what was attempted, the tool's lift, and
+RF reads of the target taken while the jaws closed) in ``ctx.resources["grasp/last_report"]`` for
+``verify_rfid_moved``, which then reads the tag again and tests whether it moved with the tool.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rfgrasp_bt.config import GraspingConfig
+from rfgrasp_bt.errors import InputError
+from rfgrasp_bt.grasping.observation import AttentionCrop, color_attention, rf_attention
+from rfgrasp_bt.grasping.policy import POLICIES, GraspDecision, GraspPolicy, load_policy
+from rfgrasp_bt.grasping.primitive import GraspPrimitive
+from rfgrasp_bt.grasping.rerun_log import log_decision
+from rfgrasp_bt.grasping.verification import fuse_estimates, moved_with_tool
+from rfgrasp_bt.interfaces import TagEstimate
+from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+from rfgrasp_bt.registry import register_skill
+from rfgrasp_bt.skill import InputPort, Skill, Status
+
+__all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT"]
+
+#: Where ``attempt_grasp`` leaves its report for ``verify_rfid_moved`` (a per-run shared resource).
+LAST_REPORT = "grasp/last_report"
+
+
+@dataclass
+class GraspReport:
+    """One grasp attempt, as the robot saw it."""
+
+    policy: str
+    epc: str | None
+    holding: bool
+    reason: str
+    decision: GraspDecision
+    tool_lift_start: np.ndarray
+    tool_lift_end: np.ndarray
+    reads_before_lift: list[TagEstimate] = field(default_factory=list)
+
+
+@register_skill
+class AttemptGrasp(Skill):
+    """Grasp with the RF-attention DQN (or the colour baseline, or a heuristic): RUNNING while moving,
+    SUCCESS when something was lifted (the jaws stayed apart), FAILURE otherwise."""
+
+    NAME = "attempt_grasp"
+    PORTS = {
+        "target": InputPort(TagEstimate, None, doc="tag estimate to attend to, e.g. {target_estimate} (rf, heuristic)"),
+        "policy": InputPort(str, "rf", doc="rf (RF attention DQN) | color (green-mask baseline DQN) | heuristic"),
+        "model": InputPort(str, "", doc="checkpoint path; empty = the model shipped for the policy"),
+        "reads": InputPort(int, 4, doc="RF reads of the target taken while the jaws close (for verify_rfid_moved)"),
+    }
+
+    def initialise(self) -> None:
+        self._primitive: GraspPrimitive | None = None
+        self._decision: GraspDecision | None = None
+        self._reads: list[TagEstimate] = []
+        self._epc: str | None = None
+
+    def _policy(self, kind: str, model: str) -> GraspPolicy:
+        return self.ctx.resource(f"grasp/policy/{kind}/{model}", lambda: load_policy(kind, model or None))
+
+    def _start(self) -> Status:
+        kind = str(self.get("policy"))
+        if kind not in POLICIES:
+            self.feedback_message = f"unknown policy {kind!r}; choose one of {', '.join(POLICIES)}"
+            return Status.FAILURE
+        target = self.get("target") if self.has("target") else None
+        if kind != "color" and target is None:
+            self.feedback_message = f"policy {kind!r} needs a target tag estimate"
+            return Status.FAILURE
+        config = GraspingConfig()
+        workspace_map = self.ctx.resource("workspace_map", WorkspaceMap)
+        workspace_map.integrate(self.ctx.camera.capture())
+        heightmaps = workspace_map.heightmaps()
+        attention: AttentionCrop | None
+        if kind == "color":
+            attention = color_attention(heightmaps, config)
+            if attention is None:
+                self.feedback_message = "colour attention: no green blob in the height map"
+                return Status.FAILURE
+        else:
+            attention = rf_attention(heightmaps, target, config)
+        try:
+            policy = self._policy(kind, str(self.get("model")))
+        except (InputError, ValueError) as exc:
+            self.feedback_message = f"cannot load the {kind} grasp model: {exc}"
+            return Status.FAILURE
+        self._decision = policy.decide(attention)
+        self._epc = target.epc if target is not None else None
+        log_decision(self.ctx.logger, heightmaps, attention, self._decision)
+        self._primitive = GraspPrimitive(
+            self.ctx.robot, self._decision.position, self._decision.yaw, self.ctx.world.control_period
+        )
+        self.feedback_message = f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
+        return Status.RUNNING
+
+    def update(self) -> Status:
+        if self._primitive is None:
+            return self._start()
+        primitive = self._primitive
+        if primitive.phase == "close" and self._epc and len(self._reads) < int(self.get("reads")):
+            estimate = self.ctx.rfid.locate(self._epc)
+            if estimate is not None:
+                self._reads.append(estimate)
+        if primitive.tick():
+            self.feedback_message = f"grasp: {primitive.phase}"
+            return Status.RUNNING
+        outcome = primitive.outcome
+        assert outcome is not None and self._decision is not None
+        self.ctx.metrics.add("grasp_attempts")
+        report = GraspReport(
+            policy=str(self.get("policy")),
+            epc=self._epc,
+            holding=outcome.holding,
+            reason=outcome.reason,
+            decision=self._decision,
+            tool_lift_start=outcome.tool_lift_start,
+            tool_lift_end=outcome.tool_lift_end,
+            reads_before_lift=list(self._reads),
+        )
+        self.ctx.resources[LAST_REPORT] = report
+        if outcome.holding:
+            self.ctx.metrics.add("grasp_successes")
+            self.feedback_message = f"lifted something (jaw opening {outcome.opening * 1000:.0f} mm)"
+            return Status.SUCCESS
+        self.feedback_message = f"grasp failed: {outcome.reason}"
+        return Status.FAILURE
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self._primitive is not None and self._primitive.running:
+            self.ctx.robot.stop()
+
+
+@register_skill
+class VerifyRFIDMoved(Skill):
+    """SUCCESS when the tag's RF estimate moved with the end-effector during the last grasp's lift
+    (a Mahalanobis test on RF reads, no ground truth); FAILURE otherwise, e.g. a neighbour was lifted."""
+
+    NAME = "verify_rfid_moved"
+    PORTS = {
+        "tag": InputPort(str, "", doc="EPC to check; empty = the tag the last attempt_grasp attended to"),
+        "reads": InputPort(int, 4, doc="RF reads after the lift (one per tick)"),
+        "confidence": InputPort(float, 0.99, doc="chi-square confidence of the test"),
+    }
+
+    def initialise(self) -> None:
+        self._reads: list[TagEstimate] = []
+        self._misses = 0
+
+    def update(self) -> Status:
+        report: Any = self.ctx.resources.get(LAST_REPORT)
+        if report is None:
+            self.feedback_message = "no grasp attempt to verify"
+            return Status.FAILURE
+        epc = str(self.get("tag")) or report.epc
+        if not epc:
+            self.feedback_message = "no tag to verify: give 'tag' (the last grasp had no RF target)"
+            return Status.FAILURE
+        if not report.reads_before_lift or (report.epc and epc != report.epc):
+            self.feedback_message = f"no RF reads of {epc} from before the lift"
+            return Status.FAILURE
+        estimate = self.ctx.rfid.locate(epc)
+        if estimate is None:
+            self._misses += 1
+            if self._misses > 3 * int(self.get("reads")):
+                self.feedback_message = f"tag {epc} not read after the lift"
+                return Status.FAILURE
+            return Status.RUNNING
+        self._reads.append(estimate)
+        if len(self._reads) < int(self.get("reads")):
+            self.feedback_message = f"reading {epc} ({len(self._reads)}/{self.get('reads')})"
+            return Status.RUNNING
+        test = moved_with_tool(
+            fuse_estimates(report.reads_before_lift),
+            fuse_estimates(self._reads),
+            report.tool_lift_end - report.tool_lift_start,
+            float(self.get("confidence")),
+        )
+        self.feedback_message = test.describe()
+        return Status.SUCCESS if test.moved_with_tool else Status.FAILURE

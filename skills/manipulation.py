@@ -1,0 +1,461 @@
+"""Pick-and-place skills that task trees compose: go home, set an item aside, place it in a bin, remove a cover.
+
+Every motion is a short script of steps (top-down tool poses, gripper commands, pauses) run by
+:class:`MotionScript`: one command at a time, the next issued when the robot reports the last one
+settled, so ``update()`` never blocks. Vertical moves near objects are straight Cartesian lines;
+transfers happen at :data:`CARRY_HEIGHT`, above every occluder of the scenarios, in joint space.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.grasping.primitive import OPEN as GRIPPER_OPEN
+from rfgrasp_bt.grasping.primitive import GraspPrimitive, top_down_pose
+from rfgrasp_bt.interfaces import CameraFrame, Place, Robot, TagEstimate
+from rfgrasp_bt.registry import register_skill
+from rfgrasp_bt.skill import InputPort, Skill, Status
+
+from .rfid import TagReadings, tag_follows_tool
+
+__all__ = [
+    "CARRY_HEIGHT",
+    "ToolMove",
+    "GripperMove",
+    "Pause",
+    "MotionScript",
+    "release_steps",
+    "TopSurfaceGrasp",
+    "find_top_surface_grasp",
+    "set_aside_spot",
+    "MoveHome",
+    "SetAside",
+    "PlaceInBin",
+    "RemoveCover",
+]
+
+#: Tool height (m above the table top) for carrying items between places: clears every occluder.
+CARRY_HEIGHT = 0.38
+#: A jaw opening below this after closing means the fingers met: nothing is held.
+HOLDING_THRESHOLD = 0.003
+#: Ticks (at the world's control period) one motion step may take before the script gives up.
+MAX_STEP_TICKS = 400
+
+
+@dataclass(frozen=True)
+class ToolMove:
+    """Move the tool to a top-down pose; ``linear`` for straight Cartesian lines near objects."""
+
+    position: tuple[float, float, float]
+    yaw: float = 0.0
+    linear: bool = False
+    label: str = "move"
+
+
+@dataclass(frozen=True)
+class GripperMove:
+    opening: float
+    label: str = "gripper"
+
+
+@dataclass(frozen=True)
+class Pause:
+    """Hold still for some ticks (a released item falls and settles)."""
+
+    ticks: int
+    label: str = "pause"
+
+
+Step = ToolMove | GripperMove | Pause
+
+
+class MotionScript:
+    """Runs motion steps one after another without blocking: call :meth:`advance` once per tick."""
+
+    def __init__(self, robot: Robot, steps: list[Step]) -> None:
+        self.robot = robot
+        self.steps = list(steps)
+        self.index = 0
+        self.error = ""
+        self._started = False
+        self._ticks = 0
+
+    @property
+    def current(self) -> str:
+        return self.steps[self.index].label if self.index < len(self.steps) else "done"
+
+    def advance(self) -> Status:
+        """RUNNING while steps remain, SUCCESS when all are done, FAILURE (with :attr:`error`) when one fails."""
+        while self.index < len(self.steps):
+            step = self.steps[self.index]
+            if not self._started:
+                if not self._start(step):
+                    return Status.FAILURE
+                self._started, self._ticks = True, 0
+                return Status.RUNNING
+            self._ticks += 1
+            done = self._ticks >= step.ticks if isinstance(step, Pause) else self.robot.motion_done()
+            if not done:
+                if self._ticks > MAX_STEP_TICKS:
+                    self.error = f"step '{step.label}' did not settle within {MAX_STEP_TICKS} ticks"
+                    return Status.FAILURE
+                return Status.RUNNING
+            self.index += 1
+            self._started = False
+        return Status.SUCCESS
+
+    def _start(self, step: Step) -> bool:
+        if isinstance(step, ToolMove):
+            if not self.robot.command_tool_pose(top_down_pose(step.position, step.yaw), linear=step.linear):
+                x, y, z = step.position
+                self.error = f"step '{step.label}': no IK solution for the tool at ({x:.2f}, {y:.2f}, {z:.2f})"
+                return False
+        elif isinstance(step, GripperMove):
+            self.robot.command_gripper(step.opening)
+        return True
+
+
+def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
+    """Straight up from where the tool is to the carry height."""
+    x, y, z = robot.tool_pose()[:3, 3]
+    return [ToolMove((float(x), float(y), max(float(z), CARRY_HEIGHT)), _tool_yaw(robot), linear=True, label=label)]
+
+
+def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_ticks: int) -> list[Step]:
+    """Lift, carry to above ``spot`` at carry height, lower to ``release_height``, open, settle, retreat."""
+    x, y = float(spot[0]), float(spot[1])
+    yaw = _tool_yaw(robot)
+    return [
+        *lift_steps(robot),
+        ToolMove((x, y, CARRY_HEIGHT), yaw, label="carry"),
+        ToolMove((x, y, release_height), yaw, linear=True, label="lower"),
+        GripperMove(GRIPPER_OPEN, label="release"),
+        Pause(settle_ticks, label="settle"),
+        ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="retreat"),
+    ]
+
+
+def _tool_yaw(robot: Robot) -> float:
+    x_axis = robot.tool_pose()[:3, 0]
+    return math.atan2(float(x_axis[1]), float(x_axis[0]))
+
+
+def _settle_ticks(period: float, seconds: float = 0.6) -> int:
+    return max(1, math.ceil(seconds / max(period, 1e-3)))
+
+
+def set_aside_spot(places: dict[str, Place], name: str, away_from: np.ndarray | None, count: int) -> np.ndarray:
+    """Where to put an item down: the named place (items spread along it), else a table margin far from the task.
+
+    The fallback picks, of four spots on the table's left and right margins, the one farthest from
+    ``away_from`` (the target's estimate), so a set-aside item never lands back on the target region.
+    """
+    if name in places:
+        place = places[name]
+        offsets = [(0.0, 0.0), (0.0, 0.6), (0.0, -0.6), (0.5, 0.0), (-0.5, 0.0), (0.5, 0.6), (-0.5, -0.6)]
+        dx, dy = offsets[count % len(offsets)]
+        return place.center + np.array([dx * place.half_extents[0], dy * place.half_extents[1], 0.0])
+    margin_y = WORKSPACE.y_range[1] - 0.08
+    candidates = np.array(
+        [[0.05, margin_y, 0.0], [0.05, -margin_y, 0.0], [0.25, margin_y, 0.0], [0.25, -margin_y, 0.0]]
+    )
+    if away_from is None:
+        return candidates[count % len(candidates)]
+    distance = np.linalg.norm(candidates[:, :2] - np.asarray(away_from)[:2], axis=1)
+    return candidates[int(np.argmax(distance))]
+
+
+@dataclass(frozen=True)
+class TopSurfaceGrasp:
+    """A top-down grasp on the highest surface near a point: where, how high, and the jaw yaw."""
+
+    position: np.ndarray  # (3,) top of the surface
+    yaw: float
+    points: int
+
+
+def _world_points(frame: CameraFrame) -> np.ndarray:
+    valid = frame.depth > 0
+    v, u = np.nonzero(valid)
+    z = frame.depth[valid].astype(np.float64)
+    fx, fy, cx, cy = frame.intrinsics[0, 0], frame.intrinsics[1, 1], frame.intrinsics[0, 2], frame.intrinsics[1, 2]
+    camera = np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z, np.ones_like(z)])
+    return (frame.T_world_camera @ camera)[:3].T
+
+
+def _highest_patch(points: np.ndarray, top_z: float) -> np.ndarray:
+    """One connected surface of the top points: two ridges side by side are two grasps, not one between them.
+
+    Of the patches (points linked within 1 cm in xy) that reach the top height, the largest.
+    """
+    pairs = cKDTree(points[:, :2]).query_pairs(r=0.01, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points)))
+    _, labels = connected_components(graph, directed=False)
+    best, best_size = -1, 0
+    for label in np.unique(labels):
+        members = labels == label
+        if points[members, 2].max() >= top_z - 0.005 and members.sum() > best_size:
+            best, best_size = int(label), int(members.sum())
+    return points[labels == best]
+
+
+def find_top_surface_grasp(frame: CameraFrame, center: np.ndarray, radius: float) -> TopSurfaceGrasp | None:
+    """The highest surface within ``radius`` (xy) of ``center`` seen in a depth frame, and a jaw yaw across it.
+
+    Whatever lies on top of the target region (a cover, an item of the pile) is what must come off
+    first. The jaws close across the short side of that top surface (its principal axes in xy).
+    """
+    points = _world_points(frame)
+    near = np.linalg.norm(points[:, :2] - np.asarray(center)[:2], axis=1) <= radius
+    points = points[near & (points[:, 2] > 0.008)]
+    if len(points) < 10:
+        return None
+    top_z = float(np.percentile(points[:, 2], 98))
+    top = points[points[:, 2] >= top_z - 0.012]
+    top = _highest_patch(top, top_z)
+    xy = top[:, :2] - top[:, :2].mean(axis=0)
+    if len(top) >= 3:
+        _, vectors = np.linalg.eigh(np.cov(xy.T))
+        minor = vectors[:, 0]
+    else:
+        minor = np.array([1.0, 0.0])
+    # The jaws close along the tool's x axis (the sim's gripper, like the 2F-85): point it across the short side.
+    yaw = math.atan2(float(minor[1]), float(minor[0]))
+    yaw = (yaw + math.pi / 2) % math.pi - math.pi / 2
+    position = np.array([*top[:, :2].mean(axis=0), top_z])
+    return TopSurfaceGrasp(position=position, yaw=yaw, points=len(top))
+
+
+@register_skill
+class MoveHome(Skill):
+    """Move the tool to a home pose above the table (top-down), from where the camera overlooks the workspace."""
+
+    NAME = "move_home"
+    PORTS = {
+        "position": InputPort(list[float], [0.05, 0.0, 0.45], doc="tool position [x, y, z] in the world frame (m)"),
+        "yaw": InputPort(float, 0.0, doc="jaw yaw about the vertical (rad)"),
+    }
+
+    def initialise(self) -> None:
+        x, y, z = (float(v) for v in self.get("position"))
+        steps: list[Step] = [ToolMove((x, y, z), float(self.get("yaw")), label="home")]
+        if self.ctx.robot.tool_pose()[2, 3] < CARRY_HEIGHT - 0.02:
+            steps = lift_steps(self.ctx.robot) + steps
+        self._script = MotionScript(self.ctx.robot, steps)
+
+    def update(self) -> Status:
+        status = self._script.advance()
+        self.feedback_message = self._script.error or f"moving home: {self._script.current}"
+        return status
+
+
+@register_skill
+class SetAside(Skill):
+    """Put the held item down clear of the work area: in the ``set_aside`` place, or on a far table margin.
+
+    For a wrongly grasped item (a cover, a distractor). Items set aside in one run are spread out.
+    SUCCESS once released and the arm is back at carry height; FAILURE when nothing is held.
+    """
+
+    NAME = "set_aside"
+    PORTS = {
+        "place": InputPort(str, "set_aside", doc="name of a place from world.places()"),
+        "away_from": InputPort(
+            TagEstimate | None, None, doc="keep the item far from this estimate (the target) when no place"
+        ),
+        "release_height": InputPort(float, 0.12, doc="tool height above the place when the jaws open (m)"),
+    }
+
+    def initialise(self) -> None:
+        robot = self.ctx.robot
+        self._script: MotionScript | None = None
+        if robot.gripper_opening() < HOLDING_THRESHOLD:
+            return
+        count = int(self.ctx.metrics.values.get("items_set_aside", 0))
+        away = self.get("away_from") if self.has("away_from") else None
+        spot = set_aside_spot(
+            self.ctx.world.places(), str(self.get("place")), away.position if away is not None else None, count
+        )
+        height = float(spot[2]) + float(self.get("release_height"))
+        self._script = MotionScript(
+            robot, release_steps(robot, spot, height, _settle_ticks(self.ctx.world.control_period))
+        )
+
+    def update(self) -> Status:
+        if self._script is None:
+            self.feedback_message = "nothing is held (the jaws are closed)"
+            return Status.FAILURE
+        status = self._script.advance()
+        self.feedback_message = self._script.error or f"setting aside: {self._script.current}"
+        if status == Status.SUCCESS:
+            self.ctx.metrics.add("items_set_aside")
+        return status
+
+
+@register_skill
+class PlaceInBin(Skill):
+    """Carry the held item to a named bin and release it; SUCCESS only when the tag's RF estimate reads inside.
+
+    The check after the release is the reader's, not the robot's belief: a fused RF estimate of
+    ``tag`` must lie inside the place's box (within ``margin``).
+    """
+
+    NAME = "place_in_bin"
+    PORTS = {
+        "tag": InputPort(str, doc="EPC of the held item's tag"),
+        "place": InputPort(str, "bin", doc="name of a place from world.places()"),
+        "release_height": InputPort(float, 0.14, doc="tool height above the bin's rim when the jaws open (m)"),
+        "reads": InputPort(int, 5, doc="RF reads fused for the final check"),
+        "margin": InputPort(float, 0.02, doc="tolerance around the bin's box for RF noise (m)"),
+    }
+
+    def initialise(self) -> None:
+        self._script: MotionScript | None = None
+        self._readings: TagReadings | None = None
+        self._error = ""
+        places = self.ctx.world.places()
+        name = str(self.get("place"))
+        if name not in places:
+            self._error = f"no place '{name}'; the work cell has: {', '.join(sorted(places)) or 'none'}"
+            return
+        robot = self.ctx.robot
+        if robot.gripper_opening() < HOLDING_THRESHOLD:
+            self._error = "nothing is held (the jaws are closed)"
+            return
+        self._place = places[name]
+        height = float(self._place.center[2]) + float(self.get("release_height"))
+        steps = release_steps(robot, self._place.center, height, _settle_ticks(self.ctx.world.control_period))
+        self._script = MotionScript(robot, steps)
+
+    def update(self) -> Status:
+        if self._script is None:
+            self.feedback_message = self._error
+            return Status.FAILURE
+        if self._readings is None:
+            status = self._script.advance()
+            if status != Status.SUCCESS:
+                self.feedback_message = self._script.error or f"placing in '{self._place.name}': {self._script.current}"
+                return status
+            reads = int(self.get("reads"))
+            self._readings = TagReadings(str(self.get("tag")), reads, 3 * reads)
+        self._readings.read(self.ctx.rfid)
+        if not self._readings.complete:
+            self.feedback_message = "reading the tag in the bin"
+            return Status.RUNNING
+        fused = self._readings.fused()
+        if fused is None:
+            self.feedback_message = self._readings.describe_miss()
+            return Status.FAILURE
+        p = fused.position
+        where = f"'{fused.epc}' reads at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})"
+        if self._place.contains(p, float(self.get("margin"))):
+            self.feedback_message = f"{where}: inside '{self._place.name}'"
+            return Status.SUCCESS
+        self.feedback_message = f"{where}: outside '{self._place.name}' at {np.round(self._place.center, 2).tolist()}"
+        return Status.FAILURE
+
+
+@register_skill
+class RemoveCover(Skill):
+    """Take whatever lies on top of the target region (a cover, an item of the pile) off and set it aside.
+
+    Looks down at the target's estimate, grasps the highest surface within ``radius`` of it (the
+    grasp primitive of ``attempt_grasp``, jaws across that surface's short side: a cover's fold ridge),
+    lifts, and asks the RF reader whether the target came up too. If the target tag follows the
+    gripper, what was grasped is the target itself, not a cover: FAILURE, still holding it, so a tree
+    can fall back to ``tag_in_gripper``. Otherwise the item goes to the set-aside place and the skill
+    succeeds. FAILURE too when the jaws close on nothing. Counts a grasp attempt.
+    """
+
+    NAME = "remove_cover"
+    PORTS = {
+        "target": InputPort(TagEstimate, doc="the target tag's estimate (from locate_rfid)"),
+        "radius": InputPort(float, 0.08, doc="search radius around the target for the top surface (m)"),
+        "grip_depth": InputPort(float, 0.015, doc="how far below the top surface the fingertips close (m)"),
+        "place": InputPort(str, "set_aside", doc="where the cover goes (a place name; else a far table margin)"),
+        "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
+    }
+
+    def initialise(self) -> None:
+        target: TagEstimate = self.get("target")
+        self._target = target
+        x, y = float(target.position[0]), float(target.position[1])
+        self._phase = "look down"
+        self._script = MotionScript(
+            self.ctx.robot,
+            [*lift_steps(self.ctx.robot), ToolMove((x, y, float(self.get("view_height"))), label="look down")],
+        )
+        self._grasp: GraspPrimitive | None = None
+        self._readings: TagReadings | None = None
+
+    def update(self) -> Status:
+        if self._phase == "grasp":
+            return self._advance_grasp()
+        if self._phase == "check":
+            return self._check_target()
+        status = self._script.advance()
+        if status == Status.FAILURE:
+            self.feedback_message = f"{self._phase}: {self._script.error}"
+        elif status == Status.RUNNING:
+            self.feedback_message = f"{self._phase}: {self._script.current}"
+        elif self._phase == "look down":
+            return self._plan_grasp()
+        else:
+            self.feedback_message = "cover removed and set aside"
+            self.ctx.metrics.add("covers_removed")
+        return status
+
+    def _plan_grasp(self) -> Status:
+        frame = self.ctx.camera.capture()
+        grasp = find_top_surface_grasp(frame, self._target.position, float(self.get("radius")))
+        if grasp is None:
+            self.feedback_message = "nothing lies on top of the target region in the camera's view"
+            return Status.FAILURE
+        x, y, top = (float(v) for v in grasp.position)
+        grip = np.array([x, y, max(top - float(self.get("grip_depth")), 0.01)])
+        self._grasp = GraspPrimitive(self.ctx.robot, grip, grasp.yaw, self.ctx.world.control_period)
+        self._phase = "grasp"
+        self.feedback_message = f"grasping the top surface at ({x:.2f}, {y:.2f}, {top:.2f})"
+        return Status.RUNNING
+
+    def _advance_grasp(self) -> Status:
+        assert self._grasp is not None
+        if self._grasp.tick():
+            self.feedback_message = f"grasp: {self._grasp.phase}"
+            return Status.RUNNING
+        self.ctx.metrics.add("grasp_attempts")
+        outcome = self._grasp.outcome
+        assert outcome is not None
+        if not outcome.holding:
+            self.feedback_message = f"grasp of the top surface failed: {outcome.reason}"
+            return Status.FAILURE
+        self.ctx.metrics.add("grasp_successes")
+        self._phase = "check"
+        self._readings = TagReadings(self._target.epc, 5, 15)
+        return Status.RUNNING
+
+    def _check_target(self) -> Status:
+        assert self._readings is not None
+        self._readings.read(self.ctx.rfid)
+        if not self._readings.complete:
+            self.feedback_message = "checking whether the target came up"
+            return Status.RUNNING
+        fused = self._readings.fused()
+        robot = self.ctx.robot
+        if fused is not None and tag_follows_tool(fused, robot.tool_pose()[:3, 3], reach=0.12, min_lift=0.08):
+            self.feedback_message = f"the grasped item is the target '{fused.epc}' itself, not a cover"
+            return Status.FAILURE
+        count = int(self.ctx.metrics.values.get("items_set_aside", 0))
+        spot = set_aside_spot(self.ctx.world.places(), str(self.get("place")), self._target.position, count)
+        settle = _settle_ticks(self.ctx.world.control_period)
+        self._script = MotionScript(robot, release_steps(robot, spot, float(spot[2]) + 0.12, settle))
+        self._phase = "set aside"
+        self.ctx.metrics.add("items_set_aside")
+        return Status.RUNNING

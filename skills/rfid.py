@@ -1,0 +1,289 @@
+"""RFID skills: read the reader, fuse several reads into one estimate, select tags, check where tags are.
+
+The reader answers one inventory / localisation round per call. A skill does at most one round per
+tick (bounded work) and fuses the rounds it has collected, because a single read carries
+centimetre-scale noise and may be missed; several fused reads are what the servo and the grasp use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from numbers import Real
+from typing import Any
+
+import numpy as np
+import rerun as rr
+
+from rfgrasp_bt.interfaces import RFIDReader, TagEstimate, TagInfo
+from rfgrasp_bt.registry import register_skill
+from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
+
+__all__ = [
+    "TagReadings",
+    "fuse_estimates",
+    "attributes_match",
+    "LocateRFID",
+    "SelectTargets",
+    "TagsInPlace",
+    "TagInGripper",
+]
+
+
+def fuse_estimates(estimates: Sequence[TagEstimate]) -> TagEstimate:
+    """Inverse-covariance weighted mean of independent reads of one tag (the information filter)."""
+    information = np.zeros((3, 3))
+    weighted = np.zeros(3)
+    for estimate in estimates:
+        inv = np.linalg.inv(estimate.covariance + 1e-12 * np.eye(3))
+        information += inv
+        weighted += inv @ estimate.position
+    covariance = np.linalg.inv(information)
+    last = estimates[-1]
+    return TagEstimate(
+        epc=last.epc,
+        position=covariance @ weighted,
+        covariance=covariance,
+        time=last.time,
+        antennas_used=max(e.antennas_used for e in estimates),
+    )
+
+
+class TagReadings:
+    """Collects one localisation round per call of :meth:`read` until enough reads or rounds are in."""
+
+    def __init__(self, epc: str, reads: int, max_rounds: int) -> None:
+        self.epc = epc
+        self.reads = reads
+        self.max_rounds = max_rounds
+        self.rounds = 0
+        self.estimates: list[TagEstimate] = []
+
+    def read(self, reader: RFIDReader) -> None:
+        self.rounds += 1
+        estimate = reader.locate(self.epc)
+        if estimate is not None:
+            self.estimates.append(estimate)
+
+    @property
+    def complete(self) -> bool:
+        return len(self.estimates) >= self.reads or self.rounds >= self.max_rounds
+
+    def fused(self) -> TagEstimate | None:
+        return fuse_estimates(self.estimates) if self.estimates else None
+
+    def describe_miss(self) -> str:
+        return f"tag '{self.epc}' was not read in {self.rounds} localisation rounds"
+
+
+def _numbers(value: Any) -> list[float] | None:
+    if isinstance(value, Real) and not isinstance(value, bool):
+        return [float(value)]
+    if (
+        isinstance(value, list | tuple)
+        and value
+        and all(isinstance(v, Real) and not isinstance(v, bool) for v in value)
+    ):
+        return [float(v) for v in value]
+    return None
+
+
+def attributes_match(attributes: dict[str, Any], query: dict[str, Any], tolerance: float) -> bool:
+    """Whether every queried attribute is present and equal (numbers and dimensions within ``tolerance``)."""
+    for key, wanted in query.items():
+        if key not in attributes:
+            return False
+        have = attributes[key]
+        wanted_numbers, have_numbers = _numbers(wanted), _numbers(have)
+        if wanted_numbers is not None and have_numbers is not None:
+            if len(wanted_numbers) != len(have_numbers):
+                return False
+            if any(abs(w - h) > tolerance for w, h in zip(wanted_numbers, have_numbers, strict=True)):
+                return False
+        elif have != wanted:
+            return False
+    return True
+
+
+@register_skill
+class LocateRFID(Skill):
+    """Localise one RFID tag: inventory the reader, then fuse several localisation reads into one estimate.
+
+    One reader round per tick. SUCCESS with the fused estimate (inverse-covariance weighted) once
+    ``reads`` reads are in, or at least one after ``max_rounds`` rounds. FAILURE when the tag never
+    answers the inventory or is never localised, naming the tags that did answer.
+    """
+
+    NAME = "locate_rfid"
+    PORTS = {
+        "tag": InputPort(str, doc="EPC of the tag to locate"),
+        "estimate": OutputPort(TagEstimate, doc="fused position estimate with its covariance (world frame)"),
+        "reads": InputPort(int, 5, doc="localisation reads to fuse"),
+        "max_rounds": InputPort(int, 20, doc="reader rounds to try before giving up"),
+    }
+
+    def initialise(self) -> None:
+        self._readings = TagReadings(str(self.get("tag")), int(self.get("reads")), int(self.get("max_rounds")))
+        self._seen: set[str] = set()
+
+    def update(self) -> Status:
+        readings = self._readings
+        if readings.rounds == 0 or readings.epc not in self._seen:
+            self._seen.update(info.epc for info in self.ctx.rfid.inventory())
+        readings.read(self.ctx.rfid)
+        if not readings.complete:
+            self.feedback_message = f"{len(readings.estimates)}/{readings.reads} reads of '{readings.epc}'"
+            return Status.RUNNING
+        fused = readings.fused()
+        if fused is None:
+            answered = ", ".join(sorted(self._seen)) or "no tag"
+            if readings.epc in self._seen:
+                self.feedback_message = f"{readings.describe_miss()} (it answers the inventory but cannot be localised)"
+            else:
+                self.feedback_message = f"{readings.describe_miss()}; the inventory saw: {answered}"
+            return Status.FAILURE
+        self.set("estimate", fused)
+        if self.ctx.logger.enabled:
+            self.ctx.logger.log(
+                f"rfid/located/{readings.epc}",
+                rr.Ellipsoids3D(centers=[fused.position], half_sizes=[2.0 * fused.std], colors=[(230, 60, 60)]),
+            )
+        p, s = fused.position, fused.std
+        self.feedback_message = (
+            f"'{readings.epc}' at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, std {1000 * float(s.max()):.0f} mm "
+            f"from {len(readings.estimates)} reads"
+        )
+        return Status.SUCCESS
+
+
+@register_skill
+class SelectTargets(Skill):
+    """Select every tag whose attributes match a query (e.g. ``{category: bottle}`` or ``{size: [.05, .05, .1]}``).
+
+    Unions ``rounds`` inventory rounds (one per tick, since a round can miss tags), then writes the
+    matching EPCs, sorted, to a blackboard list. Numbers and dimension lists match within
+    ``tolerance``. FAILURE when fewer than ``min_count`` tags match, listing what the inventory saw.
+    """
+
+    NAME = "select_targets"
+    PORTS = {
+        "query": InputPort(dict[str, Any], doc="attribute name -> wanted value; every entry must match"),
+        "targets": OutputPort(list[str], doc="EPCs of the matching tags, sorted"),
+        "rounds": InputPort(int, 3, doc="inventory rounds to union"),
+        "tolerance": InputPort(float, 0.005, doc="allowed difference for numeric attributes (m for dimensions)"),
+        "min_count": InputPort(int, 1, doc="fewest matches that count as success"),
+    }
+
+    def initialise(self) -> None:
+        self._tags: dict[str, TagInfo] = {}
+        self._rounds = 0
+
+    def update(self) -> Status:
+        for info in self.ctx.rfid.inventory():
+            self._tags[info.epc] = info
+        self._rounds += 1
+        if self._rounds < int(self.get("rounds")):
+            self.feedback_message = f"inventory round {self._rounds}: {len(self._tags)} tags"
+            return Status.RUNNING
+        query = dict(self.get("query"))
+        tolerance = float(self.get("tolerance"))
+        matches = sorted(epc for epc, info in self._tags.items() if attributes_match(info.attributes, query, tolerance))
+        if len(matches) < int(self.get("min_count")):
+            seen = "; ".join(f"{epc} {dict(info.attributes)}" for epc, info in sorted(self._tags.items())) or "no tag"
+            self.feedback_message = f"{len(matches)} tag(s) match {query} (need {self.get('min_count')}); saw: {seen}"
+            return Status.FAILURE
+        self.set("targets", matches)
+        self.feedback_message = f"{len(matches)} of {len(self._tags)} tags match {query}: {', '.join(matches)}"
+        return Status.SUCCESS
+
+
+@register_skill
+class TagsInPlace(Skill):
+    """Condition: every listed tag's fused RF estimate lies inside a named place (a bin).
+
+    This is how a sorting task declares completion: from the RF reader, not from what the robot
+    believes it did. FAILURE names the tags outside (or unread) and where they read.
+    """
+
+    NAME = "tags_in_place"
+    PORTS = {
+        "tags": InputPort(list[str], doc="EPCs that must all be inside the place"),
+        "place": InputPort(str, doc="name of a place from world.places(), e.g. 'bin'"),
+        "reads": InputPort(int, 3, doc="reads fused per tag"),
+        "margin": InputPort(float, 0.02, doc="tolerance around the place's box (m), for RF noise"),
+    }
+
+    def initialise(self) -> None:
+        tags = [str(t) for t in self.get("tags")]
+        self._pending = [TagReadings(epc, int(self.get("reads")), 3 * int(self.get("reads"))) for epc in tags]
+        self._done: list[TagReadings] = []
+
+    def update(self) -> Status:
+        places = self.ctx.world.places()
+        name = str(self.get("place"))
+        if name not in places:
+            self.feedback_message = f"no place '{name}'; the work cell has: {', '.join(sorted(places)) or 'none'}"
+            return Status.FAILURE
+        if self._pending:
+            readings = self._pending[0]
+            readings.read(self.ctx.rfid)
+            if readings.complete:
+                self._done.append(self._pending.pop(0))
+            if self._pending:
+                self.feedback_message = f"reading tags: {len(self._done)}/{len(self._done) + len(self._pending)}"
+                return Status.RUNNING
+        place, margin = places[name], float(self.get("margin"))
+        outside = []
+        for readings in self._done:
+            fused = readings.fused()
+            if fused is None:
+                outside.append(f"{readings.epc} (not read)")
+            elif not place.contains(fused.position, margin):
+                p = fused.position
+                outside.append(f"{readings.epc} at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})")
+        if outside:
+            self.feedback_message = f"not in '{name}': {', '.join(outside)}"
+            return Status.FAILURE
+        self.feedback_message = f"all {len(self._done)} tag(s) read inside '{name}'"
+        return Status.SUCCESS
+
+
+def tag_follows_tool(estimate: TagEstimate, tool_position: np.ndarray, reach: float, min_lift: float) -> bool:
+    """Whether an RF estimate says the tag hangs in the gripper: close to the tool and off the table."""
+    slack = 3.0 * float(estimate.std.max())
+    near = float(np.linalg.norm(estimate.position - tool_position)) <= reach + slack
+    return near and float(estimate.position[2]) >= min_lift - slack
+
+
+@register_skill
+class TagInGripper(Skill):
+    """Condition: the tag's fused RF estimate is at the gripper and off the table, i.e. the item is held.
+
+    Stateless (no before/after comparison), so it can follow any skill that lifted something.
+    """
+
+    NAME = "tag_in_gripper"
+    PORTS = {
+        "tag": InputPort(str, doc="EPC of the tag"),
+        "reads": InputPort(int, 3, doc="reads fused"),
+        "reach": InputPort(float, 0.12, doc="largest tag-to-tool distance of a held item (m)"),
+        "min_lift": InputPort(float, 0.08, doc="lowest tag height above the table of a held item (m)"),
+    }
+
+    def initialise(self) -> None:
+        reads = int(self.get("reads"))
+        self._readings = TagReadings(str(self.get("tag")), reads, 3 * reads)
+
+    def update(self) -> Status:
+        self._readings.read(self.ctx.rfid)
+        if not self._readings.complete:
+            return Status.RUNNING
+        fused = self._readings.fused()
+        if fused is None:
+            self.feedback_message = self._readings.describe_miss()
+            return Status.FAILURE
+        tool = self.ctx.robot.tool_pose()[:3, 3]
+        held = tag_follows_tool(fused, tool, float(self.get("reach")), float(self.get("min_lift")))
+        distance = float(np.linalg.norm(fused.position - tool))
+        state = "in the gripper" if held else "not in the gripper"
+        self.feedback_message = f"'{fused.epc}' {state}: {100 * distance:.0f} cm from the tool"
+        return Status.SUCCESS if held else Status.FAILURE

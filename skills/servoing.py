@@ -1,0 +1,213 @@
+"""RF-visual servoing skills: ``rf_visual_servo`` (explore until eq. (2) holds) and ``exploration_done``.
+
+``rf_visual_servo`` runs the paper's receding-horizon loop one bounded piece per tick:
+
+1. *observe*: capture a wrist frame, fuse it into the shared ``workspace_map``, re-locate the tag
+   over RF, and test the termination criterion (eq. (2); the colour baseline: more than 100 green
+   pixels in the frame); FAILURE once the tool tip has travelled past the exploration budget;
+2. *plan*: occluded-region Gaussians and obstacle boxes from the map, then one GBSP solve
+   (warm-started from the previous plan; a cold first solve takes about 1 s, a warm one well under
+   0.1 s on two cores, so a solve is one tick's bounded work);
+3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
+   ``motion_done`` (RUNNING meanwhile), then observe again.
+
+With ``rf_bias: false`` the same skill is the paper's unbiased explorer: uniform beta, no tag, no RF
+seed, and the green-pixel test to stop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from rfgrasp_bt.config import ServoingConfig
+from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
+from rfgrasp_bt.perception import WorkspaceMap, count_green_pixels
+from rfgrasp_bt.planning import CameraModel, GBSPPlanner, PlannerConfig, PlanResult, fit_boxes
+from rfgrasp_bt.planning.viz import log_executed, log_plan
+from rfgrasp_bt.registry import register_skill
+from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
+
+__all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
+
+#: Replans in a row whose first steps do not move the arm before the servo gives up.
+_MAX_STALLED_PLANS = 3
+_planners: dict[tuple[Any, ...], GBSPPlanner] = {}
+
+
+def shared_map(ctx: SkillContext) -> WorkspaceMap:
+    """The run's one workspace map (shared with grasping)."""
+    return ctx.resource("workspace_map", WorkspaceMap)
+
+
+def termination_met(
+    ctx: SkillContext, frame: CameraFrame, tag: TagEstimate | None, rf_bias: bool, config: ServoingConfig
+) -> tuple[bool, str]:
+    """Eq. (2) at the tag estimate (RF on) or the baseline's green-pixel test (RF off), and why."""
+    if rf_bias:
+        if tag is None:
+            return False, "no tag estimate"
+        result = shared_map(ctx).termination(tag.position, config)
+        why = f"trace(Sigma^1)={result.trace:.4f}, visible fraction={result.visible_fraction:.2f}"
+        return result.done, (f"eq. (2) met by {result.criterion}: " if result.done else "") + why
+    green = count_green_pixels(frame)
+    return green > config.baseline_green_pixels, f"{green} green pixels (need > {config.baseline_green_pixels})"
+
+
+def _planner(camera: CameraModel, horizon: int) -> GBSPPlanner:
+    """Planners are shared per process: each builds its casadi problems once (about 0.5 s per shape)."""
+    key = (camera, horizon)
+    if key not in _planners:
+        _planners[key] = GBSPPlanner(PlannerConfig(horizon=horizon), camera)
+    return _planners[key]
+
+
+@register_skill
+class RFVisualServo(Skill):
+    """Explore with the wrist camera until the target's surroundings are seen (eq. (2)).
+
+    RUNNING while exploring; SUCCESS when the termination test holds; FAILURE past the exploration
+    budget (tool-tip travel), without a tag estimate when RF is on, or when the planner keeps holding still.
+    """
+
+    NAME = "rf_visual_servo"
+    PORTS = {
+        "target": InputPort(TagEstimate, None, doc="RF estimate of the target tag, e.g. {target_estimate}"),
+        "rf_bias": InputPort(bool, True, doc="RF-biased cost and seed (false: the unbiased colour baseline)"),
+        "budget": InputPort(float, ServoingConfig.exploration_budget, doc="exploration budget: tool travel (m)"),
+        "horizon": InputPort(int, 10, doc="planning horizon T (steps)"),
+        "execute_steps": InputPort(int, 3, doc="plan steps executed before the next frame and replan"),
+    }
+
+    def initialise(self) -> None:
+        self._phase = "observe"
+        self._queue: list[np.ndarray] = []
+        self._tag: TagEstimate | None = self.get("target")
+        self._distance = 0.0
+        self._last_tip = self.ctx.robot.tool_pose()[:3, 3].copy()
+        self._steps_done = 0
+        self._executed: int | None = None
+        self._stalled = 0
+        self._camera_path: list[np.ndarray] = []
+        self._planner: GBSPPlanner | None = None
+        self._frame: CameraFrame | None = None
+
+    def update(self) -> Status:
+        tip = self.ctx.robot.tool_pose()[:3, 3]
+        step = float(np.linalg.norm(tip - self._last_tip))
+        self._distance += step
+        self._last_tip = tip.copy()
+        self.ctx.metrics.add("exploration_distance", step)
+        rf_bias = bool(self.get("rf_bias"))
+        if rf_bias and self._tag is None:
+            self.feedback_message = "rf_visual_servo with rf_bias needs a target tag estimate"
+            return Status.FAILURE
+        budget = float(self.get("budget"))
+        if self._distance > budget:
+            self.ctx.robot.stop()
+            self.feedback_message = (
+                f"exploration budget {budget:.2f} m spent after {self.ctx.metrics.values.get('replans', 0):.0f} replans"
+            )
+            return Status.FAILURE
+        if self._phase == "move":
+            return self._move()
+        if self._phase == "observe":
+            return self._observe(rf_bias)
+        return self._plan(rf_bias)
+
+    # Phases ---------------------------------------------------------------------------------------
+
+    def _observe(self, rf_bias: bool) -> Status:
+        frame = self.ctx.camera.capture()
+        self._frame = frame
+        world_map = shared_map(self.ctx)
+        world_map.integrate(frame)
+        self._camera_path.append(frame.T_world_camera[:3, 3].copy())
+        log_executed(self.ctx.logger, self._camera_path)
+        if rf_bias:
+            estimate = self.ctx.rfid.locate(self._tag.epc)
+            if estimate is not None:
+                self._tag = estimate
+        done, why = termination_met(self.ctx, frame, self._tag, rf_bias, ServoingConfig())
+        if done:
+            self.feedback_message = f"explored {self._distance:.2f} m: {why}"
+            return Status.SUCCESS
+        self.feedback_message = f"exploring ({self._distance:.2f} m): {why}"
+        self._phase = "plan"
+        return Status.RUNNING
+
+    def _plan(self, rf_bias: bool) -> Status:
+        world_map = shared_map(self.ctx)
+        if self._planner is None:
+            frame = self._frame
+            camera = CameraModel.from_intrinsics(frame.intrinsics, frame.width, frame.height, frame.depth_range)
+            self._planner = _planner(camera, int(self.get("horizon")))
+            self._planner.reset()
+        tag = self._tag if rf_bias else None
+        regions = world_map.occluded_regions(None if tag is None else tag.position)
+        boxes = fit_boxes(world_map.occupied_points(), world_map.voxel_size)
+        q = self.ctx.robot.joint_positions()
+        result = self._planner.plan(
+            q, regions, tag, boxes, rf_bias=rf_bias, elapsed_steps=self._steps_done, executed_steps=self._executed
+        )
+        self._report(result, len(regions), len(boxes))
+        n = max(1, min(int(self.get("execute_steps")), result.horizon))
+        self._queue = [w for w in result.joint_trajectory[1 : n + 1]]
+        self._executed = n
+        self._steps_done += n
+        if np.max(np.abs(self._queue[-1] - q)) < 1e-3:
+            self._stalled += 1
+            if self._stalled >= _MAX_STALLED_PLANS:
+                self.feedback_message = f"planner holds still {self._stalled} times in a row: {result.message}"
+                return Status.FAILURE
+        else:
+            self._stalled = 0
+        self._phase = "move"
+        return self._move()
+
+    def _move(self) -> Status:
+        if not self.ctx.robot.motion_done():
+            return Status.RUNNING
+        if self._queue:
+            self.ctx.robot.command_joints(self._queue.pop(0))
+            return Status.RUNNING
+        self._phase = "observe"
+        return Status.RUNNING
+
+    def _report(self, result: PlanResult, regions: int, boxes: int) -> None:
+        metrics = self.ctx.metrics
+        metrics.add("replans")
+        metrics.add("planning_time", result.solve_time)
+        if result.used_fallback:
+            metrics.add("planner_fallbacks")
+        log_plan(self.ctx.logger, result, self._planner.camera, self._planner.base, self._planner.arm)
+        self.feedback_message = (
+            f"replanned over {regions} regions, {boxes} boxes in {result.solve_time * 1e3:.0f} ms: {result.message}"
+        )
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and getattr(self, "_phase", None) == "move":
+            self.ctx.robot.stop()
+
+
+@register_skill
+class ExplorationDone(Skill):
+    """Condition: SUCCESS when the termination test holds for a fresh frame, FAILURE otherwise.
+
+    Fuses the frame into the shared map first (one bounded capture), then tests eq. (2) at the tag
+    estimate (RF on) or the baseline's green-pixel count (RF off).
+    """
+
+    NAME = "exploration_done"
+    PORTS = {
+        "target": InputPort(TagEstimate, None, doc="RF estimate of the target tag, e.g. {target_estimate}"),
+        "rf_bias": InputPort(bool, True, doc="eq. (2) at the tag (false: more than 100 green pixels)"),
+    }
+
+    def update(self) -> Status:
+        frame = self.ctx.camera.capture()
+        shared_map(self.ctx).integrate(frame)
+        done, why = termination_met(self.ctx, frame, self.get("target"), bool(self.get("rf_bias")), ServoingConfig())
+        self.feedback_message = why
+        return Status.SUCCESS if done else Status.FAILURE

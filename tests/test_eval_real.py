@@ -1,0 +1,72 @@
+"""One tiny real suite: the task trees in the simulated world, through the harness, on two backends."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from rfgrasp_bt.eval import LocalExecutor, ResultStore, load_suite, run_suite, run_trial
+from rfgrasp_bt.eval.suite import PROJECT_ROOT
+
+REAL_SUITE = """\
+suite: real-tiny
+seeds: [0]
+run_limits: {{max_sim_time: 400}}
+systems:
+  rfgrasp: {{label: RF-Grasp, tree: {root}/trees/single_target.yaml}}
+  baseline: {{label: Baseline, tree: {root}/trees/baseline_single_target.yaml}}
+scenarios:
+  - {{name: M1N1, generate: {{occlusions: 1, distractors: 1, target_occlusion: partial}}}}
+"""
+
+
+def _missing() -> str | None:
+    for tree in ("trees/single_target.yaml", "trees/baseline_single_target.yaml"):
+        if not (PROJECT_ROOT / tree).is_file():
+            return tree
+    if importlib.util.find_spec("rfgrasp_bt.sim.scenarios") is None:
+        return "rfgrasp_bt.sim.scenarios"
+    from rfgrasp_bt.sim import scenarios
+
+    return None if hasattr(scenarios, "generate") else "rfgrasp_bt.sim.scenarios.generate"
+
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(_missing() is not None, reason=f"needs {_missing()}"),
+]
+
+
+def test_a_tiny_real_suite_runs_and_is_judged_from_ground_truth(tmp_path: Path) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    suite_path = tmp_path / "real.yaml"
+    suite_path.write_text(REAL_SUITE.format(root=PROJECT_ROOT), encoding="utf-8")
+    suite = load_suite(suite_path)
+    outcome = run_suite(suite, tmp_path / "out", LocalExecutor(2), progress=False, record=True)
+    assert outcome.ran == 2
+
+    stored = {r.spec["system"]: r for r in ResultStore(outcome.results_path).results().values()}
+    for system, result in stored.items():
+        assert result.status != "ERROR", f"{system}: {result.failure}"
+        # Exploration is part of the whole path (sampled per tick, so never longer).
+        assert 0.0 <= result.exploration_distance <= result.travelled_distance + 1e-9
+        if result.completed:
+            assert result.status == "SUCCESS" and result.grasp_successes >= 1
+            assert 1 <= result.grasp_attempts <= 10
+        else:
+            assert result.failure
+        assert (tmp_path / "out" / result.recording).stat().st_size > 0
+    summary = outcome.summary_path.read_text()
+    assert "| RF-Grasp |" in summary and "| Baseline |" in summary
+
+    # The same spec in this process gives the same result as in the worker process.
+    spec = suite.trials()[0]
+    again = run_trial(spec)
+    first = next(r for r in stored.values() if r.trial_id == spec.trial_id)
+    assert {k: v for k, v in again.outcome().items() if k != "recording"} == {
+        k: v for k, v in first.outcome().items() if k != "recording"
+    }

@@ -1,0 +1,105 @@
+"""The grasp skills in the pybullet world: the primitive lifts, verify_rfid_moved tells target from neighbour."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import torch
+from py_trees.common import Status
+
+from rfgrasp_bt.interfaces import TagEstimate
+from rfgrasp_bt.skill import Skill, SkillContext
+from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
+from rfgrasp_bt.viz.logger import RerunLogger
+
+torch.set_num_threads(1)
+
+TARGET = "E200-TEST-TARGET"
+SCENE = {
+    "name": "grasp_skill_test",
+    "targets": [TARGET],
+    "objects": [
+        {"name": "target", "shape": "box", "size": [0.05, 0.035, 0.04], "position": [0.2, 0.03], "color": "green",
+         "tag": {"epc": TARGET}},
+        {"name": "neighbour", "shape": "box", "size": [0.05, 0.035, 0.04], "position": [0.2, 0.16], "color": "red"},
+    ],
+}
+
+
+@pytest.fixture()
+def world() -> Iterator[object]:
+    from rfgrasp_bt.sim.world import load_world
+
+    w = load_world(SCENE, seed=7)
+    yield w
+    w.close()
+
+
+def _tick_until_done(skill: Skill, world: object, max_ticks: int = 600) -> Status:
+    for _ in range(max_ticks):
+        skill.tick_once()
+        if skill.status != Status.RUNNING:
+            return skill.status
+        world.step()  # type: ignore[attr-defined]
+    raise AssertionError(f"{skill.name} still running after {max_ticks} ticks: {skill.feedback_message}")
+
+
+def _estimate_at(world: object, position: np.ndarray) -> TagEstimate:
+    """The target's RF estimate, moved to ``position``: an RF fix that points at the wrong item."""
+    read = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    assert read is not None
+    return TagEstimate(TARGET, np.asarray(position, float), read.covariance, read.time, read.antennas_used)
+
+
+def _grasp(world: object, ctx: SkillContext, target: TagEstimate) -> Status:
+    skill = AttemptGrasp("grasp", {"target": target, "policy": "heuristic"})
+    skill.setup(context=ctx)
+    return _tick_until_done(skill, world)
+
+
+def _verify(world: object, ctx: SkillContext) -> tuple[Status, str]:
+    skill = VerifyRFIDMoved("verify", {"tag": TARGET})
+    skill.setup(context=ctx)
+    return _tick_until_done(skill, world), skill.feedback_message
+
+
+def test_lifting_the_target_is_verified_by_rf(world: object) -> None:
+    logger, sink = RerunLogger.in_memory()
+    ctx = SkillContext(world, logger=logger)  # type: ignore[arg-type]
+    estimate = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    assert _grasp(world, ctx, estimate) == Status.SUCCESS
+    assert world.ground_truth.is_lifted(TARGET)  # type: ignore[attr-defined]
+    assert ctx.metrics.as_dict() == {"grasp_attempts": 1.0, "grasp_successes": 1.0}
+    report = ctx.resources[LAST_REPORT]
+    assert report.holding and len(report.reads_before_lift) >= 1
+    status, message = _verify(world, ctx)
+    assert status == Status.SUCCESS, message
+    assert "moved with the gripper" in message
+    recorded = sink.drain_as_bytes()
+    for path in (b"grasp/heightmap/height", b"grasp/crop/kernel", b"grasp/crop/q_map", b"grasp/chosen"):
+        assert path in recorded
+
+
+def test_lifting_a_neighbour_fails_verification(world: object) -> None:
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    neighbour = world.ground_truth.object_pose("neighbour")[:3, 3]  # type: ignore[attr-defined]
+    assert _grasp(world, ctx, _estimate_at(world, neighbour)) == Status.SUCCESS
+    assert "neighbour" in world.ground_truth.held_objects()  # type: ignore[attr-defined]
+    assert not world.ground_truth.is_lifted(TARGET)  # type: ignore[attr-defined]
+    status, message = _verify(world, ctx)
+    assert status == Status.FAILURE
+    assert "did not move with the gripper" in message
+
+
+def test_a_grasp_at_empty_table_fails_and_is_counted(world: object) -> None:
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    assert _grasp(world, ctx, _estimate_at(world, np.array([0.05, -0.15, 0.02]))) == Status.FAILURE
+    assert ctx.metrics.as_dict() == {"grasp_attempts": 1.0}
+    assert not ctx.resources[LAST_REPORT].holding
+
+
+def test_verify_without_a_grasp_says_so(world: object) -> None:
+    status, message = _verify(world, SkillContext(world))  # type: ignore[arg-type]
+    assert status == Status.FAILURE and message == "no grasp attempt to verify"

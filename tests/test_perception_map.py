@@ -1,0 +1,260 @@
+"""WorkspaceMap on exact synthetic frames: occluded regions, belief update, termination, collisions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from synthetic_scenes import Box, Scene, view
+
+from rfgrasp_bt.config import WORKSPACE, ServoingConfig
+from rfgrasp_bt.perception import (
+    CRITERION_BOTH,
+    CRITERION_TRACE,
+    CRITERION_VISIBILITY,
+    WorkspaceMap,
+)
+from rfgrasp_bt.viz.logger import RerunLogger
+
+EYE_WEST = np.array([-0.35, 0.0, 0.50])
+
+
+def _inside_workspace(point: np.ndarray) -> bool:
+    return (
+        WORKSPACE.x_range[0] <= point[0] <= WORKSPACE.x_range[1]
+        and WORKSPACE.y_range[0] <= point[1] <= WORKSPACE.y_range[1]
+        and WORKSPACE.z_range[0] <= point[2] <= WORKSPACE.z_range[1]
+    )
+
+
+def _assert_behind(region_mean: np.ndarray, box: Box, eye: np.ndarray) -> None:
+    """The sight line from the camera to the region's mean enters the box before reaching the mean."""
+    assert _inside_workspace(region_mean)
+    entry = box.ray_entry(eye, region_mean - eye)
+    assert entry < 1.0, f"mean {region_mean} is not behind {box} seen from {eye}"
+    box_centre = (np.array(box.low) + np.array(box.high)) / 2
+    assert np.linalg.norm(region_mean - eye) > np.linalg.norm(box_centre - eye)
+
+
+def test_one_occluder_gives_one_region_behind_it() -> None:
+    box = Box.on_table((0.05, 0.0), (0.06, 0.20, 0.15))
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0)))
+    regions = world_map.occluded_regions()
+    assert len(regions) == 1
+    _assert_behind(regions[0].mean, box, EYE_WEST)
+    assert regions[0].trace == pytest.approx(np.trace(regions[0].covariance))
+    assert not regions[0].is_target  # no tag given
+
+
+def test_two_separated_occluders_give_two_regions() -> None:
+    left = Box.on_table((0.05, -0.25), (0.06, 0.15, 0.15))
+    right = Box.on_table((0.05, 0.25), (0.06, 0.15, 0.15))
+    eye = np.array([-0.40, 0.0, 0.60])
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([left, right]), eye, (0.1, 0.0, 0.0), fov_deg=90.0))
+    regions = world_map.occluded_regions(tag_position=np.array([0.15, 0.25, 0.03]))
+    assert len(regions) == 2
+    by_side = sorted(regions, key=lambda r: r.mean[1])
+    _assert_behind(by_side[0].mean, left, eye)
+    _assert_behind(by_side[1].mean, right, eye)
+    assert [r.is_target for r in by_side] == [False, True]
+    assert by_side[1].distance_to_tag == 0.0
+
+
+def test_fully_observed_empty_table_has_no_region() -> None:
+    world_map = WorkspaceMap()
+    frame = view(Scene(), (0.0, 0.0, 1.25), (0.0, 0.0, 0.0), fov_deg=80.0)
+    world_map.integrate(frame)
+    assert world_map.occluded_regions() == []
+    assert world_map.grid.observed.mean() > 0.99
+    assert len(world_map.occupied_points()) == 0  # the table top is the map's floor, not an obstacle
+
+
+def test_unexplored_space_is_not_occluded() -> None:
+    """An occluder no camera has looked at leaves no region: never-seen space is only unexplored."""
+    box = Box.on_table((0.25, 0.40), (0.06, 0.10, 0.15))
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([box]), (-0.30, -0.40, 0.40), (-0.20, -0.40, 0.0), fov_deg=50.0))
+    assert world_map.grid.unknown.mean() > 0.5
+    assert world_map.occluded_regions() == []
+    frontiers = world_map.frontiers()
+    assert len(frontiers) > 0
+    index = world_map.grid.index_of(frontiers)
+    assert world_map.grid.unknown[index[:, 0], index[:, 1], index[:, 2]].all()
+
+
+def test_second_view_lowers_trace_and_raises_visibility_near_the_tag() -> None:
+    box = Box.on_table((0.05, 0.0), (0.06, 0.30, 0.18))
+    scene = Scene([box])
+    tag = np.array([0.14, 0.02, 0.03])
+    world_map = WorkspaceMap()
+    world_map.integrate(view(scene, EYE_WEST, (0.1, 0.0, 0.0)))
+    first = world_map.target_region(tag)
+    assert first is not None and first.distance_to_tag == 0.0
+    fraction_before = world_map.visible_fraction(tag, ServoingConfig().vicinity)
+
+    world_map.integrate(view(scene, (0.30, 0.45, 0.45), tag))  # from the side, looking behind the box
+    second = world_map.target_region(tag)
+    assert second is not None
+    assert second.trace < first.trace
+    assert second.voxel_count < first.voxel_count
+    assert world_map.visible_fraction(tag, ServoingConfig().vicinity) > fraction_before + 0.3
+
+
+def _hand_built(occluded_box: tuple[tuple[int, int, int], tuple[int, int, int]], seen_layers_from: int | None = None):
+    """A map whose state is set voxel by voxel: one occluded block, optionally some layers seen."""
+    world_map = WorkspaceMap()
+    (x0, y0, z0), (x1, y1, z1) = occluded_box
+    world_map.grid.shadowed[x0:x1, y0:y1, z0:z1] = True
+    if seen_layers_from is not None:
+        world_map.grid.weight[:, :, seen_layers_from:] = 1.0
+    world_map.invalidate()
+    return world_map
+
+
+def _voxel_centre(world_map: WorkspaceMap, index: tuple[int, int, int]) -> np.ndarray:
+    return world_map.grid.centre_of(np.array(index))
+
+
+def test_termination_by_trace_on_a_small_region_around_the_tag() -> None:
+    # A 6 x 6 x 12 cm hidden block around the tag, nothing seen: trace = (0.06^2 + 0.06^2 + 0.12^2)/12.
+    world_map = _hand_built(((37, 57, 0), (43, 63, 12)))
+    tag = _voxel_centre(world_map, (40, 60, 6))
+    result = world_map.termination(tag, ServoingConfig())
+    assert result.trace == pytest.approx((0.06**2 * 2 + 0.12**2) / 12, rel=0.01)
+    assert result.visible_fraction == 0.0
+    assert (result.done, result.criterion) == (True, CRITERION_TRACE)
+    stricter = world_map.termination(tag, ServoingConfig(rho_sigma=0.001))
+    assert (stricter.done, stricter.criterion) == (False, None)
+
+
+def test_termination_by_visibility_under_a_large_region() -> None:
+    # A 30 x 30 x 20 cm hidden block (trace well above rho_sigma) and all space above 5 cm seen.
+    world_map = _hand_built(((25, 45, 0), (55, 75, 20)), seen_layers_from=5)
+    tag = _voxel_centre(world_map, (40, 60, 2))
+    result = world_map.termination(tag)
+    assert result.trace > ServoingConfig().rho_sigma
+    assert result.visible_fraction > ServoingConfig().rho_v
+    assert (result.done, result.criterion) == (True, CRITERION_VISIBILITY)
+
+
+def test_termination_waits_while_the_tag_is_hidden_in_a_large_region() -> None:
+    world_map = _hand_built(((25, 45, 0), (55, 75, 20)), seen_layers_from=20)
+    tag = _voxel_centre(world_map, (40, 60, 2))
+    result = world_map.termination(tag)
+    assert result.visible_fraction <= ServoingConfig().rho_v
+    assert (result.done, result.criterion) == (False, None)
+    # Seeing the top layers of the vicinity flips it: the paper's "item under a cover" case.
+    world_map.grid.weight[:, :, 6:] = 1.0
+    world_map.invalidate()
+    assert world_map.termination(tag).criterion == CRITERION_VISIBILITY
+
+
+def test_termination_both_criteria_and_far_regions() -> None:
+    world_map = _hand_built(((37, 57, 0), (43, 63, 12)), seen_layers_from=6)
+    tag = _voxel_centre(world_map, (40, 60, 3))
+    assert world_map.termination(tag).criterion == CRITERION_BOTH
+    # The same small region 40 cm from an unseen tag must not end the search.
+    far_map = _hand_built(((37, 57, 0), (43, 63, 12)))
+    far_tag = _voxel_centre(far_map, (40, 100, 3))
+    result = far_map.termination(far_tag)
+    assert result.trace == float("inf")
+    assert (result.done, result.criterion) == (False, None)
+    # And an empty map (no frame yet) is never done.
+    assert not WorkspaceMap().termination(tag).done
+
+
+def test_termination_on_rendered_scenes() -> None:
+    tag = np.array([0.15, 0.0, 0.02])
+    hidden = WorkspaceMap()
+    hidden.integrate(view(Scene([Box.on_table((0.05, 0.0), (0.05, 0.40, 0.25))]), EYE_WEST, (0.1, 0.0, 0.0)))
+    assert not hidden.termination(tag).done
+    in_view = WorkspaceMap()
+    in_view.integrate(view(Scene([Box.on_table((0.15, 0.0), (0.04, 0.04, 0.04))]), EYE_WEST, (0.1, 0.0, 0.0)))
+    assert in_view.termination(tag).criterion in (CRITERION_VISIBILITY, CRITERION_BOTH)
+
+
+def test_removed_object_leaves_the_map_with_the_next_frame() -> None:
+    box = Box.on_table((0.05, 0.0), (0.06, 0.20, 0.15))
+    eye, target = EYE_WEST, (0.1, 0.0, 0.0)
+    world_map = WorkspaceMap()
+    for _ in range(12):  # saturate the weights
+        world_map.integrate(view(Scene([box]), eye, target))
+    assert len(world_map.occluded_regions()) == 1
+    world_map.integrate(view(Scene([]), eye, target))
+    assert world_map.occluded_regions() == []
+    assert len(world_map.occupied_points()) == 0
+    assert world_map.heightmaps().height.max() < 0.005
+
+
+def test_pixels_inside_ignored_spheres_are_not_fused() -> None:
+    """Self-filtering: a box inside the arm's spheres leaves neither obstacle nor shadow."""
+    box = Box.on_table((0.05, 0.0), (0.06, 0.10, 0.10))
+    frame = view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0))
+    filtered = WorkspaceMap()
+    filtered.integrate(frame, ignore_spheres=np.array([[0.05, 0.0, 0.05, 0.12]]))
+    assert filtered.occluded_regions() == []
+    assert len(filtered.occupied_points()) == 0
+    unfiltered = WorkspaceMap()
+    unfiltered.integrate(frame)
+    assert len(unfiltered.occluded_regions()) == 1
+
+
+def test_obstacle_distance_near_a_box() -> None:
+    box = Box.on_table((0.05, 0.0), (0.06, 0.20, 0.15))
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0)))
+    # 10 cm in front of the face the camera sees; above the map, over the box's top.
+    d = world_map.obstacle_distance(np.array([[-0.08, 0.0, 0.08], [0.05, 0.0, 0.60], [0.05, 0.0, 0.10]]))
+    assert d[0] == pytest.approx(0.10, abs=0.015)
+    assert d[1] == pytest.approx(0.45, abs=0.015)
+    assert d[2] < 0.03  # the box centre, 3 cm behind the seen face
+    assert np.isinf(WorkspaceMap().obstacle_distance(np.zeros((1, 3))))[0]
+    hidden_too = world_map.obstacle_distance(np.array([[0.20, 0.0, 0.05]]), include_occluded=True)
+    assert hidden_too[0] < world_map.obstacle_distance(np.array([[0.20, 0.0, 0.05]]))[0]
+
+
+def test_bad_frames_are_refused_with_a_message() -> None:
+    frame = view(Scene(), EYE_WEST, (0.1, 0.0, 0.0))
+    bad = type(frame)(
+        rgb=frame.rgb, depth=frame.depth[:, :10], intrinsics=frame.intrinsics, T_world_camera=frame.T_world_camera
+    )
+    with pytest.raises(ValueError, match="depth"):
+        WorkspaceMap().integrate(bad)
+
+
+class _RecordingLogger(RerunLogger):
+    """Keeps what was logged, by entity path, so the test can look at the archetypes."""
+
+    def __init__(self) -> None:
+        logger, self.sink = RerunLogger.in_memory()
+        super().__init__(logger.recording)
+        self.logged: dict[str, list] = {}
+
+    def log(self, entity_path: str, *archetypes, static: bool = False) -> None:
+        self.logged.setdefault(entity_path, []).extend(archetypes)
+        super().log(entity_path, *archetypes, static=static)
+
+
+def test_log_writes_every_layer_with_the_target_highlighted() -> None:
+    logger = _RecordingLogger()
+    box = Box.on_table((0.05, 0.0), (0.06, 0.20, 0.15))
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0)))
+    world_map.log(logger, tag_position=np.array([0.15, 0.0, 0.03]))
+    assert len(logger.sink.drain_as_bytes()) > 10_000
+    logger.close()
+    expected = {
+        "perception/surface",
+        "perception/occluded",
+        "perception/unknown",
+        "perception/frontiers",
+        "perception/regions",
+        "perception/vicinity",
+        "perception/heightmap/color",
+        "perception/heightmap/height",
+    }
+    assert expected <= set(logger.logged)
+    ellipsoids = logger.logged["perception/regions"][0]
+    assert "target" in repr(ellipsoids)
+    assert "visible" in repr(logger.logged["perception/vicinity"][0])

@@ -1,0 +1,65 @@
+"""Belief model: the eigenvalue EKF equals the matrix EKF; the visibility sigmoid sees, misses and occludes."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from rfgrasp_bt.planning.belief import CameraModel, ekf_update_covariance, ekf_update_eigenvalues, visibility
+from rfgrasp_bt.planning.obstacles import ObstacleBox, boxes_matrix, fit_boxes
+
+
+def _delta(camera_pose: np.ndarray, point: np.ndarray, boxes: list[ObstacleBox], slope: float) -> float:
+    B = max(1, len(boxes))
+    value = visibility(ca.DM(camera_pose), ca.DM(point), ca.DM(boxes_matrix(boxes, B)), slope, CameraModel())
+    return float(ca.evalf(value))
+
+
+def _looking_down(position: tuple[float, float, float]) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, :3] = np.diag([1.0, -1.0, -1.0])  # optical z points down
+    pose[:3, 3] = position
+    return pose
+
+
+def test_eigenvalue_update_equals_matrix_ekf() -> None:
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        A = rng.normal(size=(3, 3)) * 0.05
+        sigma = A @ A.T + 1e-4 * np.eye(3)
+        delta, noise = rng.uniform(0.05, 1.0), rng.uniform(1e-4, 1e-3)
+        expected = ekf_update_covariance(sigma, delta, noise)
+        eig = np.asarray(ca.evalf(ekf_update_eigenvalues(ca.DM(np.linalg.eigvalsh(sigma)), delta, noise))).ravel()
+        np.testing.assert_allclose(np.sort(eig), np.linalg.eigvalsh(expected), rtol=1e-9, atol=1e-14)
+
+
+def test_visibility_is_one_in_view_and_zero_outside() -> None:
+    camera = _looking_down((0.0, 0.0, 0.5))
+    assert _delta(camera, np.array([0.0, 0.0, 0.05]), [], 200.0) > 0.99
+    assert _delta(camera, np.array([0.6, 0.0, 0.05]), [], 200.0) < 0.01  # far outside the 32.5 deg half FOV
+    assert _delta(camera, np.array([0.0, 0.0, 0.7]), [], 200.0) < 0.01  # behind the camera
+    soft = _delta(camera, np.array([0.6, 0.0, 0.05]), [], 5.0)
+    assert 0.01 < soft < 0.5  # a soft slope keeps a gradient toward the frustum
+
+
+def test_box_on_the_sight_line_occludes_unless_it_contains_the_point() -> None:
+    camera = _looking_down((0.0, 0.0, 0.5))
+    point = np.array([0.0, 0.0, 0.02])
+    box = ObstacleBox(np.array([0.0, 0.0, 0.2]), np.array([0.05, 0.05, 0.05]))
+    assert _delta(camera, point, [box], 200.0) < 0.01
+    aside = ObstacleBox(np.array([0.2, 0.0, 0.2]), np.array([0.05, 0.05, 0.05]))
+    assert _delta(camera, point, [aside], 200.0) > 0.99
+
+
+def test_fit_boxes_one_box_per_object_down_to_the_table() -> None:
+    rng = np.random.default_rng(0)
+    a = rng.uniform([0.0, 0.0, 0.05], [0.1, 0.05, 0.12], size=(400, 3))
+    b = rng.uniform([-0.3, 0.2, 0.02], [-0.2, 0.3, 0.06], size=(400, 3))
+    table = np.column_stack([rng.uniform(-0.4, 0.4, 300), rng.uniform(-0.6, 0.6, 300), np.zeros(300)])
+    boxes = sorted(fit_boxes(np.vstack([a, b, table])), key=lambda box: box.center[0])
+    assert len(boxes) == 2
+    low = boxes[1].center - boxes[1].half_extents
+    high = boxes[1].center + boxes[1].half_extents
+    assert low[2] == 0.0 and high[2] >= 0.12 - 1e-9
+    assert np.all(low[:2] <= a[:, :2].min(axis=0)) and np.all(high[:2] >= a[:, :2].max(axis=0))
+    assert np.all(high[:2] - low[:2] <= a[:, :2].max(axis=0) - a[:, :2].min(axis=0) + 0.02)

@@ -1,0 +1,124 @@
+"""GBSP planner: lowers the predicted cost from the seed, keeps every constraint, falls back on failure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from planning_scenes import HOME, planner_scene
+
+from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.kinematics import UR5E, camera_pose, link_frames
+from rfgrasp_bt.planning import GBSPPlanner, ObstacleBox, PlannerConfig, PlanResult
+from rfgrasp_bt.planning.symbolic_kinematics import arm_spheres
+
+
+def assert_constraints_hold(result: PlanResult, boxes: list[ObstacleBox], config: PlannerConfig) -> None:
+    """Checked with the numeric FK, independently of the planner's symbolic model."""
+    base = WORKSPACE.base_pose()
+    q = result.joint_trajectory
+    assert np.all(q >= UR5E.lower_limits) and np.all(q <= UR5E.upper_limits)
+    assert np.all(np.abs(np.diff(q, axis=0)) <= config.step_limit + 1e-6)
+    np.testing.assert_array_equal(result.controls[-1], 0.0)  # u_T = 0
+    for qt in q[1:]:
+        frames = link_frames(qt, base)
+        for sphere in arm_spheres():
+            centre = (frames[sphere.frame] @ np.array([*sphere.offset, 1.0]))[:3]
+            assert centre[2] - sphere.radius >= config.table_margin - 1e-4, sphere.name
+            for box in boxes:
+                assert box.distance(centre) - sphere.radius >= config.obstacle_margin - 1e-4, sphere.name
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_optimised_trajectory_lowers_predicted_cost_and_sees_the_tag_region(seed: int) -> None:
+    scene = planner_scene(seed, regions=3)
+    planner = GBSPPlanner()
+    result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    assert not result.used_fallback, result.message
+    assert result.cost < 0.9 * result.seed_cost
+    assert result.target_index == 0
+    traces = result.predicted_traces
+    assert traces[-1, 0] < 0.3 * traces[0, 0]  # the tag's region gets looked at
+    assert_constraints_hold(result, scene.boxes, planner.config)
+    assert np.linalg.norm(result.joint_trajectory[-1] - scene.q0) > 0.1  # it moved: not the start pose
+
+
+def test_rf_bias_favours_the_tag_region_and_unbiased_spreads_over_regions() -> None:
+    scene = planner_scene(4, regions=3)
+    biased = GBSPPlanner().plan(scene.q0, scene.regions, scene.tag, scene.boxes, rf_bias=True)
+    unbiased = GBSPPlanner().plan(scene.q0, scene.regions, None, scene.boxes, rf_bias=False)
+    reduction_b = biased.predicted_traces[-1] / biased.predicted_traces[0]
+    reduction_u = unbiased.predicted_traces[-1] / unbiased.predicted_traces[0]
+    assert reduction_b[0] < reduction_u[0]
+    assert unbiased.target_index is None
+    assert np.mean(reduction_u[1:]) < np.mean(reduction_b[1:])
+
+
+def test_warm_started_replan_continues_from_the_executed_steps() -> None:
+    scene = planner_scene(1, regions=3)
+    planner = GBSPPlanner()
+    first = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    q1 = first.joint_trajectory[3]
+    second = planner.plan(q1, scene.regions, scene.tag, scene.boxes, elapsed_steps=3, executed_steps=3)
+    assert not second.used_fallback, second.message
+    assert second.cost <= second.seed_cost
+    np.testing.assert_allclose(second.joint_trajectory[0], q1)
+    assert_constraints_hold(second, scene.boxes, planner.config)
+
+
+def test_infeasible_solver_result_takes_the_clipped_seed() -> None:
+    """With no iterations allowed the solver returns its seed, which here runs into a box: fallback."""
+    scene = planner_scene(0, regions=2)
+    config = PlannerConfig(solver_options={"max_iter": 0})
+    planner = GBSPPlanner(config)
+    seed = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, []).seed_trajectory
+    blocker = ObstacleBox(camera_pose(seed[5], WORKSPACE.base_pose())[:3, 3], np.full(3, 0.03))
+    result = planner.plan(scene.q0, scene.regions, scene.tag, [*scene.boxes, blocker])
+    assert result.used_fallback
+    assert "infeasible" in result.message and "fell back to the clipped seed" in result.message
+    assert_constraints_hold(result, [*scene.boxes, blocker], config)
+    moved = np.max(np.abs(np.diff(result.joint_trajectory, axis=0)), axis=1)
+    assert moved[0] > 0 and np.all(moved[4:] == 0.0)  # follows the seed, then holds before the box
+
+
+def test_start_breaking_a_margin_relaxes_that_bound_instead_of_failing() -> None:
+    scene = planner_scene(0, regions=2)
+    planner = GBSPPlanner()
+    camera = planner.plan(scene.q0, scene.regions, scene.tag, []).camera_path[0]
+    near = ObstacleBox(camera + np.array([0.0, 0.0, -0.115]), np.array([0.1, 0.1, 0.05]))  # 1 cm below the camera
+    result = planner.plan(scene.q0, scene.regions, scene.tag, [*scene.boxes, near])
+    assert "relaxed" in result.message and not result.used_fallback
+    base = WORKSPACE.base_pose()
+    for sphere in arm_spheres():
+        clearance = []
+        for q in result.joint_trajectory:
+            centre = (link_frames(q, base)[sphere.frame] @ np.array([*sphere.offset, 1.0]))[:3]
+            clearance.append(near.distance(centre) - sphere.radius)
+        # Each sphere keeps the margin, or, where it started inside it, gets no closer.
+        assert min(clearance[1:]) >= min(planner.config.obstacle_margin, clearance[0]) - 1e-3, sphere.name
+
+
+def test_solver_exception_takes_the_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
+    scene = planner_scene(2, regions=3)
+    planner = GBSPPlanner()
+
+    def broken(**_: object) -> None:
+        raise RuntimeError("qpOASES: QP infeasible")
+
+    problem = planner._problem(planner.config.max_regions, 4)
+    monkeypatch.setattr(problem, "solver", broken)
+    result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    assert result.used_fallback and "raised" in result.message
+    assert result.cost == pytest.approx(result.seed_cost) or result.cost <= result.seed_cost
+    assert_constraints_hold(result, scene.boxes, planner.config)
+
+
+def test_rf_bias_needs_a_tag_estimate() -> None:
+    scene = planner_scene(0, regions=1)
+    with pytest.raises(ValueError, match="tag estimate"):
+        GBSPPlanner().plan(HOME, scene.regions, None, scene.boxes, rf_bias=True)
+
+
+def test_no_regions_holds_still() -> None:
+    result = GBSPPlanner().plan(HOME, [], None, [], rf_bias=False)
+    assert not result.used_fallback or "seed" in result.message
+    assert np.max(np.abs(result.joint_trajectory - HOME)) < 1e-3

@@ -1,0 +1,159 @@
+"""rf_visual_servo / exploration_done on the pybullet world: eq. (2) is met, safely, and RF saves travel."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+from planning_scenes import servo_scenario
+from rfgrasp_bt.sim import SimWorld, load_world
+from rfgrasp_bt.skills.servoing import ExplorationDone, RFVisualServo, shared_map
+
+from rfgrasp_bt.interfaces import TagEstimate
+from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.perception import WorkspaceMap
+from rfgrasp_bt.planning import CameraModel
+from rfgrasp_bt.registry import default_registry
+from rfgrasp_bt.skill import SkillContext, Status
+
+EPC = "E200-0000-0001"
+MAX_TICKS = 2500
+
+
+@dataclass
+class ServoRun:
+    status: Status
+    message: str
+    world: SimWorld
+    context: SkillContext
+    estimate: TagEstimate | None
+    joints: np.ndarray  # (ticks, 6) measured every tick
+
+
+def run_servo(scenario: dict, seed: int, rf_bias: bool, budget: float = 5.0) -> ServoRun:
+    world = load_world(scenario, seed=seed)
+    estimate = world.rfid.locate(EPC) if rf_bias else None
+    skill = RFVisualServo("servo", {"target": estimate, "rf_bias": rf_bias, "budget": budget})
+    context = SkillContext(world)
+    skill.setup(context=context)
+    joints = []
+    for _ in range(MAX_TICKS):
+        skill.tick_once()
+        if skill.status != Status.RUNNING:
+            break
+        world.step()
+        joints.append(world.robot.joint_positions())
+    return ServoRun(skill.status, skill.feedback_message, world, context, estimate, np.array(joints).reshape(-1, 6))
+
+
+def in_view(world: SimWorld, point: np.ndarray) -> bool:
+    """Whether a world point lies inside the wrist camera's frustum now (a test-side geometric check)."""
+    frame = world.camera.capture()
+    camera = CameraModel.from_intrinsics(frame.intrinsics, frame.width, frame.height, frame.depth_range)
+    p = frame.extrinsic @ np.append(point, 1.0)
+    return bool(
+        camera.near < p[2] < camera.far
+        and abs(p[0]) < p[2] * np.tan(camera.half_fov_x)
+        and abs(p[1]) < p[2] * np.tan(camera.half_fov_y)
+    )
+
+
+def start_view_hides_the_target(scenario: dict, seed: int) -> bool:
+    with load_world(scenario, seed=seed) as world:
+        start = WorkspaceMap()
+        start.integrate(world.camera.capture())
+        tag = world.ground_truth.tag_position(EPC)
+        return not start.termination(tag).done and world.ground_truth.visible_pixels("target") == 0
+
+
+def assert_safe(run: ServoRun) -> None:
+    """No joint limit violation on any tick, no collision recorded by the sim."""
+    assert np.all(run.joints >= UR5E.lower_limits) and np.all(run.joints <= UR5E.upper_limits)
+    assert run.world.metrics()["collisions"] == 0, run.world.ground_truth.collision_log
+
+
+def test_skills_are_registered() -> None:
+    registry = default_registry()
+    assert registry.get("rf_visual_servo") is RFVisualServo
+    assert registry.get("exploration_done") is ExplorationDone
+
+
+@pytest.mark.parametrize("seed", [0])
+def test_servo_looks_behind_the_box_until_eq2_holds(seed: int) -> None:
+    scenario = servo_scenario(seed, occlusions=1)
+    assert start_view_hides_the_target(scenario, seed)
+    run = run_servo(scenario, seed, rf_bias=True)
+    with run.world:
+        assert run.status == Status.SUCCESS, run.message
+        assert "eq. (2) met" in run.message
+        assert shared_map(run.context).termination(run.world.rfid.locate(EPC).position).done
+        tag = run.world.ground_truth.tag_position(EPC)
+        assert in_view(run.world, tag)
+        assert run.world.ground_truth.visible_pixels("target") > 0
+        metrics = run.context.metrics.as_dict()
+        assert metrics["replans"] >= 1 and metrics["planning_time"] > 0 and metrics["exploration_distance"] > 0.05
+        assert_safe(run)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_servo_range_of_seeded_scenes(seed: int) -> None:
+    scenario = servo_scenario(seed, occlusions=1)
+    assert start_view_hides_the_target(scenario, seed)
+    run = run_servo(scenario, seed, rf_bias=True)
+    with run.world:
+        assert run.status == Status.SUCCESS, run.message
+        assert in_view(run.world, run.world.ground_truth.tag_position(EPC))
+        assert_safe(run)
+
+
+@pytest.mark.slow
+def test_rf_biased_explorer_travels_less_than_the_unbiased_one() -> None:
+    """Over seeded scenes with 3 occlusions (the ratio is printed; the paper reports up to 50% less)."""
+    travelled = {True: [], False: []}
+    for seed in range(3):
+        scenario = servo_scenario(seed, occlusions=3)
+        for rf_bias in (True, False):
+            run = run_servo(scenario, seed, rf_bias=rf_bias)
+            with run.world:
+                assert run.status in (Status.SUCCESS, Status.FAILURE), run.message
+                assert_safe(run)
+                travelled[rf_bias].append(run.world.metrics()["travelled_distance"])
+    ratio = sum(travelled[True]) / sum(travelled[False])
+    print(f"RF-biased / unbiased travelled distance: {ratio:.2f} ({travelled[True]} vs {travelled[False]})")
+    assert ratio < 1.0
+
+
+def test_exploration_budget_failure_says_so() -> None:
+    run = run_servo(servo_scenario(0, occlusions=1), 0, rf_bias=True, budget=0.05)
+    with run.world:
+        assert run.status == Status.FAILURE
+        assert "budget" in run.message
+        assert run.context.metrics.as_dict()["exploration_distance"] > 0.05
+
+
+def test_rf_servo_without_a_tag_estimate_fails_with_a_reason() -> None:
+    with load_world(servo_scenario(0, occlusions=1)) as world:
+        skill = RFVisualServo("servo", {"rf_bias": True})
+        skill.setup(context=SkillContext(world))
+        skill.tick_once()
+        assert skill.status == Status.FAILURE
+        assert "needs a target tag estimate" in skill.feedback_message
+
+
+def test_exploration_done_condition_fails_at_the_hidden_start_then_holds_after_the_servo() -> None:
+    scenario = servo_scenario(0, occlusions=1)
+    with load_world(scenario) as world:
+        estimate = world.rfid.locate(EPC)
+        condition = ExplorationDone("done?", {"target": estimate})
+        condition.setup(context=SkillContext(world))
+        condition.tick_once()
+        assert condition.status == Status.FAILURE
+        assert "trace" in condition.feedback_message
+    run = run_servo(scenario, 0, rf_bias=True)
+    with run.world:
+        condition = ExplorationDone("done?", {"target": run.estimate})
+        condition.setup(context=run.context)
+        condition.tick_once()
+        assert condition.status == Status.SUCCESS

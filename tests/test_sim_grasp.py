@@ -1,0 +1,111 @@
+"""The gripper picks up and lifts each block type; a soft cover can be picked up by a fold."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from rfgrasp_bt.sim import load_world
+from rfgrasp_bt.sim.scripted import scripted_pick
+
+TRIALS = 20
+
+
+def _trial_scenario(shape: str, rng: np.random.Generator) -> tuple[dict, float]:
+    """One block of the given shape at a random place, size and yaw; returns (scenario, closing angle)."""
+    if shape == "box":
+        size = [round(float(v), 3) for v in rng.uniform(0.035, 0.065, 3)]
+    elif shape == "cylinder":
+        size = [round(float(rng.uniform(0.035, 0.065)), 3), round(float(rng.uniform(0.04, 0.08)), 3)]
+    else:
+        size = [round(float(rng.uniform(0.045, 0.07)), 3), round(float(rng.uniform(0.04, 0.06)), 3), 0.04]
+    x, y = float(rng.uniform(-0.25, 0.35)), float(rng.uniform(-0.45, 0.45))
+    if math.hypot(x + 0.1, y) < 0.25:
+        y = math.copysign(0.3, y)
+    yaw = float(rng.uniform(-90, 90))
+    # Boxes close across their narrower side, prisms across their two parallel triangular ends.
+    across = 0.0 if shape == "prism" or (shape == "box" and size[0] <= size[1]) else math.pi / 2
+    scenario = {
+        "name": f"pick_{shape}",
+        "objects": [
+            {
+                "name": "block",
+                "shape": shape,
+                "size": size,
+                "position": [x, y],
+                "yaw_deg": yaw,
+                "color": "red",
+                "mass": float(rng.uniform(0.05, 0.3)),
+                "tag": {"epc": "E-PICK"},
+            }
+        ],
+    }
+    return scenario, math.radians(yaw) + across
+
+
+@pytest.mark.parametrize("shape", ["box", "cylinder", "prism"])
+def test_each_block_type_is_picked_and_lifted_in_19_of_20_seeded_trials(shape):
+    rng = np.random.default_rng({"box": 1, "cylinder": 2, "prism": 3}[shape])
+    lifted = 0
+    for trial in range(TRIALS):
+        scenario, angle = _trial_scenario(shape, rng)
+        with load_world(scenario, seed=trial) as world:
+            start = world.ground_truth.object_pose("block")[:3, 3]
+            motions_ok = scripted_pick(world, "block", angle)
+            for _ in range(20):  # hold it up for a second
+                world.step()
+            held = world.ground_truth.is_lifted("E-PICK")
+            raised = world.ground_truth.object_pose("block")[2, 3] - start[2]
+            lifted += int(motions_ok and held and raised > 0.1)
+    assert lifted >= 19, f"{shape}: lifted {lifted}/{TRIALS}"
+
+
+def test_grasp_contacts_are_not_collisions_but_hitting_the_table_is():
+    scenario, angle = _trial_scenario("box", np.random.default_rng(5))
+    with load_world(scenario, seed=0) as world:
+        assert scripted_pick(world, "block", angle)
+        assert world.metrics()["collisions"] == 0
+        # Now drive the tool through the table top.
+        pose = world.robot.tool_pose()
+        pose[2, 3] = -0.05
+        world.robot.command_tool_pose(pose, linear=True)
+        world.run_until_motion_done(timeout=4.0)
+        assert world.metrics()["collisions"] >= 1
+        assert any(other == "table" for _, _, other in world.ground_truth.collision_log)
+
+
+def test_soft_cover_is_picked_by_a_fold_and_set_aside():
+    with load_world("soft_cover", seed=0) as world:
+        plates = world.ground_truth.cover_poses()["cover"]
+        plate = plates[2]  # on top of the covered objects
+        start_z = plate[2, 3]
+        world.specs["cover"] = None  # scripted_pick needs a height: use the ridge directly below
+        robot = world.robot
+        from rfgrasp_bt.sim.scripted import top_down_pose
+
+        ridge_top = plate[:3, 3] + plate[:3, 2] * 0.02
+        angle = math.atan2(plate[1, 0], plate[0, 0])  # close across the ridge (along the plate's x)
+        robot.command_gripper(0.085)
+        assert robot.command_tool_pose(top_down_pose(ridge_top + [0, 0, 0.1], angle))
+        assert world.run_until_motion_done(8.0)
+        assert robot.command_tool_pose(top_down_pose(ridge_top - [0, 0, 0.004], angle), linear=True)
+        world.run_until_motion_done(8.0)
+        robot.command_gripper(0.0)
+        world.run_until_motion_done(8.0)
+        aside = world.places()["set_aside"].center.copy()
+        assert robot.command_tool_pose(top_down_pose(ridge_top + [0, 0, 0.2], angle), linear=True)
+        world.run_until_motion_done(8.0)
+        assert "cover" in world.ground_truth.held_objects()
+        assert world.ground_truth.cover_poses()["cover"][2][2, 3] > start_z + 0.1
+        assert robot.command_tool_pose(top_down_pose(aside + [0, 0, 0.25], angle))
+        world.run_until_motion_done(10.0)
+        robot.command_gripper(0.085)
+        for _ in range(40):
+            world.step()
+        centres = np.array([T[:3, 3] for T in world.ground_truth.cover_poses()["cover"]])
+        place = world.places()["set_aside"]
+        assert np.linalg.norm(centres.mean(axis=0)[:2] - place.center[:2]) < 0.15
+        world.camera.capture()
+        assert world.ground_truth.visible_pixels("cover") >= 0

@@ -1,0 +1,20 @@
+tree: baseline_single_target
+description: >
+  The paper's vision-only baseline on the single-target task: explore without RF (uniform belief
+  weights, stop once more than 100 green pixels are seen), then grasp with colour attention on the
+  green target. With RF off nothing can confirm which item came up: the first lift ends the task,
+  and the evaluation judges it from the world.
+scenario: sim/scenarios/single_target.yaml
+parameters:
+  max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
+  grasp_policy: {type: str, default: color, doc: "attempt_grasp's policy: color (green-mask DQN)"}
+root:
+  sequence:
+    name: search by colour, grasp the green item
+    memory: true
+    children:
+      - rf_visual_servo: {rf_bias: false}
+      - retry:
+          attempts: "{max_grasp_attempts}"
+          child:
+            attempt_grasp: {policy: "{grasp_policy}"}

@@ -1,0 +1,29 @@
+tree: retrieve
+description: >
+  Retrieve one located RFID tag: servo until the camera sees the tag's region, grasp, and let the RF
+  reader confirm that the target came up. Whatever else came up (a cover, an item of the pile) is set
+  aside and the robot looks and tries again, up to max_grasp_attempts times.
+parameters:
+  target: {type: str, doc: EPC of the tag to retrieve}
+  max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
+  grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
+root:
+  retry:
+    name: until the target is in the gripper
+    attempts: "{max_grasp_attempts}"
+    child:
+      sequence:
+        name: locate, servo, grasp, verify
+        memory: true
+        children:
+          - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
+          - rf_visual_servo: {target: "{target_estimate}"}
+          - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}"}
+          - fallback:
+              name: target, or set it aside
+              memory: true
+              children:
+                - verify_rfid_moved: {tag: "{target}"}
+                - success_is_failure:
+                    child:
+                      set_aside: {away_from: "{target_estimate}"}

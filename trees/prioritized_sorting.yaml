@@ -1,0 +1,27 @@
+tree: prioritized_sorting
+description: >
+  Sort every tagged item of a class into a bin (the paper's scenario 3): the RF inventory says which
+  items match, each is retrieved and dropped in the bin, and the task is complete only when every one
+  of them reads inside the bin.
+scenario: sim/scenarios/prioritized_sorting.yaml
+parameters:
+  query: {type: dict, default: {category: bottle}, doc: tag attributes that select the items to sort}
+  bin: {type: str, default: bin, doc: the place the items go}
+  max_grasp_attempts: {type: int, default: 10, doc: grasp attempts per item before giving up}
+root:
+  sequence:
+    name: sort the class into the bin
+    memory: true
+    children:
+      - select_targets: {query: "{query}", targets: "{targets}"}
+      - for_each:
+          items: "{targets}"
+          as: target
+          child:
+            sequence:
+              name: retrieve and bin one item
+              memory: true
+              children:
+                - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}"}}
+                - place_in_bin: {tag: "{target}", place: "{bin}"}
+      - tags_in_place: {tags: "{targets}", place: "{bin}"}

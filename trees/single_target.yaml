@@ -1,0 +1,29 @@
+tree: single_target
+description: Retrieve one RFID-tagged object, wherever it is hidden.
+scenario: sim/scenarios/single_target.yaml
+parameters:
+  target: {type: str, default: "target-0", doc: EPC of the tag to retrieve}
+  max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
+  grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
+root:
+  sequence:
+    name: retrieve target
+    memory: true
+    children:
+      - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
+      - retry:
+          attempts: "{max_grasp_attempts}"
+          child:
+            sequence:
+              memory: true
+              children:
+                - rf_visual_servo: {target: "{target_estimate}"}
+                - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}"}
+                - fallback:
+                    name: target, or set it aside
+                    memory: true
+                    children:
+                      - verify_rfid_moved: {tag: "{target}"}
+                      - success_is_failure:
+                          child:
+                            set_aside: {away_from: "{target_estimate}"}
