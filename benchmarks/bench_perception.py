@@ -1,4 +1,4 @@
-"""Perception timings (medians): TSDF + heightmap integration per frame, region extraction, heightmaps.
+"""Perception timings (medians, wall and CPU): TSDF + heightmap integration per frame, region extraction, heightmaps.
 
     .venv/bin/python benchmarks/bench_perception.py [--repeats 15] [--voxel 0.01] [--open3d]
 
@@ -41,13 +41,25 @@ POSES = [
 ]
 
 
-def median_ms(fn: Callable[[], object], repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return 1000.0 * statistics.median(times)
+class Timing:
+    """Median wall-clock and process-CPU milliseconds of repeated calls.
+
+    On a machine shared by busy teammates, wall time includes waiting for a core; the CPU time of
+    this process is the steadier figure of what the code itself costs.
+    """
+
+    def __init__(self, fn: Callable[[], object], repeats: int) -> None:
+        wall, cpu = [], []
+        for _ in range(repeats):
+            start_wall, start_cpu = time.perf_counter(), time.process_time()
+            fn()
+            wall.append(time.perf_counter() - start_wall)
+            cpu.append(time.process_time() - start_cpu)
+        self.wall = 1000.0 * statistics.median(wall)
+        self.cpu = 1000.0 * statistics.median(cpu)
+
+    def __str__(self) -> str:
+        return f"{self.wall:7.1f} ms wall {self.cpu:7.1f} ms cpu"
 
 
 def frames(width: int, height: int) -> list[CameraFrame]:
@@ -62,44 +74,47 @@ def bench_resolution(width: int, height: int, voxel: float, repeats: int) -> Non
     def next_frame() -> CameraFrame:
         return shots[next(counter) % len(shots)]
 
-    tsdf = median_ms(lambda: world_map.grid.integrate(next_frame()), repeats)
-    heights = median_ms(lambda: world_map.heights.integrate(next_frame()), repeats)
-    both = median_ms(lambda: world_map.integrate(next_frame()), repeats)
+    tsdf = Timing(lambda: world_map.grid.integrate(next_frame()), repeats)
+    heights = Timing(lambda: world_map.heights.integrate(next_frame()), repeats)
+    both = Timing(lambda: world_map.integrate(next_frame()), repeats)
     tag = np.array([0.15, 0.25, 0.03])
 
     def extract() -> None:
         world_map.invalidate()
         world_map.occluded_regions(tag)
 
-    regions = median_ms(extract, repeats)
+    regions = Timing(extract, repeats)
     regions_found = len(world_map.occluded_regions(tag))
 
     def termination() -> None:
         world_map.invalidate()
         world_map.termination(tag)
 
-    term = median_ms(termination, repeats)
+    term = Timing(termination, repeats)
 
     def frontier() -> None:
         world_map.invalidate()
         world_map.frontiers()
 
-    front = median_ms(frontier, repeats)
+    front = Timing(frontier, repeats)
 
     def maps() -> None:
         world_map.invalidate()
         world_map.heightmaps()
 
-    hm = median_ms(maps, repeats)
+    hm = Timing(maps, repeats)
     print(f"{width}x{height} voxel {voxel * 100:.1f} cm grid {world_map.grid.shape}:")
-    print(f"  TSDF integrate              {tsdf:7.1f} ms/frame")
-    print(f"  heightmap integrate         {heights:7.1f} ms/frame")
-    print(f"  WorkspaceMap.integrate      {both:7.1f} ms/frame (TSDF + heightmap)")
-    print(f"  occluded regions (extract)  {regions:7.1f} ms ({regions_found} regions)")
-    print(f"  termination (eq. 2)         {term:7.1f} ms (re-extracts the regions)")
-    print(f"  frontiers                   {front:7.1f} ms")
-    print(f"  heightmaps()                {hm:7.1f} ms (copy of the fused maps)")
-    print(f"  integrate + extract         {both + regions:7.1f} ms/frame (target < 50 ms)")
+    print(f"  TSDF integrate              {tsdf} per frame")
+    print(f"  heightmap integrate         {heights} per frame")
+    print(f"  WorkspaceMap.integrate      {both} per frame (TSDF + heightmap)")
+    print(f"  occluded regions (extract)  {regions} ({regions_found} regions)")
+    print(f"  termination (eq. 2)         {term} (re-extracts the regions)")
+    print(f"  frontiers                   {front}")
+    print(f"  heightmaps()                {hm} (copy of the fused maps)")
+    print(
+        f"  integrate + extract         {both.wall + regions.wall:7.1f} ms wall "
+        f"{both.cpu + regions.cpu:7.1f} ms cpu per frame (target < 50 ms)"
+    )
 
 
 def bench_open3d(width: int, height: int, voxel: float, repeats: int) -> None:
@@ -137,8 +152,8 @@ def bench_open3d(width: int, height: int, voxel: float, repeats: int) -> None:
         grid.attribute("weight").numpy()
 
     print(f"open3d VoxelBlockGrid {width}x{height}, {len(blocks)} blocks pre-allocated:")
-    print(f"  integrate                   {median_ms(integrate, repeats):7.1f} ms/frame")
-    print(f"  read voxel weights back     {median_ms(read_back, repeats):7.1f} ms")
+    print(f"  integrate                   {Timing(integrate, repeats)} per frame")
+    print(f"  read voxel weights back     {Timing(read_back, repeats)}")
 
 
 def main() -> None:

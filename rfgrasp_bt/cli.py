@@ -38,6 +38,12 @@ LAZY_COMMANDS = {
     "train-grasp": "rfgrasp_bt.grasping.cli:train_grasp",
     "bench": "rfgrasp_bt.eval.cli:bench",
 }
+#: what ``rfgrasp --help`` says about them, so listing commands imports none of them
+LAZY_HELP = {
+    "show-scenario": "Render a scenario file (picture or rerun recording).",
+    "train-grasp": "Train the grasping DQN (RF attention or the colour baseline).",
+    "bench": "Run an evaluation suite: trees x scenarios x seeds.",
+}
 
 
 class _Group(click.Group):
@@ -57,6 +63,19 @@ class _Group(click.Group):
         if not isinstance(command, click.Command):
             return _unavailable(cmd_name, f"{module_name}:{attribute} is not a click command")
         return command
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        names = self.list_commands(ctx)
+        limit = formatter.width - 6 - max(len(name) for name in names)
+        rows = []
+        for name in names:
+            if name in LAZY_COMMANDS:
+                rows.append((name, LAZY_HELP.get(name, "")))
+            else:
+                command = super().get_command(ctx, name)
+                rows.append((name, command.get_short_help_str(limit) if command else ""))
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
 
     def invoke(self, ctx: click.Context) -> Any:
         try:
@@ -152,7 +171,10 @@ def run(
 @click.argument("trees", nargs=-1, required=True, type=click.Path(path_type=Path, dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def validate(trees: tuple[Path, ...], as_json: bool) -> None:
-    """Check tree files; print every problem as path:line:col: message."""
+    """Check tree files; report every problem at once.
+
+    Each problem is printed as path:line:col: message; the exit code is 2 if there is any.
+    """
     registry = _registry_now()
     results = {str(path): validate_tree(path, registry) for path in trees}
     if as_json:
@@ -179,16 +201,16 @@ def validate(trees: tuple[Path, ...], as_json: bool) -> None:
 @click.argument("tree", type=click.Path(path_type=Path, dir_okay=False))
 @click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Show with a parameter overridden.")
 def show(tree: Path, assignments: tuple[str, ...]) -> None:
-    """Print TREE as text: its parameters and every node with its bindings."""
+    """Print TREE as text, with its parameters and bindings."""
     document = load_tree(tree, _registry_now())
-    parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True)
+    parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True, require_all=False)
     click.echo(render_document(document, parameters))
 
 
 @main.command()
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object (name -> description).")
 def skills(as_json: bool) -> None:
-    """List every registered skill with its ports and documentation."""
+    """List the registered skills, their ports and docs."""
     registry = _registry_now()
     if as_json:
         data = {name: {**registry.get(name).describe(), "origin": registry.origin(name)} for name in registry}
@@ -214,5 +236,8 @@ def skills(as_json: bool) -> None:
 
 @main.command()
 def schema() -> None:
-    """Print the JSON Schema of tree files (for editor completion and checks)."""
+    """Print the JSON Schema of tree files (for editors).
+
+    Editors use it to complete node types and port names and to check literal types.
+    """
     click.echo(json.dumps(tree_schema(_registry_now()), indent=2, default=repr))

@@ -119,7 +119,8 @@ def run_tree(
     ``tree`` may be a path, a loaded document or a built tree; ``parameters`` override the
     tree's defaults (typed values). Bad files raise :class:`~rfgrasp_bt.errors.InputError` before
     anything runs. Each tick: ``tree.tick()``, then ``world.step()``, then the logger's time moves
-    to the new tick and simulated time.
+    to the new tick and simulated time. py_trees' blackboard is process-global: run one tree at a
+    time per process (the evaluation harness uses processes for parallel trials).
     """
     built = _built(tree, parameters, registry)
     context = SkillContext(world=world, logger=logger)

@@ -141,8 +141,10 @@ def solve_ik(
         q = _nearest_equivalent(q, seed, arm)
         if q is None:
             continue
-        q = _polish(q, pose, base, tool, arm)
         dp, dr = pose_error(forward_kinematics(q, base, arm) @ tool, pose)
+        if dp > 1e-9 or dr > 1e-9:
+            q = _polish(q, pose, base, tool, arm)
+            dp, dr = pose_error(forward_kinematics(q, base, arm) @ tool, pose)
         if dp > tolerance[0] or dr > tolerance[1]:
             continue
         if np.any(q < arm.lower_limits - 1e-9) or np.any(q > arm.upper_limits + 1e-9):

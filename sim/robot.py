@@ -103,7 +103,8 @@ class SimRobot:
             p.resetJointState(body_id, j, gripper.stroke / 2, physicsClientId=client)
         self._setpoint = q0.copy()
         self._setpoint_velocity = np.zeros(arm.dof)
-        self._path: list[np.ndarray] = []
+        #: Joint waypoints still to pass, each with its TCP position on Cartesian paths (else None).
+        self._path: list[tuple[np.ndarray, np.ndarray | None]] = []
         self._path_linear = False
         self._gripper_target = gripper.stroke
         #: Jaw openings of the last 12 physics steps: the fingers have stalled when they barely change.
@@ -142,12 +143,11 @@ class SimRobot:
 
     def command_joints(self, q_target: np.ndarray) -> None:
         q = np.clip(np.asarray(q_target, dtype=float), self.arm.lower_limits, self.arm.upper_limits)
-        self._path = [q]
-        self._path_linear = False
+        self._path = [(q, None)]
 
     def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
         pose = np.asarray(pose, dtype=float)
-        start_q = self._path[-1] if self._path else self._setpoint
+        start_q = self._path[-1][0] if self._path else self._setpoint
         if not linear:
             q = self.solve_ik(pose, start_q)
             if q is None:
@@ -159,16 +159,17 @@ class SimRobot:
         dR = start[:3, :3].T @ pose[:3, :3]
         angle = math.acos(float(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
         n = max(1, math.ceil(max(distance / self.LINEAR_STEP, angle / 0.02)))
-        path, q = [], start_q
+        path: list[tuple[np.ndarray, np.ndarray | None]] = []
+        q = start_q
         for k in range(1, n + 1):
-            q_next = self.solve_ik(pose_interpolation(start, pose, k / n), q)
+            waypoint = pose_interpolation(start, pose, k / n)
+            q_next = self.solve_ik(waypoint, q)
             # A jump means the IK switched branch mid-line: that would not be a straight line.
             if q_next is None or np.max(np.abs(q_next - q)) > 0.3:
                 return False
-            path.append(q_next)
+            path.append((q_next, waypoint[:3, 3].copy()))
             q = q_next
         self._path = path
-        self._path_linear = True
         return True
 
     def motion_done(self) -> bool:
@@ -214,13 +215,12 @@ class SimRobot:
         budget = self._dt
         limits = self.arm.velocity_limits * self.joint_speed_scale
         while self._path and budget > 1e-12:
-            goal = self._path[0]
+            goal, goal_tcp = self._path[0]
             delta = goal - self._setpoint
             needed = float(np.max(np.abs(delta) / limits))
-            if self._path_linear:
-                start_tcp = tool_pose(self._setpoint, self.base_pose, self.arm)[:3, 3]
-                goal_tcp = tool_pose(goal, self.base_pose, self.arm)[:3, 3]
-                needed = max(needed, float(np.linalg.norm(goal_tcp - start_tcp)) / self.linear_speed)
+            if goal_tcp is not None:
+                here = tool_pose(self._setpoint, self.base_pose, self.arm)[:3, 3]
+                needed = max(needed, float(np.linalg.norm(goal_tcp - here)) / self.linear_speed)
             if needed <= budget:
                 self._setpoint = goal.copy()
                 self._path.pop(0)

@@ -101,7 +101,9 @@ class AttemptGrasp(Skill):
         self._primitive = GraspPrimitive(
             self.ctx.robot, self._decision.position, self._decision.yaw, self.ctx.world.control_period
         )
-        self.feedback_message = f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
+        self.feedback_message = (
+            f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
+        )
         return Status.RUNNING
 
     def update(self) -> Status:

@@ -71,11 +71,13 @@ def servo_scenario(seed: int, occlusions: int = 1) -> dict:
     shadow of the first one, the others hide empty table. Seeded, so a test can use a range of scenes.
     """
     rng = np.random.default_rng(seed)
-    angles = rng.permutation(np.linspace(-110.0, 110.0, max(occlusions, 1)))[:occlusions]
-    if occlusions == 1:
-        angles = np.array([rng.uniform(-60.0, 60.0)])
+    # The target's wall stands ahead of the camera (where the start view looks); the others fan out
+    # to both sides of it.
+    first = rng.uniform(-35.0, 35.0)
+    others = [first + (1 if k % 2 == 0 else -1) * (75.0 + 30.0 * (k // 2)) for k in range(occlusions - 1)]
+    angles = np.clip(np.array([first, *others]), -125.0, 125.0)
     occluders, objects = [], []
-    for k, angle in enumerate(np.radians(angles + rng.uniform(-8.0, 8.0, len(angles)))):
+    for k, angle in enumerate(np.radians(angles + rng.uniform(-5.0, 5.0, len(angles)))):
         direction = np.array([np.cos(angle), np.sin(angle)])
         radius = rng.uniform(0.17, 0.21)
         wall_xy = START_CAMERA_XY + radius * direction

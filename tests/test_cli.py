@@ -160,6 +160,12 @@ def test_show_prints_parameters_and_nodes(use_fake_registry) -> None:
     assert any(line.endswith("locate_tag tag={target} estimate={estimate}") for line in lines)
 
 
+def test_show_marks_required_parameters(use_fake_registry) -> None:
+    result = invoke("show", str(EXAMPLES / "pick.yaml"))
+    assert result.exit_code == 0
+    assert "  target: str (required)  # EPC of the tag to pick" in result.output.splitlines()
+
+
 def test_skills_lists_ports_and_docs(use_fake_registry) -> None:
     result = invoke("skills")
     assert result.exit_code == 0
@@ -187,7 +193,7 @@ def test_schema_accepts_the_examples_and_rejects_bad_trees(use_fake_registry) ->
 def test_a_broken_lazy_command_only_breaks_itself(monkeypatch: pytest.MonkeyPatch, use_fake_registry) -> None:
     monkeypatch.setitem(cli.LAZY_COMMANDS, "broken", "no_such_module_here:command")
     listing = invoke("--help")
-    assert listing.exit_code == 0 and "broken" in listing.output and "(unavailable)" in listing.output
+    assert listing.exit_code == 0 and "broken" in listing.output and "validate" in listing.output
     result = invoke("broken", "--anything")
     assert result.exit_code == 1
     assert "'rfgrasp broken' is unavailable: no_such_module_here:command cannot be loaded" in result.output

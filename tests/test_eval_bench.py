@@ -170,7 +170,8 @@ def test_cli_runs_writes_outputs_and_refuses_to_mix_sweeps(tmp_path: Path) -> No
     summary = (out / "summary.md").read_text()
     assert "| RF-Grasp |" in summary and "| Baseline |" not in summary
     assert "--filter system=rfgrasp" in summary
-    assert json.loads((out / "manifest.json").read_text())["finished"] == 4
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["finished"] == 4 and len(manifest["sessions"]) == 1
 
     refused = runner.invoke(bench, [str(suite_path), "--out", str(out), "--no-progress"])
     assert refused.exit_code == 2
@@ -180,6 +181,7 @@ def test_cli_runs_writes_outputs_and_refuses_to_mix_sweeps(tmp_path: Path) -> No
     assert widened.exit_code == 0, widened.output
     assert "8 trials run, 4 already stored" in widened.output
     assert len(ResultStore(out / "results.jsonl")) == 12
+    assert len(json.loads((out / "manifest.json").read_text())["sessions"]) == 2
 
     bad_filter = runner.invoke(bench, [str(suite_path), "--filter", "colour=green"])
     assert bad_filter.exit_code == 2

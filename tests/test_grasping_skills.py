@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 from py_trees.common import Status
+from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
 
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.skill import Skill, SkillContext
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
 from rfgrasp_bt.viz.logger import RerunLogger
 
 torch.set_num_threads(1)
@@ -21,8 +21,14 @@ SCENE = {
     "name": "grasp_skill_test",
     "targets": [TARGET],
     "objects": [
-        {"name": "target", "shape": "box", "size": [0.05, 0.035, 0.04], "position": [0.2, 0.03], "color": "green",
-         "tag": {"epc": TARGET}},
+        {
+            "name": "target",
+            "shape": "box",
+            "size": [0.05, 0.035, 0.04],
+            "position": [0.2, 0.03],
+            "color": "green",
+            "tag": {"epc": TARGET},
+        },
         {"name": "neighbour", "shape": "box", "size": [0.05, 0.035, 0.04], "position": [0.2, 0.16], "color": "red"},
     ],
 }

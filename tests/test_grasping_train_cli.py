@@ -22,8 +22,19 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 def test_train_grasp_writes_checkpoints_logs_and_model_and_resumes(tmp_path: Path) -> None:
     out, model = tmp_path / "run", tmp_path / "models" / "grasp_rf.pt"
-    args = ["train-grasp", "--attention", "rf", "--out", str(out), "--model", str(model), "--checkpoint-every", "1",
-            "--max-attempts", "1"]
+    args = [
+        "train-grasp",
+        "--attention",
+        "rf",
+        "--out",
+        str(out),
+        "--model",
+        str(model),
+        "--checkpoint-every",
+        "1",
+        "--max-attempts",
+        "1",
+    ]
     first = CliRunner().invoke(main, [*args, "--iterations", "2"])
     assert first.exit_code == 0, first.output
     assert load_checkpoint(out / "checkpoint.pt")["iteration"] == 2

@@ -35,9 +35,10 @@ def _assert_behind(region_mean: np.ndarray, box: Box, eye: np.ndarray) -> None:
     assert np.linalg.norm(region_mean - eye) > np.linalg.norm(box_centre - eye)
 
 
-def test_one_occluder_gives_one_region_behind_it() -> None:
+@pytest.mark.parametrize("voxel_size", [0.01, 0.02])
+def test_one_occluder_gives_one_region_behind_it(voxel_size: float) -> None:
     box = Box.on_table((0.05, 0.0), (0.06, 0.20, 0.15))
-    world_map = WorkspaceMap()
+    world_map = WorkspaceMap(voxel_size=voxel_size)
     world_map.integrate(view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0)))
     regions = world_map.occluded_regions()
     assert len(regions) == 1
@@ -178,8 +179,9 @@ def test_removed_object_leaves_the_map_with_the_next_frame() -> None:
     box = Box.on_table((0.05, 0.0), (0.06, 0.20, 0.15))
     eye, target = EYE_WEST, (0.1, 0.0, 0.0)
     world_map = WorkspaceMap()
+    with_box = view(Scene([box]), eye, target)
     for _ in range(12):  # saturate the weights
-        world_map.integrate(view(Scene([box]), eye, target))
+        world_map.integrate(with_box)
     assert len(world_map.occluded_regions()) == 1
     world_map.integrate(view(Scene([]), eye, target))
     assert world_map.occluded_regions() == []

@@ -107,3 +107,28 @@ def test_make_world_says_when_the_simulation_is_missing(monkeypatch: pytest.Monk
     monkeypatch.setitem(sys.modules, "rfgrasp_bt.sim", None)
     with pytest.raises(WorldUnavailable, match="the simulated world is missing"):
         make_world("scenario.yaml", seed=0)
+
+
+def test_a_skill_that_raises_still_stops_the_running_nodes(write_tree, registry) -> None:
+    from rfgrasp_bt.skill import Skill, Status
+
+    class Boom(Skill):
+        """Raise on the third tick (a bug in a skill)."""
+
+        NAME = "boom"
+
+        def initialise(self) -> None:
+            self.count = 0
+
+        def update(self) -> Status:
+            self.count += 1
+            if self.count == 3:
+                raise RuntimeError("boom")
+            return Status.RUNNING
+
+    registry.register(Boom)
+    text = "tree: t\nroot:\n  parallel:\n    children:\n      - wait_sim: {name: w, seconds: 100.0}\n      - boom: {}\n"
+    world = FakeWorld()
+    with pytest.raises(RuntimeError, match="boom"):
+        run_tree(load_tree(write_tree(text), registry), world)
+    assert world.records == [("stopped", "w")]

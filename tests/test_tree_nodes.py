@@ -106,6 +106,21 @@ def test_parallel_success_on_all_waits_for_the_slowest_child(run_text) -> None:
     assert result.status == "SUCCESS" and result.ticks == 4
 
 
+@pytest.mark.parametrize(("synchronise", "records"), [("true", 1), ("false", 3)])
+def test_parallel_synchronise_skips_children_that_already_succeeded(run_text, synchronise: str, records: int) -> None:
+    result, world = run_text(
+        tree(f"""
+        parallel:
+          synchronise: {synchronise}
+          children:
+            - record: {{value: done}}
+            - succeed_after: {{ticks: 3}}
+        """)
+    )
+    assert result.status == "SUCCESS" and result.ticks == 3
+    assert len(world.records) == records
+
+
 def test_parallel_success_on_one_ends_with_the_fastest_child(run_text) -> None:
     result, _ = run_text(
         tree("""

@@ -6,6 +6,7 @@ scenario: sim/scenarios/soft_cover.yaml
 parameters:
   target: {type: str, default: "target-0", doc: EPC of the tag to retrieve}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
+  grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:
   sequence:
     name: retrieve from under the cover
@@ -21,5 +22,5 @@ root:
                 memory: true
                 children:
                   - remove_cover: {target: "{target_estimate}"}
-                  - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}"}}
+                  - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
             - tag_in_gripper: {tag: "{target}"}   # what came up with the cover was the target itself

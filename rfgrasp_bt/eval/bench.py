@@ -11,6 +11,7 @@ from __future__ import annotations
 import datetime as dt
 import json
 import subprocess
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -96,7 +97,8 @@ def run_suite(
         )
     _check_trees(specs)
     out.mkdir(parents=True, exist_ok=True)
-    started = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
+    started = dt.datetime.now(dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+    session = uuid.uuid4().hex[:12]
     with ResultStore(results_path) as store:
         todo = [s for s in specs if s.trial_id not in store]
         skipped = len(specs) - len(todo)
@@ -113,7 +115,7 @@ def run_suite(
         finally:
             bar.close()
             executor.close()
-            write_reports(suite, specs, store, out, command=command, started=started)
+            write_reports(suite, specs, store, out, command=command, started=started, session=session)
         completed = sum(store.results()[s.trial_id].completed for s in specs if s.trial_id in store)
     return BenchOutcome(out, len(specs), skipped, ran, completed)
 
@@ -143,25 +145,43 @@ def write_reports(
     *,
     command: str | None = None,
     started: str | None = None,
+    session: str | None = None,
 ) -> None:
-    """Summary, figure and manifest from the stored results of ``specs``."""
+    """Summary, figure and manifest from the stored results of ``specs``.
+
+    The manifest keeps one entry per session (a first run and each ``--resume``), so a table built
+    from results of different commits says so.
+    """
     results = store.results()
     commit = git_commit()
+    finished = [s for s in specs if s.trial_id in results]
+    sessions = _previous_sessions(out / "manifest.json")
+    if session is None or not sessions or sessions[-1].get("id") != session:
+        sessions.append({"id": session, "started": started, "commit": commit, "command": command})
+    commits = list(dict.fromkeys(str(session.get("commit")) for session in sessions))
+
     preamble = [f"Suite `{suite.name}` ({suite.source}). {suite.description}".rstrip(), ""]
     if command:
         preamble.append(f"Command: `{command}`")
-    preamble += [f"Started: {started or '?'}; commit: `{commit}`.", ""]
+    preamble += [f"Started: {sessions[0].get('started') or '?'}; commit: `{commit}`.", ""]
+    if len(commits) > 1:
+        preamble += [f"Note: these results were run in {len(sessions)} sessions on commits {', '.join(commits)}.", ""]
     atomic_write_text(out / "summary.md", render_summary(specs, results, f"rfgrasp bench: {suite.name}", preamble))
-    finished = [s for s in specs if s.trial_id in results]
     if finished:
         plot_distance(finished, results, out / "distance.png", f"Travelled distance: {suite.name}")
     manifest = {
         "suite": suite.name,
         "source": suite.source,
-        "command": command,
-        "started": started,
-        "commit": commit,
+        "sessions": sessions,
         "trials": [s.trial_id for s in specs],
         "finished": len(finished),
     }
     atomic_write_text(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+
+
+def _previous_sessions(path: Path) -> list[dict[str, object]]:
+    try:
+        sessions = json.loads(path.read_text(encoding="utf-8")).get("sessions", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    return [s for s in sessions if isinstance(s, dict)]

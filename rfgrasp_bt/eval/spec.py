@@ -49,9 +49,10 @@ class TrialSpec:
         """Readable and unique: ``system/scenario/seed`` plus a digest of everything else in the spec.
 
         A changed parameter, tree or limit gives a new id, so ``--resume`` never mixes in results of a
-        differently configured trial.
+        differently configured trial; the display label and the suite's name are left out.
         """
-        digest = hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()[:10]
+        what_runs = {k: v for k, v in self.to_dict().items() if k not in ("label", "suite")}
+        digest = hashlib.sha256(json.dumps(what_runs, sort_keys=True).encode()).hexdigest()[:10]
         return f"{self.system}/{self.scenario_name}/{self.seed}-{digest}"
 
     @property

@@ -60,14 +60,30 @@ def export_model(run: Any, model_path: Path, command: str) -> None:
 
 
 @click.command("train-grasp")
-@click.option("--attention", type=click.Choice(["rf", "color"]), default="rf", show_default=True,
-              help="rf: RF kernel attention; color: the green-mask baseline")
+@click.option(
+    "--attention",
+    type=click.Choice(["rf", "color"]),
+    default="rf",
+    show_default=True,
+    help="rf: RF kernel attention; color: the green-mask baseline",
+)
 @click.option("--iterations", type=click.IntRange(1), default=500, show_default=True, help="grasp attempts to train on")
-@click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path), default=Path("runs/train_grasp"),
-              show_default=True, help="run folder: checkpoint.pt, replay.npz, log.csv, run.json")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    default=Path("runs/train_grasp"),
+    show_default=True,
+    help="run folder: checkpoint.pt, replay.npz, log.csv, run.json",
+)
 @click.option("--resume", is_flag=True, help="continue the run in --out from its last checkpoint")
-@click.option("--model", "model_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="also export the model (+ _training.csv and .json) here at every checkpoint, e.g. rfgrasp_bt/models/grasp_rf.pt")
+@click.option(
+    "--model",
+    "model_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="also export the model (+ _training.csv, .json) here at every checkpoint: rfgrasp_bt/models/grasp_rf.pt",
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 @click.option("--trunk", type=click.Choice(["compact", "densenet121"]), default="compact", show_default=True)
 @click.option("--checkpoint-every", type=click.IntRange(1), default=25, show_default=True)

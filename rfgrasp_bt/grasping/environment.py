@@ -27,6 +27,9 @@ from .rewards import grasp_reward
 from .scenes import TARGET_EPC, grasp_scene
 from .verification import fuse_estimates
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["PARK_JOINTS", "AttemptResult", "GraspEnvironment"]
 
 #: Arm folded up over its base: out of the overhead camera's view of the training area.
@@ -54,7 +57,7 @@ class GraspEnvironment:
     def __init__(
         self,
         attention: str,
-        config: GraspingConfig = GraspingConfig(),
+        config: GraspingConfig = PAPER_GRASPING,
         max_attempts: int = 5,
         overhead_size: tuple[int, int] = (640, 480),
         rf_reads: int = 3,
@@ -128,7 +131,7 @@ class GraspEnvironment:
         self._run(int(2.0 / self.world.control_period))
 
     def _resting_on_target(self, name: str, poses: dict[str, np.ndarray]) -> bool:
-        """Whether ``name`` lay on the target before the grasp: footprints (bounding circles) overlap and it sat higher."""
+        """Whether ``name`` lay on the target before the grasp: bounding circles overlap, and it sat higher."""
         target = self.world.ground_truth.object_of(TARGET_EPC)
         t, o = poses[target][:3, 3], poses[name][:3, 3]
         reach = 0.5 * sum(float(np.hypot(*self.world.specs[n].extents[:2])) for n in (target, name))

@@ -16,6 +16,9 @@ from .environment import GraspEnvironment
 from .policy import GraspPolicy
 from .scenes import HELD_OUT_SEED
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["GraspEvaluation", "evaluate_policy"]
 
 
@@ -43,7 +46,7 @@ def evaluate_policy(
     attempts: int = 30,
     first_seed: int = HELD_OUT_SEED,
     max_attempts_per_scene: int = 5,
-    config: GraspingConfig = GraspingConfig(),
+    config: GraspingConfig = PAPER_GRASPING,
 ) -> GraspEvaluation:
     attention = "color" if policy.kind == "color" else "rf"
     env = GraspEnvironment(attention, config, max_attempts_per_scene)

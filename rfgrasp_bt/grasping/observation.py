@@ -22,6 +22,9 @@ from ..perception.color import green_mask
 from ..perception.heightmap import HeightMaps, rf_crop, rf_kernel
 from .replay import GraspObservation
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["AttentionCrop", "rf_attention", "color_attention", "pixel_to_grasp", "rotation_to_yaw"]
 
 
@@ -35,7 +38,7 @@ class AttentionCrop:
 
 
 def rf_attention(
-    heightmaps: HeightMaps, tag: TagEstimate, config: GraspingConfig = GraspingConfig(), min_kernel_std: float = 0.01
+    heightmaps: HeightMaps, tag: TagEstimate, config: GraspingConfig = PAPER_GRASPING, min_kernel_std: float = 0.01
 ) -> AttentionCrop:
     center = np.asarray(tag.position, dtype=float)[:2]
     crop = rf_crop(heightmaps, center, config.crop_size)
@@ -46,7 +49,7 @@ def rf_attention(
 
 
 def color_attention(
-    heightmaps: HeightMaps, config: GraspingConfig = GraspingConfig(), dilation: int = 3, min_cells: int = 10
+    heightmaps: HeightMaps, config: GraspingConfig = PAPER_GRASPING, dilation: int = 3, min_cells: int = 10
 ) -> AttentionCrop | None:
     """Colour attention, or None when no green blob of at least ``min_cells`` cells is in the maps."""
     mask = green_mask(heightmaps.color) & heightmaps.observed & (heightmaps.height > 0.003)

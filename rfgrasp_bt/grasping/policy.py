@@ -23,6 +23,9 @@ from .observation import AttentionCrop, pixel_to_grasp, rotation_to_yaw
 from .rotations import rotation_angles
 from .trainer import to_tensors
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["POLICIES", "GraspDecision", "GraspPolicy", "shipped_model_path", "load_policy"]
 
 POLICIES = ("rf", "color", "heuristic")
@@ -49,7 +52,7 @@ class GraspPolicy:
     """A network-backed (``rf``/``color``) or heuristic policy over attention crops."""
 
     def __init__(
-        self, kind: str, network: GraspQNetwork | None = None, config: GraspingConfig = GraspingConfig()
+        self, kind: str, network: GraspQNetwork | None = None, config: GraspingConfig = PAPER_GRASPING
     ) -> None:
         if kind not in POLICIES:
             raise ValueError(f"unknown grasp policy {kind!r}; choose one of {', '.join(POLICIES)}")
@@ -122,7 +125,9 @@ class GraspPolicy:
         return maps
 
 
-def load_policy(kind: str, model_path: str | Path | None = None, config: GraspingConfig = GraspingConfig()) -> GraspPolicy:
+def load_policy(
+    kind: str, model_path: str | Path | None = None, config: GraspingConfig = PAPER_GRASPING
+) -> GraspPolicy:
     """A policy by name; ``rf``/``color`` load ``model_path`` or the shipped model (weights only)."""
     if kind == "heuristic":
         return GraspPolicy("heuristic", config=config)

@@ -5,8 +5,9 @@ approach (joint-space move to a pose above the grasp point, jaws open) -> descen
 :meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
 settled and returns whether the primitive is still running. A phase that does not settle within its
 time budget (:data:`PHASE_TIMEOUTS`: a descent stalled on something, an arm tracking a load) is
-stopped where it is and the next phase starts from there, as a force-limited controller would. Whether something is held is read from the
-jaw opening after the lift: a closed gripper has (nearly) zero opening, a held object keeps it apart.
+stopped where it is and the next phase starts from there, as a force-limited controller would.
+Whether something is held is read from the jaw opening after the lift: a closed gripper has (nearly)
+zero opening, a held object keeps it apart.
 """
 
 from __future__ import annotations

@@ -16,7 +16,11 @@ __all__ = ["log_decision"]
 
 
 def log_decision(
-    logger: RerunLogger, heightmaps: HeightMaps, attention: AttentionCrop, decision: GraspDecision, jaw_length: float = 0.085
+    logger: RerunLogger,
+    heightmaps: HeightMaps,
+    attention: AttentionCrop,
+    decision: GraspDecision,
+    jaw_length: float = 0.085,
 ) -> None:
     """Log one decision (no-op when the logger is disabled)."""
     if not logger.enabled:

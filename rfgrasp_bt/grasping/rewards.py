@@ -16,6 +16,9 @@ import numpy as np
 
 from ..config import GraspingConfig
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["grasp_reward"]
 
 
@@ -24,7 +27,7 @@ def grasp_reward(
     lifted_other: bool,
     tag_position: np.ndarray,
     grasp_position: np.ndarray,
-    config: GraspingConfig = GraspingConfig(),
+    config: GraspingConfig = PAPER_GRASPING,
 ) -> float:
     """The reward of one grasp attempt (positions in metres; only x and y are compared)."""
     if lifted_target:

@@ -3,8 +3,9 @@
 Each scene is a scenario dict for :func:`rfgrasp_bt.sim.load_world`: one target block (random shape,
 size and yaw, tagged :data:`TARGET_EPC`, green so the colour baseline can train on the same scenes)
 somewhere the arm reaches comfortably, a pile of 2-5 untagged distractors dropped around it and, in
-six scenes out of ten, one or two more dropped onto it (the simulator's ``piles: around:``). Seeds below :data:`HELD_OUT_SEED` are for training;
-evaluation uses seeds from it upwards, so held-out scenes are never trained on.
+six scenes out of ten, one or two more dropped onto it (the simulator's ``piles: around:``).
+Seeds below :data:`HELD_OUT_SEED` are for training; evaluation uses seeds from it upwards, so
+held-out scenes are never trained on.
 """
 
 from __future__ import annotations
@@ -26,7 +27,9 @@ def grasp_scene(seed: int) -> dict[str, Any]:
     if shape == "cylinder":
         size = [round(float(rng.uniform(0.035, 0.05)), 3), round(float(rng.uniform(0.04, 0.06)), 3)]
     else:
-        size = [round(float(v), 3) for v in (rng.uniform(0.04, 0.06), rng.uniform(0.03, 0.045), rng.uniform(0.03, 0.05))]
+        size = [
+            round(float(v), 3) for v in (rng.uniform(0.04, 0.06), rng.uniform(0.03, 0.045), rng.uniform(0.03, 0.05))
+        ]
     x, y = float(rng.uniform(0.05, 0.28)), float(rng.uniform(-0.22, 0.22))
     piles: list[dict[str, Any]] = [
         {

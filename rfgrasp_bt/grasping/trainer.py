@@ -15,6 +15,9 @@ from ..config import GraspingConfig
 from .network import GraspQNetwork
 from .replay import GraspObservation
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["DQNTrainer", "to_tensors"]
 
 
@@ -30,7 +33,7 @@ class DQNTrainer:
     """Owns the optimiser; computes labels and applies single-pixel Huber updates."""
 
     def __init__(
-        self, network: GraspQNetwork, config: GraspingConfig = GraspingConfig(), learning_rate: float | None = None
+        self, network: GraspQNetwork, config: GraspingConfig = PAPER_GRASPING, learning_rate: float | None = None
     ) -> None:
         self.network = network
         self.config = config

@@ -34,6 +34,9 @@ from .replay import Experience, GraspObservation, PrioritizedReplay
 from .scenes import HELD_OUT_SEED
 from .trainer import DQNTrainer
 
+#: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
+PAPER_GRASPING = GraspingConfig()
+
 __all__ = ["TrainingOptions", "TrainingRun", "CSV_FIELDS"]
 
 CSV_FIELDS = (
@@ -121,15 +124,25 @@ def _save_replay(path: Path, replay: PrioritizedReplay) -> None:
 def _load_replay(path: Path, replay: PrioritizedReplay) -> None:
     with np.load(path, allow_pickle=False) as data:
         for i in range(len(data["reward"])):
-            obs = GraspObservation(data["color"][i], data["height"][i].astype(np.float32), data["kernel"][i].astype(np.float32))
+            obs = GraspObservation(
+                data["color"][i], data["height"][i].astype(np.float32), data["kernel"][i].astype(np.float32)
+            )
             nxt = None
             if data["has_next"][i]:
                 nxt = GraspObservation(
-                    data["next_color"][i], data["next_height"][i].astype(np.float32), data["next_kernel"][i].astype(np.float32)
+                    data["next_color"][i],
+                    data["next_height"][i].astype(np.float32),
+                    data["next_kernel"][i].astype(np.float32),
                 )
             replay.add(
-                Experience(obs, tuple(int(a) for a in data["action"][i]), float(data["reward"][i]), nxt,
-                           int(data["iteration"][i]), float(data["surprise"][i]))
+                Experience(
+                    obs,
+                    tuple(int(a) for a in data["action"][i]),
+                    float(data["reward"][i]),
+                    nxt,
+                    int(data["iteration"][i]),
+                    float(data["surprise"][i]),
+                )
             )
 
 
@@ -140,7 +153,7 @@ class TrainingRun:
         self,
         out_dir: str | Path,
         options: TrainingOptions,
-        config: GraspingConfig = GraspingConfig(),
+        config: GraspingConfig = PAPER_GRASPING,
         resume: bool = False,
         on_iteration: Callable[[dict[str, Any]], None] | None = None,
     ) -> None:
@@ -152,7 +165,9 @@ class TrainingRun:
         self.checkpoint_path = self.out_dir / "checkpoint.pt"
         self.replay_path = self.out_dir / "replay.npz"
         self.log_path = self.out_dir / "log.csv"
-        self.network = GraspQNetwork(NetworkConfig(trunk=options.trunk, rotations=config.rotations, discount=config.discount))
+        self.network = GraspQNetwork(
+            NetworkConfig(trunk=options.trunk, rotations=config.rotations, discount=config.discount)
+        )
         self.trainer = DQNTrainer(self.network, config, options.learning_rate)
         self.replay = PrioritizedReplay(options.replay_capacity)
         self.iteration = 0

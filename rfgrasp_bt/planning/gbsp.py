@@ -75,7 +75,7 @@ class PlannerConfig:
     max_boxes: int = 8
     line_samples: int = 6
     solver: str = "sqpmethod"  # "sqpmethod" (qpOASES, BFGS) or "ipopt" (L-BFGS)
-    max_iterations: int = 40
+    max_iterations: int = 20
     solver_options: dict[str, Any] = field(default_factory=dict)
     #: RF seed viewpoint: distance from the tag and lean toward the robot.
     standoff: float = 0.38
@@ -151,8 +151,8 @@ class GBSPPlanner:
     def _step_function(self, M: int, B: int) -> ca.Function:
         """One time step as an SX function: (q, Sigma eigenvalues, parameters) -> (next eigenvalues, g_t).
 
-        Built once and called T times from the MX problem graph, so construction and derivative
-        generation cost one step's worth instead of T.
+        Built once in Python and called T times on SX symbols (casadi inlines the calls in C++), so the
+        Python-side construction costs one step instead of T while the problem stays one fast SX graph.
         """
         cfg, n = self.config, self.arm.dof
         q = ca.SX.sym("q", n)
@@ -181,14 +181,14 @@ class GBSPPlanner:
     def _build(self, M: int, B: int) -> _Problem:
         cfg, n, T = self.config, self.arm.dof, self.config.horizon
         step = self._step_function(M, B)
-        U = ca.MX.sym("U", n, T)
-        q0 = ca.MX.sym("q0", n)
-        means = ca.MX.sym("means", 3, M)
-        lam0 = ca.MX.sym("lam0", 3, M)
-        betas = ca.MX.sym("betas", M, T)
-        boxes = ca.MX.sym("boxes", 6, B)
-        skip = ca.MX.sym("skip", M, B)
-        slope = ca.MX.sym("slope")
+        U = ca.SX.sym("U", n, T)
+        q0 = ca.SX.sym("q0", n)
+        means = ca.SX.sym("means", 3, M)
+        lam0 = ca.SX.sym("lam0", 3, M)
+        betas = ca.SX.sym("betas", M, T)
+        boxes = ca.SX.sym("boxes", 6, B)
+        skip = ca.SX.sym("skip", M, B)
+        slope = ca.SX.sym("slope")
         P = ca.vertcat(q0, ca.vec(means), ca.vec(lam0), ca.vec(betas), ca.vec(boxes), ca.vec(skip), slope)
 
         n_spheres = len(self._arm_sym.spheres)
@@ -212,7 +212,7 @@ class GBSPPlanner:
         x = ca.vec(U)
         evaluate = ca.Function("evaluate", [x, P], [control, uncertainty, ca.vertcat(*traces), g_all])
         # The solver works on joint steps in units of the step limit (each in [-1, 1]): better scaled.
-        v = ca.MX.sym("v", x.shape[0])
+        v = ca.SX.sym("v", x.shape[0])
         scaled = ca.Function("scaled", [x, P], [control + uncertainty, g_all])(cfg.step_limit * v, P)
         nlp = {"x": v, "p": P, "f": scaled[0], "g": scaled[1]}
         solver = ca.nlpsol("gbsp", cfg.solver, nlp, self._solver_options())

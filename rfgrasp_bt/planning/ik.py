@@ -36,7 +36,8 @@ def frame_jacobian(q: np.ndarray, mount: np.ndarray, base: np.ndarray, arm: ArmM
     J = np.zeros((6, arm.dof))
     for i in range(arm.dof):
         z = frames[i][:3, 2]
-        J[:3, i] = np.cross(z, p - frames[i][:3, 3])
+        r = p - frames[i][:3, 3]
+        J[:3, i] = (z[1] * r[2] - z[2] * r[1], z[2] * r[0] - z[0] * r[2], z[0] * r[1] - z[1] * r[0])  # z x r
         J[3:, i] = z
     return pose, J
 

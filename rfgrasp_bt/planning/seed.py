@@ -80,7 +80,7 @@ def straight_line_seed(
     step_limit: float,
     base: np.ndarray | None = None,
     arm: ArmModel = UR5E,
-    resolution: float = 0.01,
+    resolution: float = 0.02,
 ) -> np.ndarray:
     """(horizon + 1, n) joints moving the camera on a straight line (slerped orientation) toward ``goal``."""
     base = WORKSPACE.base_pose() if base is None else base
@@ -88,15 +88,16 @@ def straight_line_seed(
     length = np.linalg.norm(goal[:3, 3] - start[:3, 3])
     angle = np.linalg.norm(Rotation.from_matrix(goal[:3, :3] @ start[:3, :3].T).as_rotvec())
     n = max(2, int(np.ceil(max(length / resolution, angle / (resolution * 5)))) + 1)
-    slerp = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start[:3, :3], goal[:3, :3]])))
+    fractions = np.linspace(0.0, 1.0, n)[1:]
+    rotations = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start[:3, :3], goal[:3, :3]])))(fractions).as_matrix()
     path = [np.asarray(q0, dtype=float)]
     q = path[0]
     travel = 0.0  # the step-limited trajectory cannot get past this much Chebyshev path length
-    for s in np.linspace(0.0, 1.0, n)[1:]:
+    for s, rotation in zip(fractions, rotations, strict=True):
         if travel > horizon * step_limit:
             break
         pose = np.eye(4)
-        pose[:3, :3] = slerp([s]).as_matrix()[0]
+        pose[:3, :3] = rotation
         pose[:3, 3] = (1 - s) * start[:3, 3] + s * goal[:3, 3]
         q, _ = solve_pose_ik(pose, q, mount=arm.flange_to_camera, base=base, arm=arm, iterations=30)
         travel += float(np.max(np.abs(q - path[-1])))

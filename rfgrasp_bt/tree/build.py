@@ -96,9 +96,16 @@ def parse_assignments(items: Sequence[str]) -> dict[str, str]:
 
 
 def resolve_parameters(
-    document: TreeDocument, values: Mapping[str, Any] | None = None, *, from_text: bool = False
+    document: TreeDocument,
+    values: Mapping[str, Any] | None = None,
+    *,
+    from_text: bool = False,
+    require_all: bool = True,
 ) -> dict[str, Any]:
-    """The tree's parameter values: defaults overridden by ``values`` (parsed by declared type if text)."""
+    """The tree's parameter values: defaults overridden by ``values`` (parsed by declared type if text).
+
+    ``require_all=False`` leaves out parameters that have neither a default nor a value (``show``).
+    """
     values = dict(values or {})
     path = str(document.path)
     problems = []
@@ -113,9 +120,9 @@ def resolve_parameters(
     for name, spec in document.parameters.items():
         line, col = (spec.source.line, spec.source.col) if spec.source else (1, 1)
         if name not in values:
-            if spec.required:
+            if spec.required and require_all:
                 problems.append(Problem(path, line, col, f"parameter '{name}' has no default: give it with --set"))
-            else:
+            elif not spec.required:
                 result[name] = copy.deepcopy(spec.default)
             continue
         raw = values[name]

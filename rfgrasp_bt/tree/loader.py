@@ -143,7 +143,9 @@ class _Loader:
             self.problem(where, "'tree:' must name the tree (a non-empty string)")
             name = path.stem
         description = data.get("description", "")
-        if not isinstance(description, str):
+        if isinstance(description, str):
+            description = " ".join(description.split())  # folded YAML blocks end in a newline
+        else:
             self.problem(self.at(shown, data, "description"), "'description:' must be a string")
             description = ""
         scenario = data.get("scenario")

@@ -83,13 +83,6 @@ class NodeSpec:
     skill: type[Skill] | None = None
     subtree: TreeDocument | None = None
 
-    def walk(self) -> list[NodeSpec]:
-        """This node and every node below it in this file (subtrees not entered)."""
-        nodes = [self]
-        for child in self.children:
-            nodes.extend(child.walk())
-        return nodes
-
 
 @dataclass
 class TreeDocument:
@@ -103,14 +96,6 @@ class TreeDocument:
     root: NodeSpec
     #: parameters that nodes inside this file write (so a subtree's caller knows its outputs)
     written_parameters: set[str] = field(default_factory=set)
-
-    def parameter_summary(self) -> list[str]:
-        lines = []
-        for p in self.parameters.values():
-            default = "required" if p.required else f"default {p.default!r}"
-            doc = f"  {p.doc}" if p.doc else ""
-            lines.append(f"{p.name}: {p.type_name} ({default}){doc}")
-        return lines
 
     def scenario_path(self) -> Path | None:
         """The default scenario, found next to the tree file or in a folder above it, else as written."""

@@ -45,10 +45,18 @@ _LOGGED_ACTIVITY = {t.value for t in (ActivityType.INITIALISED, ActivityType.WRI
 
 
 def default_blueprint() -> rrb.Blueprint:
-    """The default layout: the 3D world, the tree graph and status timeline, the text logs, time series."""
+    """The default layout: the 3D workspace, the tree with its status timeline, logs, plots and images.
+
+    Entity roots used across the project: ``world/`` (scene, robot, camera, RF), ``perception/``,
+    ``plan/``, ``rfid/`` (3D); ``grasp/`` (height maps, Q maps: images); ``tree/`` (this module).
+    """
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(origin="world", name="world"),
+            rrb.Spatial3DView(
+                origin="/",
+                contents=["+ world/**", "+ perception/**", "+ plan/**", "+ rfid/**"],
+                name="workspace",
+            ),
             rrb.Vertical(
                 rrb.GraphView(origin="tree/graph", name="behaviour tree"),
                 rrb.StateTimelineView(origin="tree/status", name="node status"),
@@ -57,7 +65,11 @@ def default_blueprint() -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.TextLogView(origin="tree/feedback", name="feedback"),
                 rrb.TextLogView(origin="tree/blackboard", name="blackboard"),
-                rrb.TimeSeriesView(origin="/", name="time series"),
+                rrb.Tabs(
+                    rrb.TimeSeriesView(origin="/", name="time series"),
+                    rrb.Spatial2DView(origin="grasp", name="grasp maps"),
+                    rrb.TextDocumentView(origin="tree/text", name="tree as text"),
+                ),
             ),
             column_shares=[3, 3, 2],
         ),
