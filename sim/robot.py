@@ -105,7 +105,6 @@ class SimRobot:
         self._setpoint_velocity = np.zeros(arm.dof)
         #: Joint waypoints still to pass, each with its TCP position on Cartesian paths (else None).
         self._path: list[tuple[np.ndarray, np.ndarray | None]] = []
-        self._path_linear = False
         self._gripper_target = gripper.stroke
         #: Jaw openings of the last 12 physics steps: the fingers have stalled when they barely change.
         self._recent_openings: deque[float] = deque(maxlen=12)

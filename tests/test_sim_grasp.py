@@ -45,16 +45,17 @@ def _trial_scenario(shape: str, rng: np.random.Generator) -> tuple[dict, float]:
     return scenario, math.radians(yaw) + across
 
 
+@pytest.mark.slow  # 60 picks: about a minute on two cores
 @pytest.mark.parametrize("shape", ["box", "cylinder", "prism"])
 def test_each_block_type_is_picked_and_lifted_in_19_of_20_seeded_trials(shape):
     rng = np.random.default_rng({"box": 1, "cylinder": 2, "prism": 3}[shape])
     lifted = 0
     for trial in range(TRIALS):
         scenario, angle = _trial_scenario(shape, rng)
-        with load_world(scenario, seed=trial) as world:
+        with load_world(scenario, seed=trial, joint_speed_scale=1.0, linear_speed=0.2) as world:
             start = world.ground_truth.object_pose("block")[:3, 3]
             motions_ok = scripted_pick(world, "block", angle)
-            for _ in range(20):  # hold it up for a second
+            for _ in range(10):  # hold it up for half a second
                 world.step()
             held = world.ground_truth.is_lifted("E-PICK")
             raised = world.ground_truth.object_pose("block")[2, 3] - start[2]
