@@ -5,7 +5,8 @@
 Part 1 plans T = 10 steps for M = 1, 3, 5 occluded regions on seeded planner-only scenes
 (``tests/planning_scenes.py``): the cold first solve (slope continuation from the seed) and the
 receding-horizon warm re-solves (3 steps executed between replans), median and max, wall clock.
-Problem construction (once per shape and process) is reported apart. Part 2 runs ``rf_visual_servo``
+Building the problems and one solver per shape (once per process; solvers again per search, about
+0.5 s per shape) is reported apart ("build", all four box-count shapes together). Part 2 runs ``rf_visual_servo``
 with and without RF on pybullet scenes with 3 occlusions and prints the tool-tip travel of each.
 """
 
@@ -32,25 +33,35 @@ WARM_REPLANS = 3
 def bench_solves(regions: int, scenes: int, horizon: int = 10) -> dict[str, list[float]]:
     config = PlannerConfig(horizon=horizon, max_regions=regions)
     planner = GBSPPlanner(config)
+    buckets = (1, 2, 4, 6)  # the box-count buckets these scenes use
     started = time.perf_counter()
-    for boxes in (1, 2, 4, 6):  # the box-count buckets these scenes use
-        planner._problem(regions, boxes)
+    for boxes in buckets:
+        planner._solver(regions, boxes)
     build = time.perf_counter() - started
-    out: dict[str, list[float]] = {"build": [build], "first": [], "warm": [], "first_it": [], "warm_it": [], "gain": []}
+    keys = ("first", "first_cpu", "first_it", "warm", "warm_cpu", "warm_it", "gain", "fallbacks")
+    out: dict[str, list[float]] = {"build": [build], **{k: [] for k in keys}}
     for seed in range(scenes):
         scene = planner_scene(seed, regions)
-        planner.reset()
+        planner.reset()  # a new search: fresh solvers, built outside the timed calls
+        for boxes in buckets:
+            planner._solver(regions, boxes)
+        cpu = time.process_time()
         result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+        out["first_cpu"].append(time.process_time() - cpu)
         out["first"].append(result.solve_time)
         out["first_it"].append(result.iterations)
         out["gain"].append(1.0 - result.cost / result.seed_cost)
+        out["fallbacks"].append(float(result.used_fallback))
         q, elapsed = result.joint_trajectory[EXECUTED], EXECUTED
         for _ in range(WARM_REPLANS):
+            cpu = time.process_time()
             result = planner.plan(
                 q, scene.regions, scene.tag, scene.boxes, elapsed_steps=elapsed, executed_steps=EXECUTED
             )
+            out["warm_cpu"].append(time.process_time() - cpu)
             out["warm"].append(result.solve_time)
             out["warm_it"].append(result.iterations)
+            out["fallbacks"].append(float(result.used_fallback))
             q, elapsed = result.joint_trajectory[EXECUTED], elapsed + EXECUTED
     return out
 
@@ -100,17 +111,19 @@ def main() -> None:
     parser.add_argument("--explorer-scenes", type=int, default=3)
     parser.add_argument("--no-explorers", action="store_true")
     args = parser.parse_args()
-    print(f"GBSP planner, T = 10, {args.scenes} scenes, {WARM_REPLANS} warm re-solves each (wall clock, s)")
+    print(f"GBSP planner, T = 10, {args.scenes} scenes, {WARM_REPLANS} warm re-solves each; seconds, wall clock")
+    print("(cpu = process time of the same calls, which other processes on a shared machine do not inflate)")
     print(
-        f"{'M':>3} {'build':>7} {'first med':>10} {'first max':>10} {'it':>5} {'warm med':>9} {'warm max':>9} "
-        f"{'it':>5} {'cost cut':>9}"
+        f"{'M':>3} {'build':>6} {'first med':>9} {'max':>6} {'cpu med':>7} {'it':>4} {'warm med':>9} {'max':>6} "
+        f"{'cpu med':>7} {'it':>4} {'cost cut':>8} {'fallback':>8}"
     )
+    med = statistics.median
     for regions in (1, 3, 5):
         r = bench_solves(regions, args.scenes)
         print(
-            f"{regions:>3} {r['build'][0]:>7.2f} {statistics.median(r['first']):>10.3f} {max(r['first']):>10.3f} "
-            f"{statistics.median(r['first_it']):>5.0f} {statistics.median(r['warm']):>9.3f} {max(r['warm']):>9.3f} "
-            f"{statistics.median(r['warm_it']):>5.0f} {statistics.median(r['gain']):>9.0%}"
+            f"{regions:>3} {r['build'][0]:>6.2f} {med(r['first']):>9.3f} {max(r['first']):>6.3f} "
+            f"{med(r['first_cpu']):>7.3f} {med(r['first_it']):>4.0f} {med(r['warm']):>9.3f} {max(r['warm']):>6.3f} "
+            f"{med(r['warm_cpu']):>7.3f} {med(r['warm_it']):>4.0f} {med(r['gain']):>8.0%} {sum(r['fallbacks']):>8.0f}"
         )
     if not args.no_explorers:
         bench_explorers(args.explorer_scenes)

@@ -51,7 +51,9 @@ def save_png(world: SimWorld, path: Path) -> None:
         axes[2].scatter(uv[:, 0], uv[:, 1], s=40, facecolors="none", edgecolors="magenta")
         for (u, v), epc in zip(uv, tags, strict=True):
             marker = " (target)" if epc in world.spec.targets else ""
-            axes[2].annotate(epc + marker, (u, v), color="magenta", fontsize=7, xytext=(4, -4), textcoords="offset points")
+            axes[2].annotate(
+                epc + marker, (u, v), color="magenta", fontsize=7, xytext=(4, -4), textcoords="offset points"
+            )
     axes[2].set_title(f"{world.spec.name}: overhead, true tag positions")
     for ax in axes:
         ax.set_xticks([])
@@ -65,7 +67,9 @@ def save_png(world: SimWorld, path: Path) -> None:
 
 @click.command("show-scenario")
 @click.argument("scenario", type=click.Path(dir_okay=False, path_type=Path))
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="scene.png or scene.rrd")
+@click.option(
+    "--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="scene.png or scene.rrd"
+)
 @click.option("--seed", type=int, default=0, show_default=True)
 def show_scenario(scenario: Path, out: Path | None, seed: int) -> None:
     """Render SCENARIO (a scenario YAML) to a PNG or a rerun recording."""

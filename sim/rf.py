@@ -5,12 +5,13 @@ the others measure the range ``|p - a_i| + N(0, range_noise^2)``, plus, with ``o
 multipath excess path length drawn from ``outlier_bias`` (multipath only ever lengthens a path).
 The whole read fails with ``read_miss_rate``, or when fewer than ``min_antennas`` answer. The
 position is solved with ``scipy.optimize.least_squares`` (trust-region reflective, bounded to the
-cell; a soft-L1 loss when outliers are modelled) and the covariance is the Gauss-Newton one,
-``range_noise^2 (J^T J)^-1``. RF passes through boxes, dividers and covers, so nothing in the scene
-changes the error: the model never looks at the scene, only at the tag's true position.
+cell), dropping antennas whose residual exceeds four standard deviations (multipath), and the
+covariance is the Gauss-Newton one, ``range_noise^2 (J^T J)^-1`` over the antennas kept. RF passes
+through boxes, dividers and covers, so nothing in the scene changes the error: the model never looks
+at the scene, only at the tag's true position.
 
-Default antennas: six around the table edges, two of them at table level and four lower on the
-reader's stands (down to 30 cm below the table top). A flat layout would leave height unobservable
+Default antennas: six around the table edges, two at table level and four lower on the reader's
+stands (5 to 30 cm below the table top). A flat layout would leave height unobservable
 (about 0.1-0.2 m standard deviation in z for tags on the table); the lowered antennas bring it to
 the centimetre scale. This height spread is our simplification, not the paper's geometry.
 """
@@ -74,27 +75,38 @@ class RangeReader:
         idx = np.flatnonzero(answered)
         return idx, ranges[idx]
 
-    def solve(self, idx: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Least-squares position and its covariance from the answered antennas."""
+    def solve(self, idx: np.ndarray, ranges: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
+        """Least-squares position, its covariance and the number of antennas kept.
+
+        Multipath only lengthens paths, and a long range pulls the solution away: while a residual
+        exceeds four standard deviations and more than ``min_antennas`` remain, the worst antenna
+        is dropped and the position re-solved (iterative outlier rejection).
+        """
         m = self.model
-        anchors = self.antennas[idx]
         low, high = np.asarray(m.bounds[0]), np.asarray(m.bounds[1])
+        anchors, measured = self.antennas[idx], np.asarray(ranges, dtype=float)
+        start = np.clip(np.array([0.0, 0.0, 0.1]), low, high)
 
-        def residual(p: np.ndarray) -> np.ndarray:
-            return np.linalg.norm(anchors - p, axis=1) - ranges
-
-        def jacobian(p: np.ndarray) -> np.ndarray:
-            d = p - anchors
+        def jacobian(p: np.ndarray, a: np.ndarray) -> np.ndarray:
+            d = p - a
             return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
 
-        start = np.clip(np.array([0.0, 0.0, 0.1]), low, high)
-        loss = "soft_l1" if m.outlier_rate > 0 else "linear"
-        sol = least_squares(
-            residual, start, jac=jacobian, bounds=(low, high), loss=loss, f_scale=3 * m.range_noise, method="trf"
-        )
-        J = jacobian(sol.x)
+        while True:
+            sol = least_squares(
+                lambda p, a=anchors, r=measured: np.linalg.norm(a - p, axis=1) - r,
+                start,
+                jac=lambda p, a=anchors, r=measured: jacobian(p, a),
+                bounds=(low, high),
+                method="trf",
+            )
+            worst = int(np.argmax(np.abs(sol.fun)))
+            if abs(sol.fun[worst]) <= 4 * m.range_noise or len(anchors) <= m.min_antennas:
+                break
+            anchors, measured = np.delete(anchors, worst, axis=0), np.delete(measured, worst)
+            start = sol.x
+        J = jacobian(sol.x, anchors)
         covariance = m.range_noise**2 * np.linalg.pinv(J.T @ J)
-        return sol.x, covariance
+        return sol.x, covariance, len(anchors)
 
     def locate(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray, int] | None:
         """One read of a tag at ``position``: (estimate, covariance, antennas used) or None."""
@@ -103,8 +115,7 @@ class RangeReader:
         idx, ranges = self.measure(np.asarray(position, dtype=float))
         if len(idx) < self.model.min_antennas:
             return None
-        estimate, covariance = self.solve(idx, ranges)
-        return estimate, covariance, len(idx)
+        return self.solve(idx, ranges)
 
 
 class SimRFIDReader:
@@ -150,7 +161,9 @@ class SimRFIDReader:
         if result is None:
             return None
         position, covariance, used = result
-        estimate = TagEstimate(epc=epc, position=position, covariance=covariance, time=self._clock(), antennas_used=used)
+        estimate = TagEstimate(
+            epc=epc, position=position, covariance=covariance, time=self._clock(), antennas_used=used
+        )
         if self._on_estimate is not None:
             self._on_estimate(estimate)
         return estimate

@@ -5,8 +5,10 @@ command a dense chain of IK solutions along the Cartesian line (5 mm apart); :me
 advances a set-point along that path within the joint velocity limits (scaled by
 ``joint_speed_scale``) and, for Cartesian paths, at ``linear_speed``; the joint motors (position
 control, UR5e torque limits) track the set-point, so the arm is a dynamic body that can push and be
-blocked, never teleported. The fingers are position-controlled with a force limit, so they stop on
-an object and keep squeezing it.
+blocked, never teleported. A new command replaces the motion in progress and starts from the
+current set-point. Motions carry no acceleration limit (set-point velocity steps; the motors smooth
+them): a simplification of the UR controller. The fingers are position-controlled with a force
+limit, so they stop on an object and keep squeezing it.
 """
 
 from __future__ import annotations
@@ -108,7 +110,7 @@ class SimRobot:
         self._gripper_target = gripper.stroke
         #: Jaw openings of the last 12 physics steps: the fingers have stalled when they barely change.
         self._recent_openings: deque[float] = deque(maxlen=12)
-        self.grasp_commands = 0
+        self.gripper_closures = 0
         self._apply_motors()
 
     # Robot protocol --------------------------------------------------------------------------------
@@ -146,7 +148,7 @@ class SimRobot:
 
     def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
         pose = np.asarray(pose, dtype=float)
-        start_q = self._path[-1][0] if self._path else self._setpoint
+        start_q = self._setpoint  # a new command replaces the motion in progress, from where it is now
         if not linear:
             q = self.solve_ik(pose, start_q)
             if q is None:
@@ -181,7 +183,7 @@ class SimRobot:
     def command_gripper(self, opening: float) -> None:
         opening = float(np.clip(opening, 0.0, self.gripper.stroke))
         if opening < self.gripper_opening() - 0.002:
-            self.grasp_commands += 1
+            self.gripper_closures += 1
         self._gripper_target = opening
         self._recent_openings.clear()
 

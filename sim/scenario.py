@@ -196,7 +196,9 @@ class _Checker:
             if key not in allowed:
                 line, col = mapping.where_key(key) if isinstance(mapping, LocatedDict) else (1, 1)
                 self.problems.append(
-                    Problem(self.source, line, col, f"unknown key '{key}' in {what} (allowed: {', '.join(sorted(allowed))})")
+                    Problem(
+                        self.source, line, col, f"unknown key '{key}' in {what} (allowed: {', '.join(sorted(allowed))})"
+                    )
                 )
 
     def number(

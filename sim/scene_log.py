@@ -34,7 +34,9 @@ def _color(rgb: tuple[float, float, float]) -> list[int]:
 
 
 def _transform(T: np.ndarray) -> rr.Transform3D:
-    return rr.Transform3D(translation=T[:3, 3], quaternion=rr.Quaternion(xyzw=Rotation.from_matrix(T[:3, :3]).as_quat()))
+    return rr.Transform3D(
+        translation=T[:3, 3], quaternion=rr.Quaternion(xyzw=Rotation.from_matrix(T[:3, :3]).as_quat())
+    )
 
 
 def _shape(geometry: Geometry, color: list[int]) -> list[object]:
@@ -107,7 +109,9 @@ class SceneLogger:
                     self._log.log(f"world/robot/{link_name}/shape_{k}", archetype, static=True)
         self._log.log(
             "world/rf/antennas",
-            rr.Points3D(w.rfid.antennas, radii=0.02, colors=[[230, 60, 200]], labels=["antenna"] * len(w.rfid.antennas)),
+            rr.Points3D(
+                w.rfid.antennas, radii=0.02, colors=[[230, 60, 200]], labels=["antenna"] * len(w.rfid.antennas)
+            ),
             static=True,
         )
 
@@ -147,7 +151,9 @@ class SceneLogger:
         self._log.log("world/camera", _transform(frame.T_world_camera))
         self._log.log(
             "world/camera",
-            rr.Pinhole(image_from_camera=frame.intrinsics, resolution=[frame.width, frame.height], image_plane_distance=0.1),
+            rr.Pinhole(
+                image_from_camera=frame.intrinsics, resolution=[frame.width, frame.height], image_plane_distance=0.1
+            ),
         )
         self._log.log("world/camera/rgb", rr.Image(frame.rgb))
         self._log.log("world/camera/depth", rr.DepthImage(frame.depth, meter=1.0))

@@ -88,7 +88,8 @@ def _inertial(mass: float, center: tuple[float, float, float] = (0.0, 0.0, 0.0),
 
 
 def _shape(kind: str, geometry: str, origin: str, rgba: str) -> str:
-    visual = f'<visual>{origin}<geometry>{geometry}</geometry><material name="{kind}"><color rgba="{rgba}"/></material></visual>'
+    material = f'<material name="{kind}"><color rgba="{rgba}"/></material>'
+    visual = f"<visual>{origin}<geometry>{geometry}</geometry>{material}</visual>"
     return visual + f"<collision>{origin}<geometry>{geometry}</geometry></collision>"
 
 

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pybullet as p
+from scipy.spatial.transform import Rotation
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate
@@ -35,7 +37,7 @@ from .bodies import (
 from .camera import SimCamera, intrinsics_for, render
 from .rf import SimRFIDReader
 from .robot import SimRobot
-from .scenario import DISTRACTOR_COLORS, COLORS, ObjectSpec, PileSpec, ScenarioSpec, load_scenario
+from .scenario import COLORS, DISTRACTOR_COLORS, ObjectSpec, PileSpec, ScenarioSpec, load_scenario
 from .scene_log import SceneLogger
 from .urdf import robot_urdf
 
@@ -54,7 +56,7 @@ def _urdf_path() -> str:
     digest = hashlib.sha1(text.encode()).hexdigest()[:12]
     path = Path(tempfile.gettempdir()) / f"rfgrasp_bt_ur5e_{digest}.urdf"
     if not path.exists():
-        tmp = path.with_suffix(f".{id(text)}.tmp")
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(text)
         tmp.replace(path)
     return str(path)
@@ -69,8 +71,6 @@ def _matrix(position: Any, quaternion: Any) -> np.ndarray:
 
 def _quaternion(R: np.ndarray) -> tuple[float, float, float, float]:
     """(x, y, z, w) from a rotation matrix."""
-    from scipy.spatial.transform import Rotation
-
     x, y, z, w = Rotation.from_matrix(R).as_quat()
     return float(x), float(y), float(z), float(w)
 
@@ -176,7 +176,6 @@ class SimWorld:
         self._physics_dt = 1.0 / PHYSICS_HZ
         self._substeps = round(CONTROL_PERIOD * PHYSICS_HZ)
         self._time = 0.0
-        self._tick = 0
         c = self.client
         p.setGravity(0, 0, -9.81, physicsClientId=c)
         p.setTimeStep(self._physics_dt, physicsClientId=c)
@@ -359,7 +358,6 @@ class SimWorld:
             self._travelled += float(np.linalg.norm(tcp - self._last_tcp))
             self._last_tcp = tcp
         self._time += CONTROL_PERIOD
-        self._tick += 1
         self._count_collisions()
         self._scene_log.log_dynamic()
 
@@ -386,14 +384,18 @@ class SimWorld:
             "travelled_distance": self._travelled,
             "collisions": float(self._collisions),
             "sim_time": self._time,
-            "gripper_closures": float(self.robot.grasp_commands),
+            "gripper_closures": float(self.robot.gripper_closures),
         }
 
-    def render_overhead(self, width: int = 320, height: int = 240, altitude: float = 1.5) -> CameraFrame:
+    def render_overhead(
+        self, width: int = 320, height: int = 240, altitude: float = 1.5, include_robot: bool = True
+    ) -> CameraFrame:
         """A fixed camera looking straight down at the table centre from ``altitude`` m.
 
-        A training and inspection aid (for example for grasp-network heightmaps); skills of a task
-        use the wrist camera. Image up is the far table edge (+x), image right is -y.
+        A training and inspection aid (for example for grasp-network heightmaps); the skills of a task
+        use the wrist camera. Image up is the far table edge (+x), image right is -y; the whole table
+        is in view. ``include_robot=False`` renders the robot transparent (its links still occlude
+        nothing), as if the arm had been parked out of view.
         """
         T = np.eye(4)
         T[:3, :3] = np.column_stack([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
@@ -401,8 +403,22 @@ class SimWorld:
         span = max(np.ptp(WORKSPACE.y_range), np.ptp(WORKSPACE.x_range) * width / height) + 0.05
         hfov = math.degrees(2 * math.atan(span / 2 / altitude))
         K = intrinsics_for(width, height, hfov)
-        rgb, depth, _ = render(self.client, T, K, width, height, (0.1, altitude + 0.5))
+        hidden = [] if include_robot else self._hide_robot()
+        try:
+            rgb, depth, _ = render(self.client, T, K, width, height, (0.1, altitude + 0.5))
+        finally:
+            for link, rgba in hidden:
+                p.changeVisualShape(self.robot.body_id, link, rgbaColor=rgba, physicsClientId=self.client)
         return CameraFrame(rgb=rgb, depth=depth, intrinsics=K, T_world_camera=T, time=self._time)
+
+    def _hide_robot(self) -> list[tuple[int, list[float]]]:
+        """Make every robot link transparent; returns the colours to restore."""
+        colours = [
+            (int(v[1]), list(v[7])) for v in p.getVisualShapeData(self.robot.body_id, physicsClientId=self.client)
+        ]
+        for link, _ in colours:
+            p.changeVisualShape(self.robot.body_id, link, rgbaColor=[1, 1, 1, 0], physicsClientId=self.client)
+        return colours
 
     def close(self) -> None:
         if not self._closed:
@@ -441,7 +457,9 @@ class SimWorld:
         self._scene_log.log_tag(estimate)
 
 
-def load_world(scenario: str | Path | dict, seed: int = 0, logger: RerunLogger = NULL_LOGGER, **options: Any) -> SimWorld:
+def load_world(
+    scenario: str | Path | dict, seed: int = 0, logger: RerunLogger = NULL_LOGGER, **options: Any
+) -> SimWorld:
     """Build the world of a scenario (file path, bundled name, or dict); bad input raises ``InputError``.
 
     Options: ``joint_speed_scale`` (fraction of the UR5e joint speed limits, default 0.5),

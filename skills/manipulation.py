@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.grasping.primitive import OPEN as GRIPPER_OPEN
-from rfgrasp_bt.grasping.primitive import GraspPrimitive, top_down_pose
+from rfgrasp_bt.grasping.primitive import top_down_pose
 from rfgrasp_bt.interfaces import CameraFrame, Place, Robot, TagEstimate
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, Status
@@ -57,12 +57,16 @@ class ToolMove:
     yaw: float = 0.0
     linear: bool = False
     label: str = "move"
+    #: A descent onto clutter may stall: after this many ticks stop where the tool is and carry on.
+    give_up_ticks: int | None = None
 
 
 @dataclass(frozen=True)
 class GripperMove:
     opening: float
     label: str = "gripper"
+    #: Closing on an item may never settle exactly: after this many ticks carry on.
+    give_up_ticks: int | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,10 @@ class MotionScript:
                 return Status.RUNNING
             self._ticks += 1
             done = self._ticks >= step.ticks if isinstance(step, Pause) else self.robot.motion_done()
+            give_up = None if isinstance(step, Pause) else step.give_up_ticks
+            if not done and give_up is not None and self._ticks >= give_up:
+                self.robot.stop()
+                done = True
             if not done:
                 if self._ticks > MAX_STEP_TICKS:
                     self.error = f"step '{step.label}' did not settle within {MAX_STEP_TICKS} ticks"
@@ -135,7 +143,8 @@ def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_
     return [
         *lift_steps(robot),
         ToolMove((x, y, CARRY_HEIGHT), yaw, label="carry"),
-        ToolMove((x, y, release_height), yaw, linear=True, label="lower"),
+        # Lowering onto what is already there may stall: the jaws then open where the tool stopped.
+        ToolMove((x, y, release_height), yaw, linear=True, label="lower", give_up_ticks=settle_ticks * 6),
         GripperMove(GRIPPER_OPEN, label="release"),
         Pause(settle_ticks, label="settle"),
         ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="retreat"),
@@ -151,6 +160,15 @@ def _settle_ticks(period: float, seconds: float = 0.6) -> int:
     return max(1, math.ceil(seconds / max(period, 1e-3)))
 
 
+#: Where successive items go in a place, as fractions of its half extents: spread out, not stacked.
+_SPREAD = ((0.0, 0.0), (0.45, 0.45), (-0.45, -0.45), (0.45, -0.45), (-0.45, 0.45), (0.0, 0.5), (0.0, -0.5))
+
+
+def _spread(place: Place, count: int) -> np.ndarray:
+    dx, dy = _SPREAD[count % len(_SPREAD)]
+    return place.center + np.array([dx * place.half_extents[0], dy * place.half_extents[1], 0.0])
+
+
 def set_aside_spot(places: dict[str, Place], name: str, away_from: np.ndarray | None, count: int) -> np.ndarray:
     """Where to put an item down: the named place (items spread along it), else a table margin far from the task.
 
@@ -158,10 +176,7 @@ def set_aside_spot(places: dict[str, Place], name: str, away_from: np.ndarray | 
     ``away_from`` (the target's estimate), so a set-aside item never lands back on the target region.
     """
     if name in places:
-        place = places[name]
-        offsets = [(0.0, 0.0), (0.0, 0.6), (0.0, -0.6), (0.5, 0.0), (-0.5, 0.0), (0.5, 0.6), (-0.5, -0.6)]
-        dx, dy = offsets[count % len(offsets)]
-        return place.center + np.array([dx * place.half_extents[0], dy * place.half_extents[1], 0.0])
+        return _spread(places[name], count)
     margin_y = WORKSPACE.y_range[1] - 0.08
     candidates = np.array(
         [[0.05, margin_y, 0.0], [0.05, -margin_y, 0.0], [0.25, margin_y, 0.0], [0.25, -margin_y, 0.0]]
@@ -331,7 +346,8 @@ class PlaceInBin(Skill):
             return
         self._place = places[name]
         height = float(self._place.center[2]) + float(self.get("release_height"))
-        steps = release_steps(robot, self._place.center, height, _settle_ticks(self.ctx.world.control_period))
+        spot = _spread(self._place, int(self.ctx.metrics.values.get("items_placed", 0)))
+        steps = release_steps(robot, spot, height, _settle_ticks(self.ctx.world.control_period))
         self._script = MotionScript(robot, steps)
 
     def update(self) -> Status:
@@ -356,6 +372,7 @@ class PlaceInBin(Skill):
         p = fused.position
         where = f"'{fused.epc}' reads at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})"
         if self._place.contains(p, float(self.get("margin"))):
+            self.ctx.metrics.add("items_placed")
             self.feedback_message = f"{where}: inside '{self._place.name}'"
             return Status.SUCCESS
         self.feedback_message = f"{where}: outside '{self._place.name}' at {np.round(self._place.center, 2).tolist()}"
@@ -366,8 +383,8 @@ class PlaceInBin(Skill):
 class RemoveCover(Skill):
     """Take whatever lies on top of the target region (a cover, an item of the pile) off and set it aside.
 
-    Looks down at the target's estimate, grasps the highest surface within ``radius`` of it (the
-    grasp primitive of ``attempt_grasp``, jaws across that surface's short side: a cover's fold ridge),
+    Looks down at the target's estimate, grasps the highest surface within ``radius`` of it
+    top-down (jaws pre-shaped narrow, closing across that surface's short side: a cover's fold ridge),
     lifts, and asks the RF reader whether the target came up too. If the target tag follows the
     gripper, what was grasped is the target itself, not a cover: FAILURE, still holding it, so a tree
     can fall back to ``tag_in_gripper``. Otherwise the item goes to the set-aside place and the skill
@@ -378,7 +395,8 @@ class RemoveCover(Skill):
     PORTS = {
         "target": InputPort(TagEstimate, doc="the target tag's estimate (from locate_rfid)"),
         "radius": InputPort(float, 0.08, doc="search radius around the target for the top surface (m)"),
-        "grip_depth": InputPort(float, 0.015, doc="how far below the top surface the fingertips close (m)"),
+        "grip_depth": InputPort(float, 0.012, doc="how far below the top surface the fingertips close (m)"),
+        "pre_opening": InputPort(float, 0.045, doc="jaw opening on the way down: narrow, to pass a sloping cover"),
         "place": InputPort(str, "set_aside", doc="where the cover goes (a place name; else a far table margin)"),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
     }
@@ -392,7 +410,6 @@ class RemoveCover(Skill):
             self.ctx.robot,
             [*lift_steps(self.ctx.robot), ToolMove((x, y, float(self.get("view_height"))), label="look down")],
         )
-        self._grasp: GraspPrimitive | None = None
         self._readings: TagReadings | None = None
 
     def update(self) -> Status:
@@ -419,22 +436,33 @@ class RemoveCover(Skill):
             self.feedback_message = "nothing lies on top of the target region in the camera's view"
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
-        grip = np.array([x, y, max(top - float(self.get("grip_depth")), 0.01)])
-        self._grasp = GraspPrimitive(self.ctx.robot, grip, grasp.yaw, self.ctx.world.control_period)
+        grip_z = max(top - float(self.get("grip_depth")), 0.01)
+        ticks = _settle_ticks(self.ctx.world.control_period, 3.0)
+        self._script = MotionScript(
+            self.ctx.robot,
+            [
+                GripperMove(float(self.get("pre_opening")), label="pre-shape"),
+                ToolMove((x, y, top + 0.10), grasp.yaw, label="approach"),
+                ToolMove((x, y, grip_z), grasp.yaw, linear=True, label="descend", give_up_ticks=ticks),
+                GripperMove(0.0, label="close", give_up_ticks=ticks),
+                ToolMove((x, y, top + 0.15), grasp.yaw, linear=True, label="lift"),
+            ],
+        )
         self._phase = "grasp"
         self.feedback_message = f"grasping the top surface at ({x:.2f}, {y:.2f}, {top:.2f})"
         return Status.RUNNING
 
     def _advance_grasp(self) -> Status:
-        assert self._grasp is not None
-        if self._grasp.tick():
-            self.feedback_message = f"grasp: {self._grasp.phase}"
-            return Status.RUNNING
+        status = self._script.advance()
+        if status == Status.RUNNING:
+            self.feedback_message = f"grasp: {self._script.current}"
+            return status
+        if status == Status.FAILURE:
+            self.feedback_message = f"grasp: {self._script.error}"
+            return status
         self.ctx.metrics.add("grasp_attempts")
-        outcome = self._grasp.outcome
-        assert outcome is not None
-        if not outcome.holding:
-            self.feedback_message = f"grasp of the top surface failed: {outcome.reason}"
+        if self.ctx.robot.gripper_opening() < HOLDING_THRESHOLD:
+            self.feedback_message = "the jaws closed on nothing: the top surface slipped or was missed"
             return Status.FAILURE
         self.ctx.metrics.add("grasp_successes")
         self._phase = "check"

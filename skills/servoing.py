@@ -33,6 +33,8 @@ __all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
 
 #: Replans in a row whose first steps do not move the arm before the servo gives up.
 _MAX_STALLED_PLANS = 3
+#: Ticks a waypoint may take before the servo stops and replans from where the arm is (blocked motion).
+_WAYPOINT_TICKS = 60
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
 
 
@@ -56,7 +58,7 @@ def termination_met(
 
 
 def _planner(camera: CameraModel, horizon: int) -> GBSPPlanner:
-    """Planners are shared per process: each builds its casadi problems once (about 0.5 s per shape)."""
+    """Planners are shared per process: their casadi problems are built once (seconds per shape)."""
     key = (camera, horizon)
     if key not in _planners:
         _planners[key] = GBSPPlanner(PlannerConfig(horizon=horizon), camera)
@@ -68,7 +70,8 @@ class RFVisualServo(Skill):
     """Explore with the wrist camera until the target's surroundings are seen (eq. (2)).
 
     RUNNING while exploring; SUCCESS when the termination test holds; FAILURE past the exploration
-    budget (tool-tip travel), without a tag estimate when RF is on, or when the planner keeps holding still.
+    budget (tool-tip travel), past ``max_replans``, without a tag estimate when RF is on, or when the
+    planner keeps holding still. A waypoint the arm cannot reach in 3 s (blocked) is dropped and replanned.
     """
 
     NAME = "rf_visual_servo"
@@ -78,6 +81,7 @@ class RFVisualServo(Skill):
         "budget": InputPort(float, ServoingConfig.exploration_budget, doc="exploration budget: tool travel (m)"),
         "horizon": InputPort(int, 10, doc="planning horizon T (steps)"),
         "execute_steps": InputPort(int, 3, doc="plan steps executed before the next frame and replan"),
+        "max_replans": InputPort(int, 100, doc="give up after this many replans without meeting the criterion"),
     }
 
     def initialise(self) -> None:
@@ -92,6 +96,8 @@ class RFVisualServo(Skill):
         self._camera_path: list[np.ndarray] = []
         self._planner: GBSPPlanner | None = None
         self._frame: CameraFrame | None = None
+        self._move_ticks = 0
+        self._replans = 0
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -106,9 +112,7 @@ class RFVisualServo(Skill):
         budget = float(self.get("budget"))
         if self._distance > budget:
             self.ctx.robot.stop()
-            self.feedback_message = (
-                f"exploration budget {budget:.2f} m spent after {self.ctx.metrics.values.get('replans', 0):.0f} replans"
-            )
+            self.feedback_message = f"exploration budget {budget:.2f} m spent after {self._replans} replans"
             return Status.FAILURE
         if self._phase == "move":
             return self._move()
@@ -133,6 +137,9 @@ class RFVisualServo(Skill):
         if done:
             self.feedback_message = f"explored {self._distance:.2f} m: {why}"
             return Status.SUCCESS
+        if self._replans >= int(self.get("max_replans")):
+            self.feedback_message = f"criterion not met after {self._replans} replans ({why})"
+            return Status.FAILURE
         self.feedback_message = f"exploring ({self._distance:.2f} m): {why}"
         self._phase = "plan"
         return Status.RUNNING
@@ -151,6 +158,7 @@ class RFVisualServo(Skill):
         result = self._planner.plan(
             q, regions, tag, boxes, rf_bias=rf_bias, elapsed_steps=self._steps_done, executed_steps=self._executed
         )
+        self._replans += 1
         self._report(result, len(regions), len(boxes))
         n = max(1, min(int(self.get("execute_steps")), result.horizon))
         self._queue = [w for w in result.joint_trajectory[1 : n + 1]]
@@ -167,10 +175,17 @@ class RFVisualServo(Skill):
         return self._move()
 
     def _move(self) -> Status:
-        if not self.ctx.robot.motion_done():
-            return Status.RUNNING
+        robot = self.ctx.robot
+        self._move_ticks += 1
+        if not robot.motion_done():
+            if self._move_ticks <= _WAYPOINT_TICKS:
+                return Status.RUNNING
+            robot.stop()  # blocked: replan from where the arm is
+            self.ctx.metrics.add("servo_blocked_moves")
+            self._queue.clear()
         if self._queue:
-            self.ctx.robot.command_joints(self._queue.pop(0))
+            robot.command_joints(self._queue.pop(0))
+            self._move_ticks = 0
             return Status.RUNNING
         self._phase = "observe"
         return Status.RUNNING

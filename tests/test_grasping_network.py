@@ -104,3 +104,14 @@ def test_rf_kernel_moves_the_argmax_toward_the_tag(network: GraspQNetwork, tag_c
 
     assert distance(attended) <= 8.0  # within 16 mm of the tag
     assert distance(attended) <= distance(flat)
+
+
+def test_densenet121_trunk_is_a_drop_in_option() -> None:
+    torch.manual_seed(0)
+    network = GraspQNetwork(NetworkConfig(trunk="densenet121")).eval()
+    trunk_params = sum(p.numel() for p in network.color_stream.parameters())
+    assert 6.9e6 < trunk_params < 7.0e6  # DenseNet-121's feature layers (torchvision: 6.95 M)
+    color, height = _blocks([(27, 27)])
+    with torch.no_grad():
+        q = network(color, height, torch.ones_like(height), torch.tensor([0]))
+    assert q.shape == (1, 1, 55, 55)

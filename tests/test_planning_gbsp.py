@@ -65,19 +65,31 @@ def test_warm_started_replan_continues_from_the_executed_steps() -> None:
     assert_constraints_hold(second, scene.boxes, planner.config)
 
 
-def test_infeasible_solver_result_takes_the_clipped_seed() -> None:
-    """With no iterations allowed the solver returns its seed, which here runs into a box: fallback."""
+class _DivergingSolver:
+    """Stands in for a solver that diverges: every joint at full step, into the table."""
+
+    def __call__(self, **args: object) -> dict:
+        x0 = np.asarray(args["x0"])
+        return {"x": np.ones_like(x0), "lam_g": np.zeros(1), "lam_x": np.zeros_like(x0)}
+
+    def stats(self) -> dict:
+        return {"return_status": "Search_Direction_Becomes_Too_Small", "iter_count": 7, "success": False}
+
+
+def test_infeasible_solver_result_takes_the_clipped_seed(monkeypatch: pytest.MonkeyPatch) -> None:
     scene = planner_scene(0, regions=2)
-    config = PlannerConfig(solver_options={"max_iter": 0})
-    planner = GBSPPlanner(config)
-    seed = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, []).seed_trajectory
-    blocker = ObstacleBox(camera_pose(seed[5], WORKSPACE.base_pose())[:3, 3], np.full(3, 0.03))
-    result = planner.plan(scene.q0, scene.regions, scene.tag, [*scene.boxes, blocker])
+    planner = GBSPPlanner()
+    seed = planner.plan(scene.q0, scene.regions, scene.tag, []).seed_trajectory
+    blocker = ObstacleBox(camera_pose(seed[-1], WORKSPACE.base_pose())[:3, 3], np.full(3, 0.02))  # on the seed
+    boxes = [*scene.boxes, blocker]
+    planner._solver(planner.config.max_regions, 4)
+    monkeypatch.setitem(planner._solvers, (planner.config.max_regions, 4), _DivergingSolver())
+    result = planner.plan(scene.q0, scene.regions, scene.tag, boxes)
     assert result.used_fallback
     assert "infeasible" in result.message and "fell back to the clipped seed" in result.message
-    assert_constraints_hold(result, [*scene.boxes, blocker], config)
+    assert_constraints_hold(result, boxes, planner.config)
     moved = np.max(np.abs(np.diff(result.joint_trajectory, axis=0)), axis=1)
-    assert moved[0] > 0 and np.all(moved[4:] == 0.0)  # follows the seed, then holds before the box
+    assert moved[0] > 0 and moved[-1] == 0.0  # follows the seed, then holds before the box
 
 
 def test_start_breaking_a_margin_relaxes_that_bound_instead_of_failing() -> None:
@@ -93,8 +105,9 @@ def test_start_breaking_a_margin_relaxes_that_bound_instead_of_failing() -> None
         for q in result.joint_trajectory:
             centre = (link_frames(q, base)[sphere.frame] @ np.array([*sphere.offset, 1.0]))[:3]
             clearance.append(near.distance(centre) - sphere.radius)
-        # Each sphere keeps the margin, or, where it started inside it, gets no closer.
-        assert min(clearance[1:]) >= min(planner.config.obstacle_margin, clearance[0]) - 1e-3, sphere.name
+        # Each sphere keeps the margin, or, where it started inside it, gets no closer (up to the
+        # planner's smoothing of the box distance, at most log(3)/200 + 1 mm).
+        assert min(clearance[1:]) >= min(planner.config.obstacle_margin, clearance[0]) - 7e-3, sphere.name
 
 
 def test_solver_exception_takes_the_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -104,8 +117,8 @@ def test_solver_exception_takes_the_fallback(monkeypatch: pytest.MonkeyPatch) ->
     def broken(**_: object) -> None:
         raise RuntimeError("qpOASES: QP infeasible")
 
-    problem = planner._problem(planner.config.max_regions, 4)
-    monkeypatch.setattr(problem, "solver", broken)
+    planner._solver(planner.config.max_regions, 4)
+    monkeypatch.setitem(planner._solvers, (planner.config.max_regions, 4), broken)
     result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
     assert result.used_fallback and "raised" in result.message
     assert result.cost == pytest.approx(result.seed_cost) or result.cost <= result.seed_cost

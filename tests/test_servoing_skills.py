@@ -31,10 +31,10 @@ class ServoRun:
     joints: np.ndarray  # (ticks, 6) measured every tick
 
 
-def run_servo(scenario: dict, seed: int, rf_bias: bool, budget: float = 5.0) -> ServoRun:
+def run_servo(scenario: dict, seed: int, rf_bias: bool, **bindings: object) -> ServoRun:
     world = load_world(scenario, seed=seed)
     estimate = world.rfid.locate(EPC) if rf_bias else None
-    skill = RFVisualServo("servo", {"target": estimate, "rf_bias": rf_bias, "budget": budget})
+    skill = RFVisualServo("servo", {"target": estimate, "rf_bias": rf_bias, **bindings})
     context = SkillContext(world)
     skill.setup(context=context)
     joints = []
@@ -114,6 +114,7 @@ def test_rf_biased_explorer_travels_less_than_the_unbiased_one() -> None:
     travelled = {True: [], False: []}
     for seed in range(3):
         scenario = servo_scenario(seed, occlusions=3)
+        assert start_view_hides_the_target(scenario, seed)
         for rf_bias in (True, False):
             run = run_servo(scenario, seed, rf_bias=rf_bias)
             with run.world:
@@ -131,6 +132,13 @@ def test_exploration_budget_failure_says_so() -> None:
         assert run.status == Status.FAILURE
         assert "budget" in run.message
         assert run.context.metrics.as_dict()["exploration_distance"] > 0.05
+
+
+def test_replan_limit_failure_says_so() -> None:
+    run = run_servo(servo_scenario(0, occlusions=1), 0, rf_bias=True, max_replans=1, execute_steps=1)
+    with run.world:
+        assert run.status == Status.FAILURE
+        assert "criterion not met after 1 replans" in run.message
 
 
 def test_rf_servo_without_a_tag_estimate_fails_with_a_reason() -> None:

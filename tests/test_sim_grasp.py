@@ -6,9 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
 from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.sim.scripted import scripted_pick
+from rfgrasp_bt.sim.scripted import scripted_pick, top_down_pose
 
 TRIALS = 20
 
@@ -79,34 +78,35 @@ def test_grasp_contacts_are_not_collisions_but_hitting_the_table_is():
 
 def test_soft_cover_is_picked_by_a_fold_and_set_aside():
     with load_world("soft_cover", seed=0) as world:
-        plates = world.ground_truth.cover_poses()["cover"]
-        plate = plates[2]  # on top of the covered objects
-        start_z = plate[2, 3]
-        world.specs["cover"] = None  # scripted_pick needs a height: use the ridge directly below
         robot = world.robot
-        from rfgrasp_bt.sim.scripted import top_down_pose
-
+        world.camera.capture()
+        assert world.ground_truth.visible_pixels("target") == 0  # the cover hides the target
+        plate = world.ground_truth.cover_poses()["cover"][2]  # on top of the covered objects
+        start_z = plate[2, 3]
         ridge_top = plate[:3, 3] + plate[:3, 2] * 0.02
-        angle = math.atan2(plate[1, 0], plate[0, 0])  # close across the ridge (along the plate's x)
-        robot.command_gripper(0.085)
+        angle = math.atan2(plate[1, 0], plate[0, 0])  # close across the fold ridge (the plate's x)
+        robot.command_gripper(robot.gripper.stroke)
         assert robot.command_tool_pose(top_down_pose(ridge_top + [0, 0, 0.1], angle))
         assert world.run_until_motion_done(8.0)
         assert robot.command_tool_pose(top_down_pose(ridge_top - [0, 0, 0.004], angle), linear=True)
         world.run_until_motion_done(8.0)
         robot.command_gripper(0.0)
         world.run_until_motion_done(8.0)
-        aside = world.places()["set_aside"].center.copy()
         assert robot.command_tool_pose(top_down_pose(ridge_top + [0, 0, 0.2], angle), linear=True)
         world.run_until_motion_done(8.0)
         assert "cover" in world.ground_truth.held_objects()
         assert world.ground_truth.cover_poses()["cover"][2][2, 3] > start_z + 0.1
-        assert robot.command_tool_pose(top_down_pose(aside + [0, 0, 0.25], angle))
+        place = world.places()["set_aside"]
+        assert robot.command_tool_pose(top_down_pose(place.center + [0, 0, 0.2], angle))
         world.run_until_motion_done(10.0)
-        robot.command_gripper(0.085)
+        robot.command_gripper(robot.gripper.stroke)
         for _ in range(40):
             world.step()
         centres = np.array([T[:3, 3] for T in world.ground_truth.cover_poses()["cover"]])
-        place = world.places()["set_aside"]
         assert np.linalg.norm(centres.mean(axis=0)[:2] - place.center[:2]) < 0.15
+        # With the cover gone, the camera sees the target from above.
+        above = world.ground_truth.object_pose("target")[:3, 3] + [0.0, -0.075, 0.35]
+        assert robot.command_tool_pose(top_down_pose(above, 0.0))
+        world.run_until_motion_done(10.0)
         world.camera.capture()
-        assert world.ground_truth.visible_pixels("cover") >= 0
+        assert world.ground_truth.visible_pixels("target") > 100

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import pytest
 import torch
-
 from task_outcomes import TASKS, run_task
 
 pytestmark = pytest.mark.slow

@@ -5,7 +5,7 @@ description: >
   of them reads inside the bin.
 scenario: sim/scenarios/prioritized_sorting.yaml
 parameters:
-  query: {type: dict, default: {category: bottle}, doc: tag attributes that select the items to sort}
+  query: {type: dict, default: {category: fragile}, doc: tag attributes that select the items to sort}
   bin: {type: str, default: bin, doc: the place the items go}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts per item before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
@@ -19,10 +19,14 @@ root:
           items: "{targets}"
           as: target
           child:
-            sequence:
-              name: retrieve and bin one item
-              memory: true
-              children:
-                - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
-                - place_in_bin: {tag: "{target}", place: "{bin}"}
+            retry:
+              name: until this item reads in the bin
+              attempts: 3
+              child:
+                sequence:
+                  name: retrieve and bin one item
+                  memory: true
+                  children:
+                    - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
+                    - place_in_bin: {tag: "{target}", place: "{bin}"}
       - tags_in_place: {tags: "{targets}", place: "{bin}"}

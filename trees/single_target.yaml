@@ -2,7 +2,7 @@ tree: single_target
 description: Retrieve one RFID-tagged object, wherever it is hidden.
 scenario: sim/scenarios/single_target.yaml
 parameters:
-  target: {type: str, default: "target-0", doc: EPC of the tag to retrieve}
+  target: {type: str, default: "E200-0000-0001", doc: EPC of the tag to retrieve}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:

@@ -2,8 +2,8 @@
 
 Output folder layout: ``results.jsonl`` (one line per finished trial, appended as each ends),
 ``summary.md`` (Markdown tables), ``distance.png`` (figure), ``manifest.json`` (what ran, when, on which
-commit) and, with ``record``, ``recordings/*.rrd``. The summary and figure are written even when the
-sweep is interrupted, from whatever has finished.
+commit), ``logs/*.log`` (each trial's stdout and stderr) and, with ``record``, ``recordings/*.rrd``.
+The summary and figure are written even when the sweep is interrupted, from whatever has finished.
 """
 
 from __future__ import annotations

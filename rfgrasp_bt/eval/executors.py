@@ -9,12 +9,15 @@ and the measured timings do.
 from __future__ import annotations
 
 import multiprocessing
+import os
+import sys
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from pathlib import Path
 from typing import Any, Protocol
 
 from .spec import TrialResult, TrialSpec
-from .trial import run_trial
+from .trial import recording_name, run_trial
 
 __all__ = ["Executor", "LocalExecutor", "RayExecutor", "TrialFunction", "make_executor"]
 
@@ -25,6 +28,28 @@ class Executor(Protocol):
     def run(self, specs: list[TrialSpec], out_dir: str, record: bool) -> Iterator[TrialResult]: ...
 
     def close(self) -> None: ...
+
+
+def run_logged(trial_fn: TrialFunction, spec: dict[str, Any], out_dir: str, record: bool) -> TrialResult:
+    """Run a trial in a worker with its stdout and stderr (solver banners, warnings) going to
+    ``out_dir/logs/<trial>.log`` instead of the terminal, where the progress bar is."""
+    log_path = Path(out_dir) / "logs" / (Path(recording_name(TrialSpec.from_dict(spec))).stem + ".log")
+    log_path.parent.mkdir(parents=True, exist_ok=True)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    with open(log_path, "w", encoding="utf-8") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            return trial_fn(spec, out_dir, record)
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
 
 
 class LocalExecutor:
@@ -50,7 +75,7 @@ class LocalExecutor:
             max_tasks_per_child=1 if _needs_fresh_process(specs) else None,
         )
         pending: set[Future[TrialResult]] = {
-            self._pool.submit(self.trial_fn, spec.to_dict(), out_dir, record) for spec in specs
+            self._pool.submit(run_logged, self.trial_fn, spec.to_dict(), out_dir, record) for spec in specs
         }
         try:
             while pending:
@@ -93,13 +118,14 @@ class RayExecutor:
             else:
                 ray.init(address="local", num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
             self._started = True
-        self._fresh: Any = ray.remote(num_cpus=1, max_retries=0, max_calls=1)(trial_fn)
-        self._shared: Any = ray.remote(num_cpus=1, max_retries=0)(trial_fn)
+        self.trial_fn = trial_fn
+        self._fresh: Any = ray.remote(num_cpus=1, max_retries=0, max_calls=1)(run_logged)
+        self._shared: Any = ray.remote(num_cpus=1, max_retries=0)(run_logged)
 
     def run(self, specs: list[TrialSpec], out_dir: str, record: bool) -> Iterator[TrialResult]:
         ray = self._ray
         remote = self._fresh if _needs_fresh_process(specs) else self._shared
-        pending = [remote.remote(spec.to_dict(), out_dir, record) for spec in specs]
+        pending = [remote.remote(self.trial_fn, spec.to_dict(), out_dir, record) for spec in specs]
         try:
             while pending:
                 done, pending = ray.wait(pending, num_returns=1)

@@ -73,10 +73,16 @@ def plot_distance(specs: list[TrialSpec], results: dict[str, TrialResult], path:
                     stds.append(st[1])
             ax.bar(xs, means, width=width, yerr=stds, color=colour, capsize=3, label=f"{label} (ours)")
             if system == "rfgrasp":
-                for j, g in enumerate(mine):
-                    ref = PAPER_GENERALIZED.get(g.key)
-                    if ref is not None:
-                        ax.plot([j + i * width], [ref.distance_mean], "k_", markersize=18)
+                refs = [(j, PAPER_GENERALIZED[g.key]) for j, g in enumerate(mine) if g.key in PAPER_GENERALIZED]
+                if refs:
+                    ax.plot(
+                        [j + i * width for j, _ in refs],
+                        [ref.distance_mean for _, ref in refs],
+                        "k_",
+                        markersize=18,
+                        linestyle="none",
+                        label=f"{label} (paper mean)",
+                    )
             ax.set_xticks([j + 0.4 - width / 2 for j in range(len(mine))], [g.key for g in mine])
     if on_grid:
         ax.set_xlabel("# occlusions (M)")

@@ -7,10 +7,21 @@ EKF of :mod:`rfgrasp_bt.planning.belief`; with RF on, ``beta^1`` (the tag's regi
 the others and grows over time. Constraints: joint limits, per-step joint limits (velocity), and the
 arm's collision spheres above the table and outside every obstacle box.
 
-The problem is built once per (regions, boxes) shape as an SX graph and cached; the sigmoid slope is
-raised in an outer loop (each stage warm-started); replans are warm-started from the previous plan
-shifted by the executed steps. When the solver fails, the planner returns the seed clipped to the
-constraints and says so (``PlanResult.used_fallback``, ``message``).
+Solver: casadi ``sqpmethod`` (limited-memory BFGS, qpOASES QPs), the fastest here (see
+``benchmarks/bench_planning.py``); ``ipopt`` (L-BFGS) is a config switch. The problem is built once per
+(regions, boxes) shape as an SX graph and cached per process (regions are padded to ``max_regions``,
+boxes to a few bucket sizes); each planner owns its solver instances. The solver starts from a
+feasible guess (the seed clipped to the constraints, or the previous plan shifted by the executed
+steps), the sigmoid slope is raised in an outer loop (each stage warm-started) until the soft model
+is close to the 0/1 one (Kahn et al. 2015), and an unconverged but feasible iterate is accepted
+(anytime, receding horizon). Bounds the start itself breaks are relaxed to "no worse than now".
+When the solver raises or returns an infeasible trajectory, or its result costs more than the seed,
+the planner returns the seed clipped to the constraints and says so (``PlanResult.used_fallback``,
+``message``).
+
+Simplified with respect to Kahn et al.: no particle belief truncation during execution (the real
+map is re-fused and the Gaussians re-extracted at every replan instead); no trust-region SQP of
+their own (casadi's line-search SQP).
 """
 
 from __future__ import annotations
@@ -110,7 +121,7 @@ class PlanResult:
 
 @dataclass
 class _Problem:
-    solver: Any
+    nlp: ca.Function  # (x, p) -> (f, g), x in units of the step limit
     evaluate: ca.Function  # (U, P) -> (control cost, uncertainty cost, traces (M x T+1), g)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -118,6 +129,8 @@ class _Problem:
 
 
 #: Built problems, shared by every planner of the process (building one takes seconds; solving, ms).
+#: Solvers are not shared: a solver keeps QP hot-start state between calls, so each planner owns its
+#: own and :meth:`GBSPPlanner.reset` replaces them, which makes every search reproducible.
 _PROBLEMS: dict[tuple[Any, ...], _Problem] = {}
 
 
@@ -137,6 +150,7 @@ class GBSPPlanner:
         self.base = WORKSPACE.base_pose() if base is None else np.asarray(base, dtype=float)
         self._arm_sym = SymbolicArm(arm, self.base)
         self._previous: dict[str, Any] | None = None
+        self._solvers: dict[tuple[int, int], ca.Function] = {}
         self.lower = arm.lower_limits + self.config.joint_limit_margin
         self.upper = arm.upper_limits - self.config.joint_limit_margin
 
@@ -193,7 +207,9 @@ class GBSPPlanner:
 
         n_spheres = len(self._arm_sym.spheres)
         block = n + n_spheres * (1 + B)
-        lbg_t = np.concatenate([self.lower, np.full(n_spheres, cfg.table_margin), np.full(n_spheres * B, cfg.obstacle_margin)])
+        lbg_t = np.concatenate(
+            [self.lower, np.full(n_spheres, cfg.table_margin), np.full(n_spheres * B, cfg.obstacle_margin)]
+        )
         ubg_t = np.concatenate([self.upper, np.full(n_spheres * (1 + B), np.inf)])
         uncertainty = 0
         lam = lam0
@@ -214,9 +230,8 @@ class GBSPPlanner:
         # The solver works on joint steps in units of the step limit (each in [-1, 1]): better scaled.
         v = ca.SX.sym("v", x.shape[0])
         scaled = ca.Function("scaled", [x, P], [control + uncertainty, g_all])(cfg.step_limit * v, P)
-        nlp = {"x": v, "p": P, "f": scaled[0], "g": scaled[1]}
-        solver = ca.nlpsol("gbsp", cfg.solver, nlp, self._solver_options())
-        return _Problem(solver, evaluate, np.tile(lbg_t, T), np.tile(ubg_t, T), block)
+        nlp = ca.Function("nlp", [v, P], [scaled[0], scaled[1]], ["x", "p"], ["f", "g"])
+        return _Problem(nlp, evaluate, np.tile(lbg_t, T), np.tile(ubg_t, T), block)
 
     def _solver_options(self) -> dict[str, Any]:
         cfg = self.config
@@ -252,8 +267,20 @@ class GBSPPlanner:
     # Planning -------------------------------------------------------------------------------------
 
     def reset(self) -> None:
-        """Forget the previous plan (no warm start at the next call)."""
+        """Start a new search: forget the previous plan and the solvers' hot-start state.
+
+        New solvers are built on first use (about 0.5 s per problem shape), so a search gives the same
+        result whatever this process solved before.
+        """
         self._previous = None
+        self._solvers.clear()
+
+    def _solver(self, n_regions: int, n_boxes: int) -> ca.Function:
+        key = (n_regions, n_boxes)
+        if key not in self._solvers:
+            nlp = self._problem(n_regions, n_boxes).nlp
+            self._solvers[key] = ca.nlpsol("gbsp", self.config.solver, nlp, self._solver_options())
+        return self._solvers[key]
 
     def plan(
         self,
@@ -284,6 +311,7 @@ class GBSPPlanner:
         boxes = self._select_boxes(obstacles, q0, chosen, tag_estimate)
         B = _bucket(len(boxes), cfg.max_boxes)
         problem = self._problem(M, B)
+        solver = self._solver(M, B)
 
         means, lam0 = np.zeros((3, M)), np.zeros((3, M))
         means[2, :] = -10.0
@@ -324,15 +352,19 @@ class GBSPPlanner:
         seed_u = np.diff(seed, axis=0)
         seed_x = seed_u.ravel()
 
-        x_init, lam_g, lam_x, slopes = seed_x, None, None, list(cfg.slopes)
+        # Start the solver from a feasible guess: the seed clipped to the constraints, or the previous
+        # plan shifted by the executed steps when that is still feasible and cheaper (warm start).
+        fallback_x = self._clip_to_constraints(problem, seed, pvec(cfg.slopes[-1]), bounds)
+        x_init, lam_g, lam_x, slopes = fallback_x, None, None, list(cfg.slopes)
         warm = self._previous is not None and executed_steps is not None and self._previous["key"] == (M, B)
         if warm:
             prev_u = self._previous["U"]
             k = min(executed_steps, T)
-            shifted = np.vstack([prev_u[k:], np.zeros((k, prev_u.shape[1]))])
-            candidate = shifted.ravel()
-            final = cfg.slopes[-1]
-            if self._cost(problem, candidate, pvec(final)) < self._cost(problem, seed_x, pvec(final)):
+            candidate = np.vstack([prev_u[k:], np.zeros((k, prev_u.shape[1]))]).ravel()
+            final = pvec(cfg.slopes[-1])
+            if self._feasible(problem, candidate, final, bounds) and self._cost(problem, candidate, final) < self._cost(
+                problem, fallback_x, final
+            ):
                 x_init = candidate
                 lam_g = _shift_blocks(self._previous["lam_g"], k, problem.block)
                 lam_x = _shift_blocks(self._previous["lam_x"], k, self.arm.dof)
@@ -352,11 +384,11 @@ class GBSPPlanner:
             if lam_g is not None:
                 args["lam_g0"], args["lam_x0"] = lam_g, lam_x
             try:
-                sol = problem.solver(**args)
+                sol = solver(**args)
             except RuntimeError as exc:  # casadi raises on evaluation errors (NaN, solver crash)
                 status, failure = "exception", f"solver {cfg.solver} raised: {exc}"
                 break
-            stats = problem.solver.stats()
+            stats = solver.stats()
             status = str(stats.get("return_status", "unknown"))
             iterations += int(stats.get("iter_count", 0))
             x = np.asarray(sol["x"]).ravel() * cfg.step_limit
@@ -371,7 +403,6 @@ class GBSPPlanner:
                 break
 
         final_p = pvec(slope_done)
-        fallback_x = self._clip_to_constraints(problem, seed, final_p, bounds)
         if x_opt is None:
             chosen_x, used_fallback, message = fallback_x, True, f"{failure}; fell back to the clipped seed"
             self._previous = None

@@ -249,7 +249,7 @@ def _layout(
             raise _NoRoom
     return {
         "name": f"grid_M{occlusions}_N{distractors}_{target_occlusion}_s{seed}",
-        "description": f"Generated: {occlusions} occluders, {distractors} distractors, target {target_occlusion}ly occluded.",
+        "description": f"Generated: {occlusions} occluders, {distractors} distractors, {target_occlusion} occlusion.",
         "robot": {"start_joints": start},
         "targets": [TARGET_EPC],
         "objects": objects,

@@ -1,0 +1,167 @@
+"""Scenario files and the generator: shipped files load, seeds reproduce, bad files say where."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+from rfgrasp_bt.sim import load_world
+from rfgrasp_bt.sim.scenarios import PAPER_GRID, TARGET_EPC, bundled, generate
+
+from rfgrasp_bt.errors import InputError
+
+
+def _snapshot(world) -> tuple[dict, np.ndarray]:
+    poses = world.ground_truth.object_poses()
+    return poses, world.camera.capture().rgb
+
+
+def test_the_four_shipped_scenarios_load():
+    names = set(bundled())
+    assert {"single_target", "soft_cover", "multi_pile", "prioritized_sorting"} <= names
+    for name in sorted(names):
+        with load_world(name, seed=0) as world:
+            assert world.spec.targets, name
+            for epc in world.spec.targets:
+                assert epc in world.tag_objects
+            assert "set_aside" in world.places()
+            assert world.metrics()["collisions"] == 0
+
+
+def test_multi_pile_has_two_boxes_of_five_items_and_obstacles():
+    with load_world("multi_pile", seed=0) as world:
+        places = world.places()
+        for box in ("box_a", "box_b"):
+            inside = [n for n, T in world.ground_truth.object_poses().items() if places[box].contains(T[:3, 3])]
+            assert len(inside) == 5, (box, inside)
+        assert len(world.spec.occluders) >= 2
+
+
+def test_the_same_seed_builds_an_identical_world_and_another_seed_a_different_pile():
+    a, b, c = (load_world("multi_pile", seed=s) for s in (3, 3, 4))
+    try:
+        poses_a, image_a = _snapshot(a)
+        poses_b, image_b = _snapshot(b)
+        poses_c, _ = _snapshot(c)
+        assert poses_a.keys() == poses_b.keys()
+        for name in poses_a:
+            np.testing.assert_array_equal(poses_a[name], poses_b[name])
+        np.testing.assert_array_equal(image_a, image_b)
+        assert [a.rfid.locate(TARGET_EPC).position.tolist() for _ in range(5)] == [
+            b.rfid.locate(TARGET_EPC).position.tolist() for _ in range(5)
+        ]
+        moved = max(np.abs(poses_a[n][:3, 3] - poses_c[n][:3, 3]).max() for n in poses_a if n.startswith("heap"))
+        assert moved > 0.005
+    finally:
+        for w in (a, b, c):
+            w.close()
+
+
+def test_generator_is_deterministic_and_covers_the_paper_grid():
+    for m, n in PAPER_GRID:
+        first = generate(occlusions=m, distractors=n, seed=11)
+        assert first == generate(occlusions=m, distractors=n, seed=11)
+        assert len(first["occluders"]) == m
+        count = len(first["objects"]) - 1 + sum(p["count"] for p in first["piles"])
+        assert count == n
+        assert generate(occlusions=m, distractors=n, seed=12) != first
+    with pytest.raises(ValueError, match="target_occlusion"):
+        generate(occlusions=1, distractors=1, target_occlusion="half")
+
+
+@pytest.mark.parametrize("occlusion", ["partial", "full"])
+def test_generated_targets_are_occluded_as_asked_and_an_occluder_is_in_view(occlusion):
+    for m, n in PAPER_GRID[1:]:
+        for seed in range(2):
+            scenario = generate(occlusions=m, distractors=n, seed=seed, target_occlusion=occlusion)
+            with load_world(scenario, seed=seed) as world:
+                world.camera.capture()
+                visible = world.ground_truth.visible_pixels("target")
+                assert world.ground_truth.visible_pixels("occluder_0") > 1000
+                assert world.metrics()["collisions"] == 0
+                target = world.ground_truth.object_pose("target")
+                assert target[2, 3] < 0.1  # resting on the table, not thrown around
+            # The same target seen without its occluders: how much of it the occluders hide.
+            scenario["occluders"] = []
+            with load_world(scenario, seed=seed) as clear:
+                clear.camera.capture()
+                unoccluded = clear.ground_truth.visible_pixels("target")
+            if occlusion == "full":
+                assert visible == 0, (m, n, seed)
+            else:
+                assert 0 < visible < 0.9 * unoccluded, (m, n, seed, visible, unoccluded)
+
+
+BAD = """\
+name: broken
+robot:
+  start_joints: [0, 0, 0]
+objects:
+  - name: a
+    shape: sphere
+    size: [0.05, 0.05, 0.05]
+    position: [0.1, 0.2]
+  - name: a
+    shape: box
+    size: [0.05, -0.05, 0.05]
+    position: [1.5, 0.0]
+    color: green
+    tag: {epc: X-1}
+    colour: red
+occluders:
+  - {kind: wall, position: [0, 0]}
+targets: [NOPE]
+"""
+
+
+def test_a_malformed_scenario_reports_every_problem_with_path_line_col(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(BAD)
+    with pytest.raises(InputError) as info:
+        load_world(path)
+    messages = [str(p) for p in info.value.problems]
+    where = {(p.line, p.col) for p in info.value.problems}
+    assert all(m.startswith(f"{path}:") for m in messages)
+    assert (3, 17) in where  # start_joints
+    assert (6, 12) in where  # sphere
+    assert (9, 11) in where  # duplicate name
+    assert (11, 11) in where  # negative size
+    assert (12, 15) in where  # off the table
+    assert (13, 12) in where  # green but not a target
+    assert (15, 5) in where  # unknown key 'colour'
+    assert (17, 12) in where  # occluder kind
+    assert (18, 11) in where  # unknown target EPC
+    assert any("unknown key 'colour'" in m for m in messages)
+
+
+def test_a_yaml_syntax_error_is_located(tmp_path):
+    path = tmp_path / "syntax.yaml"
+    path.write_text("name: x\nobjects: [\n")
+    with pytest.raises(InputError) as info:
+        load_world(path)
+    assert str(info.value).startswith(f"{path}:")
+
+
+def test_cli_show_scenario_exits_2_on_a_bad_file_and_renders_good_ones(tmp_path):
+    from rfgrasp_bt.cli import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(BAD)
+    runner = CliRunner()
+    result = runner.invoke(main, ["show-scenario", str(bad), "--out", str(tmp_path / "x.png")])
+    assert result.exit_code == 2
+    assert f"{bad}:6:12:" in result.output
+    assert "Traceback" not in result.output
+
+    png = tmp_path / "scene.png"
+    result = runner.invoke(main, ["show-scenario", str(bundled()["soft_cover"]), "--out", str(png)])
+    assert result.exit_code == 0, result.output
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    rrd = tmp_path / "scene.rrd"
+    result = runner.invoke(main, ["show-scenario", str(bundled()["single_target"]), "--out", str(rrd)])
+    assert result.exit_code == 0, result.output
+    assert rrd.stat().st_size > 10_000
+
+    result = runner.invoke(main, ["show-scenario", str(bundled()["single_target"]), "--out", str(tmp_path / "x.jpg")])
+    assert result.exit_code == 2
