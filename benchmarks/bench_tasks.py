@@ -6,7 +6,7 @@ never from the tree's own status. Prints one row per task with the paper's figur
 16.18 m). Runs trials one after another (the machine has 2 shared cores)::
 
     .venv/bin/python benchmarks/bench_tasks.py                # 10 seeds x 4 tasks
-    .venv/bin/python benchmarks/bench_tasks.py --seeds 2 --tasks soft_cover
+    .venv/bin/python benchmarks/bench_tasks.py --seeds 2 --tasks soft_cover --grasp-policy heuristic
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=10)
     parser.add_argument("--tasks", nargs="*", default=list(TASKS), choices=list(TASKS))
+    parser.add_argument("--grasp-policy", default="rf", help="attempt_grasp's policy in every tree (rf, heuristic)")
     parser.add_argument("--jsonl", type=Path, default=None, help="also append one JSON line per trial here")
     args = parser.parse_args()
 
@@ -53,7 +54,7 @@ def main() -> None:
         outcomes = []
         for seed in range(args.seeds):
             start = time.perf_counter()
-            outcome = run_task(task, seed)
+            outcome = run_task(task, seed, {"grasp_policy": args.grasp_policy})
             outcome["wall_time"] = time.perf_counter() - start
             outcomes.append(outcome)
             print(
@@ -64,7 +65,8 @@ def main() -> None:
             )
             if args.jsonl is not None:
                 with args.jsonl.open("a", encoding="utf-8") as out:
-                    out.write(json.dumps({"task": task, "seed": seed, **outcome}) + "\n")
+                    record = {"task": task, "seed": seed, "grasp_policy": args.grasp_policy, **outcome}
+                    out.write(json.dumps(record) + "\n")
         done = [o for o in outcomes if o["completed"]]
         rows.append(
             (

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from click.testing import CliRunner
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.sim.scenarios import PAPER_GRID, TARGET_EPC, bundled, generate
 
+from rfgrasp_bt.cli import main
 from rfgrasp_bt.errors import InputError
 
 
@@ -143,8 +146,6 @@ def test_a_yaml_syntax_error_is_located(tmp_path):
 
 
 def test_cli_show_scenario_exits_2_on_a_bad_file_and_renders_good_ones(tmp_path):
-    from rfgrasp_bt.cli import main
-
     bad = tmp_path / "bad.yaml"
     bad.write_text(BAD)
     runner = CliRunner()
@@ -165,3 +166,14 @@ def test_cli_show_scenario_exits_2_on_a_bad_file_and_renders_good_ones(tmp_path)
 
     result = runner.invoke(main, ["show-scenario", str(bundled()["single_target"]), "--out", str(tmp_path / "x.jpg")])
     assert result.exit_code == 2
+
+
+def test_cli_run_exits_2_on_a_bad_scenario(tmp_path):
+    tree = Path(__file__).parents[1] / "trees" / "single_target.yaml"
+    if not tree.exists():
+        pytest.skip("the single_target tree is not there")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(BAD)
+    result = CliRunner().invoke(main, ["run", str(tree), "--scenario", str(bad)])
+    assert result.exit_code == 2
+    assert f"{bad}:3:17:" in result.output

@@ -411,3 +411,18 @@ def test_tags_in_place_names_the_tags_outside() -> None:
     world.boxes.remove(outside)
     skill = TagsInPlace("all", {"tags": ["b-1"], "place": "bin"})
     assert run_skill(skill, world) == Status.SUCCESS
+
+
+def test_top_surface_grasp_picks_one_of_two_ridges_not_the_gap_between() -> None:
+    target = _block("target", (0.1, 0.0), epc="t")
+    plate = Box("plate", np.array([0.1, 0.0, 0.052]), np.array([0.12, 0.10, 0.002]))
+    ridges = [
+        Box(f"ridge{i}", np.array([0.1 + dx, 0.0, 0.066]), np.array([0.006, 0.07, 0.012]))
+        for i, dx in enumerate((-0.04, 0.04))
+    ]
+    world = FakeWorld([target, plate, *ridges])
+    world.robot.pose[:3, 3] = (0.1, 0.0, 0.42)
+    grasp = find_top_surface_grasp(world.camera.capture(), target.center, 0.08)
+    assert grasp is not None
+    assert min(abs(grasp.position[0] - r.center[0]) for r in ridges) < 0.008
+    assert abs(np.cos(grasp.yaw)) > 0.95  # jaws close along x, across the ridge
