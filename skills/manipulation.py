@@ -20,8 +20,10 @@ from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.grasping.primitive import OPEN as GRIPPER_OPEN
 from rfgrasp_bt.grasping.primitive import top_down_pose
 from rfgrasp_bt.interfaces import CameraFrame, Place, Robot, TagEstimate
+from rfgrasp_bt.perception.heightmap import HeightMaps, world_image
+from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 from rfgrasp_bt.registry import register_skill
-from rfgrasp_bt.skill import InputPort, Skill, Status
+from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 
 from .rfid import TagReadings, tag_follows_tool
 
@@ -169,6 +171,46 @@ def _spread(place: Place, count: int) -> np.ndarray:
     return place.center + np.array([dx * place.half_extents[0], dy * place.half_extents[1], 0.0])
 
 
+#: A free spot must be this far (m) from the target, and flat table over a square of twice this half side.
+NEARBY_CLEARANCE = 0.16
+NEARBY_HALF_SIDE = 0.06
+
+
+def free_spot_near(
+    maps: HeightMaps, target: np.ndarray, places: dict[str, Place], tool_xy: np.ndarray
+) -> np.ndarray | None:
+    """The free table spot closest to the tool on rings around the target: seen, flat, no place, in reach.
+
+    Putting a wrong item down near the work instead of in a distant set-aside area saves travel (each
+    cover or pile item would otherwise cost a round trip); the spot keeps ``NEARBY_CLEARANCE`` from the
+    target and must have been seen empty (height below 1 cm over the whole square).
+    """
+    half = int(round(NEARBY_HALF_SIDE / maps.resolution))
+    base = np.array(WORKSPACE.robot_base[:2])
+    best, best_distance = None, float("inf")
+    for radius in (NEARBY_CLEARANCE, NEARBY_CLEARANCE + 0.06, NEARBY_CLEARANCE + 0.12):
+        for angle in np.linspace(0.0, 2 * math.pi, 24, endpoint=False):
+            xy = np.asarray(target)[:2] + radius * np.array([math.cos(angle), math.sin(angle)])
+            inside = WORKSPACE.x_range[0] + 0.08 <= xy[0] <= WORKSPACE.x_range[1] - 0.08 and (
+                WORKSPACE.y_range[0] + 0.08 <= xy[1] <= WORKSPACE.y_range[1] - 0.08
+            )
+            if not inside or not 0.25 <= float(np.linalg.norm(xy - base)) <= 0.70:
+                continue
+            if any(np.all(np.abs(xy - p.center[:2]) <= p.half_extents[:2] + 0.06) for p in places.values()):
+                continue
+            r, c = maps.world_to_pixel(xy)
+            rows, cols = slice(max(r - half, 0), r + half + 1), slice(max(c - half, 0), c + half + 1)
+            patch_seen = maps.observed[rows, cols]
+            if patch_seen.size < (2 * half + 1) ** 2 or not patch_seen.all():
+                continue
+            if float(maps.height[rows, cols].max()) > 0.01:
+                continue
+            distance = float(np.linalg.norm(xy - tool_xy))
+            if distance < best_distance:
+                best, best_distance = np.array([xy[0], xy[1], 0.0]), distance
+    return best
+
+
 def set_aside_spot(places: dict[str, Place], name: str, away_from: np.ndarray | None, count: int) -> np.ndarray:
     """Where to put an item down: the named place (items spread along it), else a table margin far from the task.
 
@@ -197,12 +239,8 @@ class TopSurfaceGrasp:
 
 
 def _world_points(frame: CameraFrame) -> np.ndarray:
-    valid = frame.depth > 0
-    v, u = np.nonzero(valid)
-    z = frame.depth[valid].astype(np.float64)
-    fx, fy, cx, cy = frame.intrinsics[0, 0], frame.intrinsics[1, 1], frame.intrinsics[0, 2], frame.intrinsics[1, 2]
-    camera = np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z, np.ones_like(z)])
-    return (frame.T_world_camera @ camera)[:3].T
+    points, valid = world_image(frame)
+    return points[valid].astype(np.float64)
 
 
 def _highest_patch(points: np.ndarray, top_z: float) -> np.ndarray:
@@ -248,6 +286,21 @@ def find_top_surface_grasp(frame: CameraFrame, center: np.ndarray, radius: float
     return TopSurfaceGrasp(position=position, yaw=yaw, points=len(top))
 
 
+def choose_set_aside_spot(ctx: SkillContext, place: str, target: np.ndarray | None) -> np.ndarray:
+    """Where a wrongly grasped item goes: ``nearby`` (a free spot near the target, seen in a fresh frame
+    fused into the run's workspace map), else the named place; the set-aside area when nothing is free."""
+    places = ctx.world.places()
+    count = int(ctx.metrics.values.get("items_set_aside", 0))
+    if place == "nearby" and target is not None:
+        workspace_map = ctx.resource("workspace_map", WorkspaceMap)
+        workspace_map.integrate(ctx.camera.capture())
+        spot = free_spot_near(workspace_map.heightmaps(), target, places, ctx.robot.tool_pose()[:2, 3])
+        if spot is not None:
+            return spot
+        place = "set_aside"
+    return set_aside_spot(places, place, target, count)
+
+
 @register_skill
 class MoveHome(Skill):
     """Move the tool to a home pose above the table (top-down), from where the camera overlooks the workspace."""
@@ -273,18 +326,20 @@ class MoveHome(Skill):
 
 @register_skill
 class SetAside(Skill):
-    """Put the held item down clear of the work area: in the ``set_aside`` place, or on a far table margin.
+    """Put the held item down clear of the work: in the ``set_aside`` place, or ``nearby`` on free table.
 
-    For a wrongly grasped item (a cover, a distractor). Items set aside in one run are spread out.
+    For a wrongly grasped item (a cover, a distractor). ``nearby`` picks a spot seen empty, at least
+    16 cm from the target, closest to the tool (less travel); without one, or without a set-aside
+    place, the item goes to the table margin farthest from the target. Items set aside are spread out.
     SUCCESS once released and the arm is back at carry height; FAILURE when nothing is held.
     """
 
     NAME = "set_aside"
     PORTS = {
-        "place": InputPort(str, "set_aside", doc="name of a place from world.places()"),
-        "away_from": InputPort(
-            TagEstimate | None, None, doc="keep the item far from this estimate (the target) when no place"
+        "place": InputPort(
+            str, "set_aside", doc="a place from world.places(), or 'nearby' (free table)"
         ),
+        "away_from": InputPort(TagEstimate | None, None, doc="the target's estimate: the item goes down away from it"),
         "release_height": InputPort(float, 0.12, doc="tool height above the place when the jaws open (m)"),
     }
 
@@ -293,11 +348,8 @@ class SetAside(Skill):
         self._script: MotionScript | None = None
         if robot.gripper_opening() < HOLDING_THRESHOLD:
             return
-        count = int(self.ctx.metrics.values.get("items_set_aside", 0))
         away = self.get("away_from") if self.has("away_from") else None
-        spot = set_aside_spot(
-            self.ctx.world.places(), str(self.get("place")), away.position if away is not None else None, count
-        )
+        spot = choose_set_aside_spot(self.ctx, str(self.get("place")), away.position if away is not None else None)
         height = float(spot[2]) + float(self.get("release_height"))
         self._script = MotionScript(
             robot, release_steps(robot, spot, height, _settle_ticks(self.ctx.world.control_period))
@@ -397,7 +449,7 @@ class RemoveCover(Skill):
         "radius": InputPort(float, 0.08, doc="search radius around the target for the top surface (m)"),
         "grip_depth": InputPort(float, 0.012, doc="how far below the top surface the fingertips close (m)"),
         "pre_opening": InputPort(float, 0.045, doc="jaw opening on the way down: narrow, to pass a sloping cover"),
-        "place": InputPort(str, "set_aside", doc="where the cover goes (a place name; else a far table margin)"),
+        "place": InputPort(str, "set_aside", doc="where the cover goes: a place name, or 'nearby' (free table)"),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
     }
 
@@ -480,8 +532,7 @@ class RemoveCover(Skill):
         if fused is not None and tag_follows_tool(fused, robot.tool_pose()[:3, 3], reach=0.12, min_lift=0.08):
             self.feedback_message = f"the grasped item is the target '{fused.epc}' itself, not a cover"
             return Status.FAILURE
-        count = int(self.ctx.metrics.values.get("items_set_aside", 0))
-        spot = set_aside_spot(self.ctx.world.places(), str(self.get("place")), self._target.position, count)
+        spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position)
         settle = _settle_ticks(self.ctx.world.control_period)
         self._script = MotionScript(robot, release_steps(robot, spot, float(spot[2]) + 0.12, settle))
         self._phase = "set aside"

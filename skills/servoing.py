@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from rfgrasp_bt.skills.rfid import fuse_estimates
 
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
@@ -84,10 +85,16 @@ class RFVisualServo(Skill):
         "max_replans": InputPort(int, 100, doc="give up after this many replans without meeting the criterion"),
     }
 
+    @property
+    def estimate(self) -> TagEstimate | None:
+        """The tag estimate the servo plans and tests eq. (2) with: all RF reads so far, fused."""
+        return getattr(self, "_tag", None)
+
     def initialise(self) -> None:
         self._phase = "observe"
         self._queue: list[np.ndarray] = []
         self._tag: TagEstimate | None = self.get("target")
+        self._reads: list[TagEstimate] = [] if self._tag is None else [self._tag]
         self._distance = 0.0
         self._last_tip = self.ctx.robot.tool_pose()[:3, 3].copy()
         self._steps_done = 0
@@ -131,8 +138,9 @@ class RFVisualServo(Skill):
         log_executed(self.ctx.logger, self._camera_path)
         if rf_bias:
             estimate = self.ctx.rfid.locate(self._tag.epc)
-            if estimate is not None:
-                self._tag = estimate
+            if estimate is not None:  # the tag is static while the camera explores: fuse every read
+                self._reads.append(estimate)
+                self._tag = fuse_estimates(self._reads)
         done, why = termination_met(self.ctx, frame, self._tag, rf_bias, ServoingConfig())
         if done:
             self.feedback_message = f"explored {self._distance:.2f} m: {why}"

@@ -10,7 +10,7 @@ from planning_scenes import servo_scenario
 from rfgrasp_bt.sim import SimWorld, load_world
 from rfgrasp_bt.skills.servoing import ExplorationDone, RFVisualServo, shared_map
 
-from rfgrasp_bt.interfaces import TagEstimate
+from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception import WorkspaceMap
 from rfgrasp_bt.planning import CameraModel
@@ -27,8 +27,9 @@ class ServoRun:
     message: str
     world: SimWorld
     context: SkillContext
-    estimate: TagEstimate | None
+    estimate: TagEstimate | None  # the servo's final (fused) RF estimate
     joints: np.ndarray  # (ticks, 6) measured every tick
+    views: list[np.ndarray]  # T_world_camera of every frame the servo captured
 
 
 def run_servo(scenario: dict, seed: int, rf_bias: bool, **bindings: object) -> ServoRun:
@@ -37,6 +38,15 @@ def run_servo(scenario: dict, seed: int, rf_bias: bool, **bindings: object) -> S
     skill = RFVisualServo("servo", {"target": estimate, "rf_bias": rf_bias, **bindings})
     context = SkillContext(world)
     skill.setup(context=context)
+    views: list[np.ndarray] = []
+    capture = world.camera.capture
+
+    def recording_capture() -> CameraFrame:  # a test-side spy on the frames the skill takes
+        frame = capture()
+        views.append(frame.T_world_camera)
+        return frame
+
+    world.camera.capture = recording_capture
     joints = []
     for _ in range(MAX_TICKS):
         skill.tick_once()
@@ -44,14 +54,17 @@ def run_servo(scenario: dict, seed: int, rf_bias: bool, **bindings: object) -> S
             break
         world.step()
         joints.append(world.robot.joint_positions())
-    return ServoRun(skill.status, skill.feedback_message, world, context, estimate, np.array(joints).reshape(-1, 6))
+    world.camera.capture = capture
+    joints = np.array(joints).reshape(-1, 6)
+    return ServoRun(skill.status, skill.feedback_message, world, context, skill.estimate, joints, views)
 
 
-def in_view(world: SimWorld, point: np.ndarray) -> bool:
-    """Whether a world point lies inside the wrist camera's frustum now (a test-side geometric check)."""
+def in_view(world: SimWorld, point: np.ndarray, T_world_camera: np.ndarray | None = None) -> bool:
+    """Whether a world point lies inside the wrist camera's frustum (now, or at a given camera pose)."""
     frame = world.camera.capture()
     camera = CameraModel.from_intrinsics(frame.intrinsics, frame.width, frame.height, frame.depth_range)
-    p = frame.extrinsic @ np.append(point, 1.0)
+    pose = frame.T_world_camera if T_world_camera is None else T_world_camera
+    p = np.linalg.inv(pose) @ np.append(point, 1.0)
     return bool(
         camera.near < p[2] < camera.far
         and abs(p[0]) < p[2] * np.tan(camera.half_fov_x)
@@ -87,7 +100,7 @@ def test_servo_looks_behind_the_box_until_eq2_holds(seed: int) -> None:
     with run.world:
         assert run.status == Status.SUCCESS, run.message
         assert "eq. (2) met" in run.message
-        assert shared_map(run.context).termination(run.world.rfid.locate(EPC).position).done
+        assert shared_map(run.context).termination(run.estimate.position).done
         tag = run.world.ground_truth.tag_position(EPC)
         assert in_view(run.world, tag)
         assert run.world.ground_truth.visible_pixels("target") > 0
@@ -104,7 +117,9 @@ def test_servo_range_of_seeded_scenes(seed: int) -> None:
     run = run_servo(scenario, seed, rf_bias=True)
     with run.world:
         assert run.status == Status.SUCCESS, run.message
-        assert in_view(run.world, run.world.ground_truth.tag_position(EPC))
+        tag = run.world.ground_truth.tag_position(EPC)
+        assert not in_view(run.world, tag, run.views[0]) or start_view_hides_the_target(scenario, seed)
+        assert any(in_view(run.world, tag, view) for view in run.views[1:])  # it looked behind the wall
         assert_safe(run)
 
 

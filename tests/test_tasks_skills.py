@@ -22,6 +22,7 @@ from rfgrasp_bt.skills.manipulation import (
     SetAside,
     ToolMove,
     find_top_surface_grasp,
+    free_spot_near,
     set_aside_spot,
 )
 from rfgrasp_bt.skills.rfid import (
@@ -34,6 +35,7 @@ from rfgrasp_bt.skills.rfid import (
 )
 
 from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate, TagInfo
+from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
 
 SPEED = 0.03  # m per tick
@@ -426,3 +428,33 @@ def test_top_surface_grasp_picks_one_of_two_ridges_not_the_gap_between() -> None
     assert grasp is not None
     assert min(abs(grasp.position[0] - r.center[0]) for r in ridges) < 0.008
     assert abs(np.cos(grasp.yaw)) > 0.95  # jaws close along x, across the ridge
+
+
+def _maps(observed: bool = True) -> HeightMaps:
+    shape = (400, 600)  # the workspace at 2 mm
+    return HeightMaps(
+        color=np.zeros((*shape, 3), np.uint8),
+        height=np.zeros(shape, np.float32),
+        observed=np.full(shape, observed),
+        origin=np.array([-0.4, -0.6]),
+        resolution=0.002,
+    )
+
+
+def test_nearby_spot_is_free_clear_of_the_target_and_close_to_the_tool() -> None:
+    maps = _maps()
+    target = np.array([0.2, 0.1, 0.02])
+    # clutter all around the target's +y side
+    r0, c0 = maps.world_to_pixel(np.array([0.0, 0.15]))
+    maps.height[r0 : r0 + 200, c0 : c0 + 200] = 0.05
+    tool = np.array([0.2, -0.1])
+    spot = free_spot_near(maps, target, {"bin": BIN}, tool)
+    assert spot is not None
+    assert np.linalg.norm(spot[:2] - target[:2]) >= 0.16 - 1e-9
+    r, c = maps.world_to_pixel(spot[:2])
+    assert maps.height[r - 30 : r + 31, c - 30 : c + 31].max() == 0.0
+    assert spot[1] < target[1]  # the free side, toward the tool
+
+
+def test_nearby_spot_needs_the_table_to_have_been_seen() -> None:
+    assert free_spot_near(_maps(observed=False), np.array([0.2, 0.1, 0.0]), {}, np.array([0.0, 0.0])) is None

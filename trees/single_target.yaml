@@ -26,4 +26,4 @@ root:
                       - verify_rfid_moved: {tag: "{target}"}
                       - success_is_failure:
                           child:
-                            set_aside: {away_from: "{target_estimate}"}
+                            set_aside: {away_from: "{target_estimate}", place: nearby}

@@ -89,7 +89,7 @@ class PlannerConfig:
     max_iterations: int = 20
     solver_options: dict[str, Any] = field(default_factory=dict)
     #: RF seed viewpoint: distance from the tag and lean toward the robot.
-    standoff: float = 0.38
+    standoff: float = 0.30
     lean: float = 0.35
 
 

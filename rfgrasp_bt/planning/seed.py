@@ -22,7 +22,7 @@ __all__ = ["look_at_viewpoint", "straight_line_seed", "limit_steps"]
 def look_at_viewpoint(
     target: np.ndarray,
     current_camera: np.ndarray,
-    standoff: float = 0.38,
+    standoff: float = 0.30,
     lean: float = 0.35,
     base: np.ndarray | None = None,
 ) -> np.ndarray:

@@ -28,16 +28,36 @@ class CollisionSphere:
     name: str
 
 
-def arm_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
-    """Spheres that bound what can hit the table or the clutter: wrist, gripper, fingers, camera.
+def _link_spheres(
+    arm: ArmModel, joint: int, name: str, radius: float, fractions: tuple[float, ...]
+) -> list[CollisionSphere]:
+    """Spheres at ``fractions`` of the straight link from DH frame ``joint`` back to frame ``joint - 1``.
 
-    The gripper and camera spheres sit on ``arm.flange_to_tool`` / ``arm.flange_to_camera``. The shoulder
-    and upper arm stay far above the table in every reachable pose over it, so they are left out.
+    The sim draws that link as a cylinder between the two frame origins; in frame ``joint``'s
+    coordinates the previous origin is ``Rx(-alpha) (-a, 0, -d)``.
+    """
+    dh = arm.joints[joint - 1]
+    c, s = np.cos(dh.alpha), np.sin(dh.alpha)
+    back = np.array([-dh.a, dh.d * s, -dh.d * c])
+    return [
+        CollisionSphere(joint, tuple(float(v) for v in back * f), radius, f"{name}_{k}")
+        for k, f in enumerate(fractions)
+    ]
+
+
+def arm_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
+    """Spheres bounding the arm below the shoulder: upper arm, forearm, wrist, gripper, camera.
+
+    The gripper and camera spheres sit on ``arm.flange_to_tool`` / ``arm.flange_to_camera``; the
+    upper arm and forearm get spheres 8-9 cm apart, close enough that with the clearance margin they
+    cover the sim's link cylinders. The shoulder stays on its pedestal, above the table, so it is left out.
     """
     n = arm.dof
     tool = arm.flange_to_tool[:3, 3]
     camera = arm.flange_to_camera[:3, 3]
     return (
+        *_link_spheres(arm, n - 4, "upper_arm", 0.06, (0.2, 0.4, 0.6, 0.8)),  # the shoulder end stays high
+        *_link_spheres(arm, n - 3, "forearm", 0.055, (0.2, 0.4, 0.6, 0.8, 1.0)),  # 1.0: the elbow
         CollisionSphere(n - 3, (0.0, 0.0, 0.0), 0.06, "wrist1"),
         CollisionSphere(n - 2, (0.0, 0.0, 0.0), 0.05, "wrist2"),
         CollisionSphere(n, (0.0, 0.0, 0.0), 0.05, "flange"),
