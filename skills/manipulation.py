@@ -61,6 +61,8 @@ class ToolMove:
     label: str = "move"
     #: A descent onto clutter may stall: after this many ticks stop where the tool is and carry on.
     give_up_ticks: int | None = None
+    #: When the straight line has no IK solution all along (near the base), move in joint space instead.
+    joint_fallback: bool = False
 
 
 @dataclass(frozen=True)
@@ -123,7 +125,11 @@ class MotionScript:
 
     def _start(self, step: Step) -> bool:
         if isinstance(step, ToolMove):
-            if not self.robot.command_tool_pose(top_down_pose(step.position, step.yaw), linear=step.linear):
+            pose = top_down_pose(step.position, step.yaw)
+            moving = self.robot.command_tool_pose(pose, linear=step.linear)
+            if not moving and step.linear and step.joint_fallback:
+                moving = self.robot.command_tool_pose(pose, linear=False)
+            if not moving:
                 x, y, z = step.position
                 self.error = f"step '{step.label}': no IK solution for the tool at ({x:.2f}, {y:.2f}, {z:.2f})"
                 return False
@@ -144,7 +150,8 @@ def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_
     yaw = _tool_yaw(robot)
     return [
         *lift_steps(robot),
-        ToolMove((x, y, CARRY_HEIGHT), yaw, label="carry"),
+        # A straight, steady carry: shorter than a joint-space arc, and it does not fling the item out.
+        ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="carry", joint_fallback=True),
         # Lowering onto what is already there may stall: the jaws then open where the tool stopped.
         ToolMove((x, y, release_height), yaw, linear=True, label="lower", give_up_ticks=settle_ticks * 6),
         GripperMove(GRIPPER_OPEN, label="release"),
@@ -336,9 +343,7 @@ class SetAside(Skill):
 
     NAME = "set_aside"
     PORTS = {
-        "place": InputPort(
-            str, "set_aside", doc="a place from world.places(), or 'nearby' (free table)"
-        ),
+        "place": InputPort(str, "set_aside", doc="a place from world.places(), or 'nearby' (free table)"),
         "away_from": InputPort(TagEstimate | None, None, doc="the target's estimate: the item goes down away from it"),
         "release_height": InputPort(float, 0.12, doc="tool height above the place when the jaws open (m)"),
     }

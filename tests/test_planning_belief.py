@@ -63,3 +63,17 @@ def test_fit_boxes_one_box_per_object_down_to_the_table() -> None:
     assert low[2] == 0.0 and high[2] >= 0.12 - 1e-9
     assert np.all(low[:2] <= a[:, :2].min(axis=0)) and np.all(high[:2] >= a[:, :2].max(axis=0))
     assert np.all(high[:2] - low[:2] <= a[:, :2].max(axis=0) - a[:, :2].min(axis=0) + 0.02)
+
+
+def test_fit_boxes_follows_a_wall_standing_at_an_angle() -> None:
+    rng = np.random.default_rng(1)
+    yaw = np.radians(30.0)
+    local = rng.uniform([-0.1, -0.01, 0.02], [0.1, 0.01, 0.2], size=(800, 3))
+    c, s = np.cos(yaw), np.sin(yaw)
+    wall = np.column_stack([c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1], local[:, 2]])
+    (box,) = fit_boxes(wall + [0.2, 0.1, 0.0])
+    assert abs(np.sin(box.yaw - yaw)) < 0.05  # the long axis is the wall's
+    assert box.half_extents[1] < 0.03  # thin across the wall, not an axis-aligned box around it
+    behind = np.array([0.2, 0.1, 0.05]) + 0.06 * np.array([-s, c, 0.0])
+    assert box.distance(behind) > 0.0
+    assert box.distance(np.array([0.2, 0.1, 0.1])) < 0.0

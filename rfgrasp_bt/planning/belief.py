@@ -67,13 +67,18 @@ def sigmoid(x: ca.SX) -> ca.SX:
     return 0.5 * (1.0 + ca.tanh(0.5 * x))
 
 
-def box_distance(p: ca.SX, center: ca.SX, half_extents: ca.SX, sharpness: float = 200.0) -> ca.SX:
-    """Smooth lower bound of the signed distance from ``p`` to an axis-aligned box (negative inside).
+def box_distance(p: ca.SX, box: ca.SX, sharpness: float = 200.0) -> ca.SX:
+    """Smooth lower bound of the signed distance from ``p`` to a box yawed about z (negative inside).
 
-    ``max_i(|p_i - c_i| - h_i)``: exact inside and on the faces, below the Euclidean distance near edges,
-    so constraints built on it are conservative; the smoothing bias (``log 3 / sharpness``) is removed.
+    ``box`` is one column of :func:`~rfgrasp_bt.planning.obstacles.boxes_matrix` (centre, half extents,
+    cos and sin of the yaw). ``max_i(|l_i| - h_i)`` in the box frame: exact inside and on the faces,
+    below the Euclidean distance near edges, so constraints built on it are conservative; the
+    smoothing bias (``log 3 / sharpness``) is removed.
     """
-    q = [ca.sqrt((p[i] - center[i]) ** 2 + 1e-6) - half_extents[i] for i in range(3)]
+    d = p - box[:3]
+    c, s = box[6], box[7]
+    local = [c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]]
+    q = [ca.sqrt(local[i] ** 2 + 1e-6) - box[3 + i] for i in range(3)]
     return smooth_max(q, sharpness) - math.log(3.0) / sharpness
 
 
@@ -100,8 +105,9 @@ def visibility(
 ) -> ca.SX:
     """delta in (0, 1): the point is inside the frustum and the sight line misses every box.
 
-    ``boxes`` is a 6 x B matrix (centre; half extents). ``skip_box[b]`` (0/1 expressions) removes box
-    ``b`` from this point's occlusion test (a region inside a box is hidden by it by construction).
+    ``boxes`` is an 8 x B matrix (:func:`~rfgrasp_bt.planning.obstacles.boxes_matrix`). ``skip_box[b]``
+    (0/1 expressions) removes box ``b`` from this point's occlusion test (a region inside a box is
+    hidden by it by construction).
     """
     R = camera_pose[:3, :3]
     t = camera_pose[:3, 3]
@@ -111,7 +117,7 @@ def visibility(
         clearances = []
         for j in range(1, line_samples + 1):
             s = t + (j / (line_samples + 1.0)) * (point - t)
-            clearances.append(box_distance(s, boxes[:3, b], boxes[3:, b]))
+            clearances.append(box_distance(s, boxes[:, b]))
         clearance = -smooth_max([-c for c in clearances], 200.0)
         seen = sigmoid(slope * clearance)
         if skip_box is not None:

@@ -38,7 +38,7 @@ from ..config import WORKSPACE
 from ..interfaces import TagEstimate
 from ..kinematics import UR5E, ArmModel, camera_pose
 from .belief import CameraModel, box_distance, ekf_update_eigenvalues, visibility
-from .obstacles import ObstacleBox, boxes_matrix
+from .obstacles import BOX_ROWS, ObstacleBox, boxes_matrix
 from .seed import look_at_viewpoint, straight_line_seed
 from .symbolic_kinematics import SymbolicArm, symbolic_frames
 
@@ -172,7 +172,7 @@ class GBSPPlanner:
         q = ca.SX.sym("q", n)
         lam = ca.SX.sym("lam", 3, M)
         means = ca.SX.sym("means", 3, M)
-        boxes = ca.SX.sym("boxes", 6, B)
+        boxes = ca.SX.sym("boxes", BOX_ROWS, B)
         skip = ca.SX.sym("skip", M, B)
         slope = ca.SX.sym("slope")
         frames = symbolic_frames(q, self.base, self.arm)
@@ -189,7 +189,7 @@ class GBSPPlanner:
         radii = self._arm_sym.sphere_radii
         g += [c[2] - r for c, r in zip(centres, radii, strict=True)]
         for b in range(B):
-            g += [box_distance(c, boxes[:3, b], boxes[3:, b]) - r for c, r in zip(centres, radii, strict=True)]
+            g += [box_distance(c, boxes[:, b]) - r for c, r in zip(centres, radii, strict=True)]
         return ca.Function("step", [q, lam, means, boxes, skip, slope], [ca.horzcat(*columns), ca.vertcat(*g)])
 
     def _build(self, M: int, B: int) -> _Problem:
@@ -200,7 +200,7 @@ class GBSPPlanner:
         means = ca.SX.sym("means", 3, M)
         lam0 = ca.SX.sym("lam0", 3, M)
         betas = ca.SX.sym("betas", M, T)
-        boxes = ca.SX.sym("boxes", 6, B)
+        boxes = ca.SX.sym("boxes", BOX_ROWS, B)
         skip = ca.SX.sym("skip", M, B)
         slope = ca.SX.sym("slope")
         P = ca.vertcat(q0, ca.vec(means), ca.vec(lam0), ca.vec(betas), ca.vec(boxes), ca.vec(skip), slope)
@@ -321,12 +321,10 @@ class GBSPPlanner:
         betas = self._betas(M, rf_bias and target_index is not None, elapsed_steps)
         betas[len(chosen) :] = 0.0
         box_mat = boxes_matrix(boxes, B)
-        skip = np.array(
-            [
-                [float(ObstacleBox(box_mat[:3, b], box_mat[3:, b]).distance(means[:, m]) < 0.0) for b in range(B)]
-                for m in range(M)
-            ]
-        )
+        skip = np.zeros((M, B))  # a region inside a box is hidden by it by construction: not an occlusion
+        for m, region in enumerate(chosen):
+            for b, box in enumerate(boxes):
+                skip[m, b] = float(box.distance(region.mean) < 0.0)
 
         # casadi's vec() is column-major: the parameter vector follows that order.
         def pvec(slope: float) -> np.ndarray:
@@ -352,55 +350,43 @@ class GBSPPlanner:
         seed_u = np.diff(seed, axis=0)
         seed_x = seed_u.ravel()
 
-        # Start the solver from a feasible guess: the seed clipped to the constraints, or the previous
-        # plan shifted by the executed steps when that is still feasible and cheaper (warm start).
+        # Start the solver from a feasible guess: the seed clipped to the constraints (the raw seed when
+        # clipping leaves nothing of it), or the previous plan shifted by the executed steps when that
+        # still moves, is feasible and is cheaper (warm start at the previous slope). A plan that holds
+        # still is not continued: the next solve restarts the slope continuation, where gradients exist.
         fallback_x = self._clip_to_constraints(problem, seed, pvec(cfg.slopes[-1]), bounds)
-        x_init, lam_g, lam_x, slopes = fallback_x, None, None, list(cfg.slopes)
+        x_init = fallback_x if np.any(fallback_x) else seed_x
+        lam_g, lam_x, slopes = None, None, list(cfg.slopes)
         warm = self._previous is not None and executed_steps is not None and self._previous["key"] == (M, B)
         if warm:
             prev_u = self._previous["U"]
             k = min(executed_steps, T)
             candidate = np.vstack([prev_u[k:], np.zeros((k, prev_u.shape[1]))]).ravel()
             final = pvec(cfg.slopes[-1])
-            if self._feasible(problem, candidate, final, bounds) and self._cost(problem, candidate, final) < self._cost(
-                problem, fallback_x, final
+            moves = np.max(np.abs(candidate), initial=0.0) > 1e-3
+            if (
+                moves
+                and self._feasible(problem, candidate, final, bounds)
+                and self._cost(problem, candidate, final) < self._cost(problem, fallback_x, final)
             ):
                 x_init = candidate
                 lam_g = _shift_blocks(self._previous["lam_g"], k, problem.block)
                 lam_x = _shift_blocks(self._previous["lam_x"], k, self.arm.dof)
                 slopes = [self._previous["slope"]]
 
-        status, iterations, failure = "not run", 0, ""
-        x_opt, slope_done = None, slopes[0]
-        for slope in slopes:
-            args: dict[str, Any] = {
-                "x0": x_init / cfg.step_limit,
-                "p": pvec(slope),
-                "lbg": bounds[0],
-                "ubg": bounds[1],
-                "lbx": -1.0,
-                "ubx": 1.0,
-            }
-            if lam_g is not None:
-                args["lam_g0"], args["lam_x0"] = lam_g, lam_x
-            try:
-                sol = solver(**args)
-            except RuntimeError as exc:  # casadi raises on evaluation errors (NaN, solver crash)
-                status, failure = "exception", f"solver {cfg.solver} raised: {exc}"
-                break
-            stats = solver.stats()
-            status = str(stats.get("return_status", "unknown"))
-            iterations += int(stats.get("iter_count", 0))
-            x = np.asarray(sol["x"]).ravel() * cfg.step_limit
-            # An unconverged but feasible iterate is still a usable plan in a receding horizon (it is
-            # compared with the seed below); an infeasible or non-finite one is a failure.
-            if not np.all(np.isfinite(x)) or not self._feasible(problem, x, pvec(slope), bounds):
-                failure = f"solver {cfg.solver} returned an infeasible trajectory ({status})"
-                break
-            x_opt, x_init, slope_done = x, x, slope
-            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
-            if self._sharp_enough(problem, x, pvec(slope), pvec(_HARD_SLOPE)):
-                break
+        run = self._continuation(solver, problem, x_init, lam_g, lam_x, slopes, pvec, bounds)
+        if run["x"] is None and np.any(x_init):
+            # The solver could not get feasible from the seed: once more from holding still (feasible),
+            # where the soft slopes still give a direction to move in.
+            retry = self._continuation(
+                solver, problem, np.zeros_like(x_init), None, None, list(cfg.slopes), pvec, bounds
+            )
+            retry["iterations"] += run["iterations"]
+            if retry["x"] is None:
+                retry["failure"] = run["failure"]
+            run = retry
+        x_opt, slope_done, status, iterations = run["x"], run["slope"], run["status"], run["iterations"]
+        failure, lam_g, lam_x = run["failure"], run["lam_g"], run["lam_x"]
 
         final_p = pvec(slope_done)
         if x_opt is None:
@@ -444,6 +430,43 @@ class GBSPPlanner:
         )
 
     # Helpers ----------------------------------------------------------------------------------------
+
+    def _continuation(self, solver, problem, x_init, lam_g, lam_x, slopes, pvec, bounds) -> dict[str, Any]:
+        """Solve at each slope in turn, warm-starting each stage, until the soft model is sharp enough."""
+        cfg = self.config
+        out: dict[str, Any] = {"x": None, "slope": slopes[0], "status": "not run", "iterations": 0, "failure": ""}
+        out["lam_g"], out["lam_x"] = lam_g, lam_x
+        for slope in slopes:
+            args: dict[str, Any] = {
+                "x0": x_init / cfg.step_limit,
+                "p": pvec(slope),
+                "lbg": bounds[0],
+                "ubg": bounds[1],
+                "lbx": -1.0,
+                "ubx": 1.0,
+            }
+            if lam_g is not None:
+                args["lam_g0"], args["lam_x0"] = lam_g, lam_x
+            try:
+                sol = solver(**args)
+            except RuntimeError as exc:  # casadi raises on evaluation errors (NaN, solver crash)
+                out["status"], out["failure"] = "exception", f"solver {cfg.solver} raised: {exc}"
+                break
+            stats = solver.stats()
+            out["status"] = status = str(stats.get("return_status", "unknown"))
+            out["iterations"] += int(stats.get("iter_count", 0))
+            x = np.asarray(sol["x"]).ravel() * cfg.step_limit
+            # An unconverged but feasible iterate is still a usable plan in a receding horizon (it is
+            # compared with the seed by the caller); an infeasible or non-finite one is a failure.
+            if not np.all(np.isfinite(x)) or not self._feasible(problem, x, pvec(slope), bounds):
+                out["failure"] = f"solver {cfg.solver} returned an infeasible trajectory ({status})"
+                break
+            lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
+            out.update(x=x, slope=slope, lam_g=lam_g, lam_x=lam_x)
+            x_init = x
+            if self._sharp_enough(problem, x, pvec(slope), pvec(_HARD_SLOPE)):
+                break
+        return out
 
     def _select_regions(self, regions: Sequence[RegionLike], tag: TagEstimate | None) -> tuple[list[int], int | None]:
         """Region indices to plan for (the tag's first), and the tag's region index."""

@@ -1,8 +1,10 @@
-"""Obstacles for the planner: axis-aligned boxes fitted to the map's occupied voxels.
+"""Obstacles for the planner: vertical boxes (yawed about z) fitted to the map's occupied voxels.
 
 Boxes keep the collision and occlusion constraints few and smooth (a handful per scene instead of
-thousands of voxels). Objects rest on the table, so each box reaches down to the table top; the
-unseen back of an object is not added (that space is an occluded region, which the planner explores).
+thousands of voxels). Each box is oriented along its cluster's principal horizontal axis, so a wall
+standing at an angle does not swell into an axis-aligned box that swallows the space behind it.
+Objects rest on the table, so each box reaches down to the table top; the unseen back of an object
+is not added (that space is an occluded region, which the planner explores).
 """
 
 from __future__ import annotations
@@ -12,17 +14,24 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["ObstacleBox", "fit_boxes", "boxes_matrix"]
+__all__ = ["ObstacleBox", "fit_boxes", "boxes_matrix", "BOX_ROWS"]
 
 
 @dataclass(frozen=True)
 class ObstacleBox:
     center: np.ndarray  # (3,) world frame
-    half_extents: np.ndarray  # (3,)
+    half_extents: np.ndarray  # (3,) along the box's own axes
+    yaw: float = 0.0  # rotation of the box's x axis about world z (rad)
+
+    def local(self, point: np.ndarray) -> np.ndarray:
+        """A world point in the box's frame."""
+        d = np.asarray(point, dtype=float) - self.center
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
 
     def distance(self, point: np.ndarray) -> float:
         """Signed distance lower bound (L-infinity; negative inside), the planner's collision measure."""
-        return float(np.max(np.abs(np.asarray(point) - self.center) - self.half_extents))
+        return float(np.max(np.abs(self.local(point)) - self.half_extents))
 
 
 def fit_boxes(
@@ -55,19 +64,64 @@ def fit_boxes(
         members = np.unique(idx[point_labels == label], axis=0)
         if len(members) < min_voxels:
             continue
-        low = origin + members.min(axis=0) * voxel_size
-        high = origin + (members.max(axis=0) + 1) * voxel_size
-        low[2] = table_height
-        boxes.append(ObstacleBox(center=(low + high) / 2.0, half_extents=(high - low) / 2.0))
+        boxes.extend(_split_boxes(origin + (members + 0.5) * voxel_size, voxel_size, table_height, min_voxels))
     return boxes
 
 
+def _split_boxes(
+    centres: np.ndarray, voxel_size: float, table_height: float, min_voxels: int, depth: int = 3
+) -> list[ObstacleBox]:
+    """One box for a compact cluster; a sparse one (say two walls meeting at an angle) is split in two.
+
+    Sparse: less than ``_MIN_FILL`` of the box's footprint is covered by the cluster. The split cuts the
+    principal horizontal axis at the median, recursively (``depth`` levels at most).
+    """
+    box = _oriented_box(centres, voxel_size, table_height)
+    cells = np.unique(np.floor(centres[:, :2] / voxel_size).astype(int), axis=0)
+    footprint = 4.0 * box.half_extents[0] * box.half_extents[1] / voxel_size**2
+    if depth == 0 or len(cells) >= _MIN_FILL * footprint or len(centres) < 2 * min_voxels:
+        return [box]
+    along = np.array([box.local(c)[0] for c in centres])
+    cut = along < np.median(along)
+    return [
+        *_split_boxes(centres[cut], voxel_size, table_height, min_voxels, depth - 1),
+        *_split_boxes(centres[~cut], voxel_size, table_height, min_voxels, depth - 1),
+    ]
+
+
+def _oriented_box(centres: np.ndarray, voxel_size: float, table_height: float) -> ObstacleBox:
+    """The box around voxel centres along their principal horizontal axis, from the table up."""
+    xy = centres[:, :2] - centres[:, :2].mean(axis=0)
+    if len(xy) > 2:
+        w, v = np.linalg.eigh(np.cov(xy.T))
+        axis = v[:, int(np.argmax(w))]
+        yaw = float(np.arctan2(axis[1], axis[0]))
+    else:
+        yaw = 0.0
+    c, s = np.cos(yaw), np.sin(yaw)
+    local = np.column_stack([c * centres[:, 0] + s * centres[:, 1], -s * centres[:, 0] + c * centres[:, 1]])
+    low = np.array([*(local.min(axis=0) - voxel_size / 2), table_height])
+    high = np.array([*(local.max(axis=0) + voxel_size / 2), centres[:, 2].max() + voxel_size / 2])
+    mid = (low + high) / 2.0
+    center = np.array([c * mid[0] - s * mid[1], s * mid[0] + c * mid[1], mid[2]])
+    return ObstacleBox(center=center, half_extents=(high - low) / 2.0, yaw=yaw)
+
+
+#: A cluster covering less of its box's footprint than this is split (see ``_split_boxes``).
+_MIN_FILL = 0.35
+
+#: Rows of a box column in :func:`boxes_matrix`: centre (3), half extents (3), cos and sin of the yaw.
+BOX_ROWS = 8
+
+
 def boxes_matrix(boxes: list[ObstacleBox], count: int) -> np.ndarray:
-    """6 x count matrix (centre; half extents), padded with tiny boxes far below the table."""
-    M = np.zeros((6, count))
+    """8 x count matrix (centre; half extents; cos, sin yaw), padded with tiny boxes far below the table."""
+    M = np.zeros((BOX_ROWS, count))
     M[:3, :] = np.array([0.0, 0.0, -10.0])[:, None]
-    M[3:, :] = 0.01
+    M[3:6, :] = 0.01
+    M[6, :] = 1.0
     for b, box in enumerate(boxes[:count]):
         M[:3, b] = box.center
-        M[3:, b] = box.half_extents
+        M[3:6, b] = box.half_extents
+        M[6:, b] = np.cos(box.yaw), np.sin(box.yaw)
     return M
