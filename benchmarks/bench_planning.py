@@ -6,7 +6,7 @@ Part 1 plans T = 10 steps for M = 1, 3, 5 occluded regions on seeded planner-onl
 (``tests/planning_scenes.py``): the cold first solve (slope continuation from the seed) and the
 receding-horizon warm re-solves (3 steps executed between replans), median and max, wall clock.
 Building the problems and one solver per shape (once per process; solvers again per search, about
-0.5 s per shape) is reported apart ("build", all four box-count shapes together). Part 2 runs ``rf_visual_servo``
+0.5 s per shape) is reported apart ("build", the three box-count shapes together). Part 2 runs ``rf_visual_servo``
 with and without RF on pybullet scenes with 3 occlusions and prints the tool-tip travel of each.
 """
 
@@ -25,6 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from planning_scenes import planner_scene, servo_scenario  # noqa: E402
 
 from rfgrasp_bt.planning import GBSPPlanner, PlannerConfig  # noqa: E402
+from rfgrasp_bt.planning.gbsp import BOX_BUCKETS  # noqa: E402
 
 EXECUTED = 3
 WARM_REPLANS = 3
@@ -33,7 +34,7 @@ WARM_REPLANS = 3
 def bench_solves(regions: int, scenes: int, horizon: int = 10) -> dict[str, list[float]]:
     config = PlannerConfig(horizon=horizon, max_regions=regions)
     planner = GBSPPlanner(config)
-    buckets = (1, 2, 4, 6)  # the box-count buckets these scenes use
+    buckets = BOX_BUCKETS[:3]  # the box-count shapes these scenes use (up to 8 boxes)
     started = time.perf_counter()
     for boxes in buckets:
         planner._solver(regions, boxes)

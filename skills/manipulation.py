@@ -2,8 +2,9 @@
 
 Every motion is a short script of steps (top-down tool poses, gripper commands, pauses) run by
 :class:`MotionScript`: one command at a time, the next issued when the robot reports the last one
-settled, so ``update()`` never blocks. Vertical moves near objects are straight Cartesian lines;
-transfers happen at :data:`CARRY_HEIGHT`, above every occluder of the scenarios, in joint space.
+settled, so ``update()`` never blocks. Moves are straight Cartesian lines (vertical near objects,
+level at :data:`CARRY_HEIGHT`, above every occluder of the scenarios, when carrying); joint-space
+moves only where a line has no IK solution all along.
 """
 
 from __future__ import annotations
@@ -36,7 +37,9 @@ __all__ = [
     "release_steps",
     "TopSurfaceGrasp",
     "find_top_surface_grasp",
+    "free_spot_near",
     "set_aside_spot",
+    "choose_set_aside_spot",
     "MoveHome",
     "SetAside",
     "PlaceInBin",
@@ -506,7 +509,9 @@ class RemoveCover(Skill):
             ],
         )
         self._phase = "grasp"
-        self.feedback_message = f"grasping the top surface at ({x:.2f}, {y:.2f}, {top:.2f})"
+        self.feedback_message = (
+            f"grasping the top surface at ({x:.2f}, {y:.2f}, {top:.2f}) seen in {grasp.points} points"
+        )
         return Status.RUNNING
 
     def _advance_grasp(self) -> Status:

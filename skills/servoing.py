@@ -3,11 +3,13 @@
 ``rf_visual_servo`` runs the paper's receding-horizon loop one bounded piece per tick:
 
 1. *observe*: capture a wrist frame, fuse it into the shared ``workspace_map``, re-locate the tag
-   over RF, and test the termination criterion (eq. (2); the colour baseline: more than 100 green
-   pixels in the frame); FAILURE once the tool tip has travelled past the exploration budget;
+   over RF (all reads fused), and test the termination criterion (eq. (2); the colour baseline: more
+   than 100 green pixels in the frame); FAILURE once the tool tip has travelled past the budget;
 2. *plan*: occluded-region Gaussians and obstacle boxes from the map, then one GBSP solve
-   (warm-started from the previous plan; a cold first solve takes about 1 s, a warm one well under
-   0.1 s on two cores, so a solve is one tick's bounded work);
+   (warm-started from the previous plan). A solve is this tick's bounded work: on two shared cores
+   a cold first solve of a search takes 0.2-0.5 s, a warm re-solve about 0.1 s (see
+   ``benchmarks/bench_planning.py``); the first plan of a search also builds fresh solvers (about
+   0.5 s per problem shape), and the first use of a shape in a process builds it (seconds);
 3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
    ``motion_done`` (RUNNING meanwhile), then observe again.
 
@@ -32,8 +34,11 @@ from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 
 __all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
 
-#: Replans in a row whose first steps do not move the arm before the servo gives up.
-_MAX_STALLED_PLANS = 3
+#: When a plan holds still the tool is lifted this much (m, up to the ceiling) before replanning, at
+#: most this many times per search.
+_BACK_OFF_LIFT = 0.10
+_BACK_OFF_CEILING = 0.65
+_MAX_BACK_OFFS = 3
 #: Ticks a waypoint may take before the servo stops and replans from where the arm is (blocked motion).
 _WAYPOINT_TICKS = 60
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
@@ -72,7 +77,8 @@ class RFVisualServo(Skill):
 
     RUNNING while exploring; SUCCESS when the termination test holds; FAILURE past the exploration
     budget (tool-tip travel), past ``max_replans``, without a tag estimate when RF is on, or when the
-    planner keeps holding still. A waypoint the arm cannot reach in 3 s (blocked) is dropped and replanned.
+    planner still holds still after three back-offs (lifts of the tool). A waypoint the arm cannot
+    reach in 3 s (blocked) is dropped and replanned.
     """
 
     NAME = "rf_visual_servo"
@@ -99,7 +105,7 @@ class RFVisualServo(Skill):
         self._last_tip = self.ctx.robot.tool_pose()[:3, 3].copy()
         self._steps_done = 0
         self._executed: int | None = None
-        self._stalled = 0
+        self._back_offs = 0
         self._camera_path: list[np.ndarray] = []
         self._planner: GBSPPlanner | None = None
         self._frame: CameraFrame | None = None
@@ -173,14 +179,29 @@ class RFVisualServo(Skill):
         self._executed = n
         self._steps_done += n
         if np.max(np.abs(self._queue[-1] - q)) < 1e-3:
-            self._stalled += 1
-            if self._stalled >= _MAX_STALLED_PLANS:
-                self.feedback_message = f"planner holds still {self._stalled} times in a row: {result.message}"
-                return Status.FAILURE
-        else:
-            self._stalled = 0
+            return self._back_off(result)
         self._phase = "move"
         return self._move()
+
+    def _back_off(self, result: PlanResult) -> Status:
+        """The plan holds still (a local minimum near obstacles): lift the tool straight up and replan.
+
+        The lift is a plain Cartesian move away from the clutter below, outside the planner's
+        constraints; after ``_MAX_BACK_OFFS`` of them the servo gives up.
+        """
+        if self._back_offs >= _MAX_BACK_OFFS:
+            self.feedback_message = f"planner holds still after {self._back_offs} back-offs: {result.message}"
+            return Status.FAILURE
+        lifted = self.ctx.robot.tool_pose().copy()
+        lifted[2, 3] = min(lifted[2, 3] + _BACK_OFF_LIFT, _BACK_OFF_CEILING)
+        if not self.ctx.robot.command_tool_pose(lifted, linear=True):
+            self.feedback_message = f"planner holds still and the tool cannot lift: {result.message}"
+            return Status.FAILURE
+        self._back_offs += 1
+        self.ctx.metrics.add("servo_back_offs")
+        self._queue, self._executed, self._move_ticks = [], None, 0
+        self._phase = "move"
+        return Status.RUNNING
 
     def _move(self) -> Status:
         robot = self.ctx.robot

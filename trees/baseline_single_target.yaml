@@ -9,12 +9,12 @@ parameters:
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: color, doc: "attempt_grasp's policy: color (green-mask DQN)"}
 root:
-  sequence:
+  retry:
     name: search by colour, grasp the green item
-    memory: true
-    children:
-      - rf_visual_servo: {rf_bias: false}
-      - retry:
-          attempts: "{max_grasp_attempts}"
-          child:
-            attempt_grasp: {policy: "{grasp_policy}"}
+    attempts: "{max_grasp_attempts}"
+    child:
+      sequence:
+        memory: true
+        children:
+          - rf_visual_servo: {rf_bias: false}
+          - attempt_grasp: {policy: "{grasp_policy}"}

@@ -1,8 +1,8 @@
 tree: prioritized_sorting
 description: >
   Sort every tagged item of a class into a bin (the paper's scenario 3): the RF inventory says which
-  items match, each is retrieved and dropped in the bin, and the task is complete only when every one
-  of them reads inside the bin.
+  items match, each is retrieved and dropped in the bin (an item that cannot be retrieved does not
+  stop the others), and the task is complete only when every one of them reads inside the bin.
 scenario: sim/scenarios/prioritized_sorting.yaml
 parameters:
   query: {type: dict, default: {category: fragile}, doc: tag attributes that select the items to sort}
@@ -19,14 +19,17 @@ root:
           items: "{targets}"
           as: target
           child:
-            retry:
-              name: until this item reads in the bin
-              attempts: 3
+            failure_is_success:
+              name: on to the next item (the final check tells)
               child:
-                sequence:
-                  name: retrieve and bin one item
-                  memory: true
-                  children:
-                    - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
-                    - place_in_bin: {tag: "{target}", place: "{bin}"}
+                retry:
+                  name: until this item reads in the bin
+                  attempts: 3
+                  child:
+                    sequence:
+                      name: retrieve and bin one item
+                      memory: true
+                      children:
+                        - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
+                        - place_in_bin: {tag: "{target}", place: "{bin}"}
       - tags_in_place: {tags: "{targets}", place: "{bin}"}

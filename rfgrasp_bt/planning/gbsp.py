@@ -26,8 +26,11 @@ their own (casadi's line-search SQP).
 
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -42,7 +45,7 @@ from .obstacles import BOX_ROWS, ObstacleBox, boxes_matrix
 from .seed import look_at_viewpoint, straight_line_seed
 from .symbolic_kinematics import SymbolicArm, symbolic_frames
 
-__all__ = ["PlannerConfig", "PlanResult", "GBSPPlanner", "RegionLike"]
+__all__ = ["PlannerConfig", "PlanResult", "GBSPPlanner", "RegionLike", "BOX_BUCKETS"]
 
 _HARD_SLOPE = 1e4  # a sigmoid this steep is the 0/1 visibility indicator, for reporting
 
@@ -84,7 +87,7 @@ class PlannerConfig:
     sharpness_tolerance: float = 0.1
     max_regions: int = 5
     max_boxes: int = 8
-    line_samples: int = 6
+    line_samples: int = 4
     solver: str = "sqpmethod"  # "sqpmethod" (qpOASES, BFGS) or "ipopt" (L-BFGS)
     max_iterations: int = 20
     solver_options: dict[str, Any] = field(default_factory=dict)
@@ -279,7 +282,8 @@ class GBSPPlanner:
         key = (n_regions, n_boxes)
         if key not in self._solvers:
             nlp = self._problem(n_regions, n_boxes).nlp
-            self._solvers[key] = ca.nlpsol("gbsp", self.config.solver, nlp, self._solver_options())
+            with _native_stdout_silenced():  # qpOASES prints its licence banner from C++ on creation
+                self._solvers[key] = ca.nlpsol("gbsp", self.config.solver, nlp, self._solver_options())
         return self._solvers[key]
 
     def plan(
@@ -431,7 +435,17 @@ class GBSPPlanner:
 
     # Helpers ----------------------------------------------------------------------------------------
 
-    def _continuation(self, solver, problem, x_init, lam_g, lam_x, slopes, pvec, bounds) -> dict[str, Any]:
+    def _continuation(
+        self,
+        solver: ca.Function,
+        problem: _Problem,
+        x_init: np.ndarray,
+        lam_g: np.ndarray | None,
+        lam_x: np.ndarray | None,
+        slopes: list[float],
+        pvec: Callable[[float], np.ndarray],
+        bounds: tuple[np.ndarray, np.ndarray],
+    ) -> dict[str, Any]:
         """Solve at each slope in turn, warm-starting each stage, until the soft model is sharp enough."""
         cfg = self.config
         out: dict[str, Any] = {"x": None, "slope": slopes[0], "status": "not run", "iterations": 0, "failure": ""}
@@ -484,7 +498,9 @@ class GBSPPlanner:
         order = ([target] if target is not None else []) + others
         return order[: self.config.max_regions], target
 
-    def _select_boxes(self, obstacles: Sequence[ObstacleBox], q0: np.ndarray, regions: list, tag: TagEstimate | None):
+    def _select_boxes(
+        self, obstacles: Sequence[ObstacleBox], q0: np.ndarray, regions: list, tag: TagEstimate | None
+    ) -> list[ObstacleBox]:
         """The ``max_boxes`` boxes nearest the camera, the regions and the tag (the ones that matter)."""
         boxes = list(obstacles)
         if len(boxes) <= self.config.max_boxes:
@@ -550,22 +566,22 @@ class GBSPPlanner:
 
     def _result(
         self,
-        problem,
-        x,
-        seed_x,
-        seed,
-        p,
-        p_hard,
-        q0,
-        order,
-        n_regions,
-        target_index,
-        status,
-        iterations,
-        started,
-        used_fallback,
-        message,
-        slope,
+        problem: _Problem,
+        x: np.ndarray,
+        seed_x: np.ndarray,
+        seed: np.ndarray,
+        p: np.ndarray,
+        p_hard: np.ndarray,
+        q0: np.ndarray,
+        order: list[int],
+        n_regions: int,
+        target_index: int | None,
+        status: str,
+        iterations: int,
+        started: float,
+        used_fallback: bool,
+        message: str,
+        slope: float,
     ) -> PlanResult:
         T, n = self.config.horizon, self.arm.dof
         U = x.reshape(T, n)
@@ -601,9 +617,28 @@ class GBSPPlanner:
         )
 
 
+@contextlib.contextmanager
+def _native_stdout_silenced() -> Iterator[None]:
+    """Send file descriptor 1 to /dev/null meanwhile: C++ output would corrupt e.g. ``rfgrasp run --json``."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
+#: Box counts problems are built for (a scene's boxes are padded up to the next one), so that a few
+#: shapes serve every scene: each shape costs seconds to build once per process.
+BOX_BUCKETS = (2, 4, 8, 12, 16)
+
+
 def _bucket(count: int, cap: int) -> int:
-    """Padded box count, so that a few problem shapes serve every scene (each shape builds once)."""
-    for size in (1, 2, 4, 6, 8, 12, 16):
+    """The padded box count for ``count`` boxes (at most ``cap``)."""
+    for size in BOX_BUCKETS:
         if count <= size:
             return min(size, max(cap, 1))
     return cap
