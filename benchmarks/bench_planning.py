@@ -69,9 +69,8 @@ def bench_solves(regions: int, scenes: int, horizon: int = 10) -> dict[str, list
 
 def bench_explorers(scenes: int) -> None:
     from rfgrasp_bt.sim import load_world
-    from rfgrasp_bt.skills.servoing import RFVisualServo
-
     from rfgrasp_bt.skill import SkillContext, Status
+    from rfgrasp_bt.skills.servoing import RFVisualServo
 
     epc = "E200-0000-0001"
     totals = {True: [], False: []}

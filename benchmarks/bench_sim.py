@@ -12,6 +12,7 @@ from collections.abc import Callable
 
 import numpy as np
 import pybullet as p
+
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.sim.scenarios import generate
 

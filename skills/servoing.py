@@ -22,7 +22,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from rfgrasp_bt.skills.rfid import fuse_estimates
 
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
@@ -31,6 +30,7 @@ from rfgrasp_bt.planning import CameraModel, GBSPPlanner, PlannerConfig, PlanRes
 from rfgrasp_bt.planning.viz import log_executed, log_plan
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
+from rfgrasp_bt.skills.rfid import fuse_estimates
 
 __all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
 

@@ -14,10 +14,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rfgrasp_bt.sim import load_world
 
 from rfgrasp_bt import yamlpos
 from rfgrasp_bt.runtime import RunLimits, run_tree
+from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.viz.logger import NULL_LOGGER, RerunLogger
 
 ROOT = Path(__file__).resolve().parents[1]

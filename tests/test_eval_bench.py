@@ -46,7 +46,9 @@ def write_suite(folder: Path, seeds: int = 2, delay: float = 0.0) -> Path:
 def tables(summary_md: str) -> str:
     """The parts of a summary that do not depend on how the sweep ran: the tables before the timing."""
     body = summary_md.split(TIMING_HEADING, 1)[0]
-    return "\n".join(line for line in body.splitlines() if not line.startswith(("Command:", "Started:", "Suite ", "Note:")))
+    return "\n".join(
+        line for line in body.splitlines() if not line.startswith(("Command:", "Started:", "Suite ", "Note:"))
+    )
 
 
 def outcomes(results_path: Path) -> dict[str, dict]:

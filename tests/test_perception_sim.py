@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rfgrasp_bt.sim import SimWorld, load_world
 from synthetic_scenes import Box, look_at
 
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception import WorkspaceMap, sees_green_target
+from rfgrasp_bt.sim import SimWorld, load_world
 
 SCENARIO = Path(__file__).resolve().parents[1] / "sim" / "scenarios" / "single_target.yaml"
 TARGET_EPC = "E200-0000-0001"

@@ -7,15 +7,15 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 from planning_scenes import servo_scenario
-from rfgrasp_bt.sim import SimWorld, load_world
-from rfgrasp_bt.skills.servoing import ExplorationDone, RFVisualServo, shared_map
 
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception import WorkspaceMap
 from rfgrasp_bt.planning import CameraModel
 from rfgrasp_bt.registry import default_registry
+from rfgrasp_bt.sim import SimWorld, load_world
 from rfgrasp_bt.skill import SkillContext, Status
+from rfgrasp_bt.skills.servoing import ExplorationDone, RFVisualServo, shared_map
 
 EPC = "E200-0000-0001"
 MAX_TICKS = 2500

@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.sim.scenarios import PAPER_GRID, TARGET_EPC, bundled, generate
 
 from rfgrasp_bt.cli import main
 from rfgrasp_bt.errors import InputError
+from rfgrasp_bt.sim import load_world
+from rfgrasp_bt.sim.scenarios import PAPER_GRID, TARGET_EPC, bundled, generate
 
 
 def _snapshot(world) -> tuple[dict, np.ndarray]:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 import pytest
-from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.sim.scripted import top_down_pose
 
 from rfgrasp_bt.interfaces import Robot, World
 from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.sim import load_world
+from rfgrasp_bt.sim.scripted import top_down_pose
 from rfgrasp_bt.viz.logger import RerunLogger
 
 EMPTY = {"name": "empty", "bins": [{"name": "bin", "position": [-0.25, -0.42]}]}

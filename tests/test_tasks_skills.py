@@ -13,6 +13,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import py_trees
 import pytest
+
+from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate, TagInfo
+from rfgrasp_bt.perception.heightmap import HeightMaps
+from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
 from rfgrasp_bt.skills.manipulation import (
     CARRY_HEIGHT,
     MotionScript,
@@ -33,10 +37,6 @@ from rfgrasp_bt.skills.rfid import (
     attributes_match,
     fuse_estimates,
 )
-
-from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate, TagInfo
-from rfgrasp_bt.perception.heightmap import HeightMaps
-from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
 
 SPEED = 0.03  # m per tick
 
