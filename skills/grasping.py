@@ -6,6 +6,11 @@ baseline), lets the policy choose a pixel, height and rotation, and runs the top
 primitive tick by tick. It records a :class:`GraspReport` (what was attempted, the tool's lift, and
 RF reads of the target taken while the jaws closed) in ``ctx.resources["grasp/last_report"]`` for
 ``verify_rfid_moved``, which then reads the tag again and tests whether it moved with the tool.
+
+A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
+remembered for the run (``ctx.resources["grasp/tried/<EPC>"]``, per target; the colour baseline's
+under ``grasp/tried/color``) and suppressed in later decisions (see :func:`suppress_tried`). The jaw's
+half turn is chosen to keep the wrist camera clear of the fused map (see :func:`clearer_half_turn`).
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import numpy as np
 from rfgrasp_bt.config import GraspingConfig
 from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.grasping.observation import AttentionCrop, color_attention, rf_attention
-from rfgrasp_bt.grasping.policy import POLICIES, GraspDecision, GraspPolicy, load_policy
+from rfgrasp_bt.grasping.policy import POLICIES, GraspDecision, GraspPolicy, TriedGrasp, load_policy
 from rfgrasp_bt.grasping.primitive import GraspPrimitive
 from rfgrasp_bt.grasping.rerun_log import log_decision
 from rfgrasp_bt.grasping.verification import fuse_estimates, moved_with_tool
@@ -27,10 +32,15 @@ from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, Status
 
-__all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT"]
+__all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT", "tried_grasps_key"]
 
 #: Where ``attempt_grasp`` leaves its report for ``verify_rfid_moved`` (a per-run shared resource).
 LAST_REPORT = "grasp/last_report"
+
+
+def tried_grasps_key(epc: str | None) -> str:
+    """The run resource holding the failed grasps (a list of :class:`TriedGrasp`) for a target."""
+    return f"grasp/tried/{epc or 'color'}"
 
 
 @dataclass
@@ -95,11 +105,16 @@ class AttemptGrasp(Skill):
         except (InputError, ValueError) as exc:
             self.feedback_message = f"cannot load the {kind} grasp model: {exc}"
             return Status.FAILURE
-        self._decision = policy.decide(attention)
         self._epc = target.epc if target is not None else None
+        tried: list[TriedGrasp] = self.ctx.resource(tried_grasps_key(self._epc), list)
+        self._decision = policy.decide(attention, tried=tried)
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         self._primitive = GraspPrimitive(
-            self.ctx.robot, self._decision.position, self._decision.yaw, self.ctx.world.control_period
+            self.ctx.robot,
+            self._decision.position,
+            self._decision.yaw,
+            self.ctx.world.control_period,
+            clearance=workspace_map.obstacle_distance,
         )
         self.feedback_message = (
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
@@ -135,6 +150,9 @@ class AttemptGrasp(Skill):
             self.ctx.metrics.add("grasp_successes")
             self.feedback_message = f"lifted something (jaw opening {outcome.opening * 1000:.0f} mm)"
             return Status.SUCCESS
+        self.ctx.resource(tried_grasps_key(self._epc), list).append(
+            TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation)
+        )
         self.feedback_message = f"grasp failed: {outcome.reason}"
         return Status.FAILURE
 

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 from py_trees.common import Status
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
 
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.skill import Skill, SkillContext
+from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
 from rfgrasp_bt.viz.logger import RerunLogger
 
 torch.set_num_threads(1)

@@ -2,6 +2,10 @@
 
 ``decide`` picks the (rotation, row, col) with the highest Q over all 16 rotations (epsilon-greedy
 when exploring, for training), and turns it into a world grasp point and jaw yaw.
+Grasps that already failed in this run (:class:`TriedGrasp`) are suppressed before the argmax, as the
+"already-tried" suppression of Yang et al. 2020: each multiplies the Q maps of its own and the
+neighbouring rotations by a factor that dips towards 0 in a Gaussian around its world point, so a
+grasp that failed in an unchanged scene is not repeated.
 The heuristic policy (``"heuristic"``: an ablation and a fallback, no learning) grasps the highest
 point under the attention kernel and closes the jaws across the local object's narrow axis.
 """
@@ -9,6 +13,7 @@ point under the attention kernel and closes the jaws across the local object's n
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -17,6 +22,7 @@ import numpy as np
 import torch
 
 from ..config import GraspingConfig
+from ..perception.heightmap import HeightMaps
 from .checkpoint import load_network
 from .network import GraspQNetwork
 from .observation import AttentionCrop, pixel_to_grasp, rotation_to_yaw
@@ -26,7 +32,15 @@ from .trainer import to_tensors
 #: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
 PAPER_GRASPING = GraspingConfig()
 
-__all__ = ["POLICIES", "GraspDecision", "GraspPolicy", "shipped_model_path", "load_policy"]
+__all__ = [
+    "POLICIES",
+    "GraspDecision",
+    "GraspPolicy",
+    "TriedGrasp",
+    "shipped_model_path",
+    "load_policy",
+    "suppress_tried",
+]
 
 POLICIES = ("rf", "color", "heuristic")
 
@@ -41,6 +55,45 @@ class GraspDecision:
     position: np.ndarray  # (3,) world grasp point
     yaw: float  # world yaw of the jaw-closing direction
     explored: bool = False
+
+
+@dataclass(frozen=True)
+class TriedGrasp:
+    """A grasp that failed: its world (x, y) and the rotation index it used."""
+
+    xy: np.ndarray
+    rotation: int
+
+
+def suppress_tried(
+    q: np.ndarray,
+    crop: HeightMaps,
+    tried: Sequence[TriedGrasp],
+    std: float = 0.015,
+    neighbours: int = 1,
+) -> np.ndarray:
+    """``q`` (R, c, c) with earlier failed grasps suppressed (deterministic; ``q`` is not changed).
+
+    For each tried grasp, the maps of its rotation and of ``neighbours`` rotations either side (the
+    rotations wrap around a half turn) are pulled towards the maps' minimum by ``1 - exp(-d^2 / 2 std^2)``,
+    ``d`` the cell's world distance to the tried point: the tried cell itself drops to the minimum,
+    cells a few ``std`` away keep their value. Pulling towards the minimum (rather than scaling by the
+    factor) keeps the ranking right when Q values are negative.
+    """
+    if not tried:
+        return q
+    rows, cols = np.indices(q.shape[1:])
+    cells_xy = crop.pixel_to_world(np.stack([rows, cols], axis=-1))
+    floor = float(q.min())
+    out = q.astype(np.float64, copy=True)
+    count = q.shape[0]
+    for grasp in tried:
+        d2 = np.sum((cells_xy - np.asarray(grasp.xy, dtype=float)[:2]) ** 2, axis=-1)
+        factor = 1.0 - np.exp(-d2 / (2.0 * std**2))
+        for offset in range(-neighbours, neighbours + 1):
+            r = (grasp.rotation + offset) % count
+            out[r] = floor + (out[r] - floor) * factor
+    return out.astype(q.dtype)
 
 
 def shipped_model_path(attention: str) -> Path:
@@ -72,9 +125,14 @@ class GraspPolicy:
         return self.network(*to_tensors([attention.observation]))[0].numpy()
 
     def decide(
-        self, attention: AttentionCrop, epsilon: float = 0.0, rng: np.random.Generator | None = None
+        self,
+        attention: AttentionCrop,
+        epsilon: float = 0.0,
+        rng: np.random.Generator | None = None,
+        tried: Sequence[TriedGrasp] = (),
     ) -> GraspDecision:
-        q = self.q_maps(attention)
+        """The best grasp, or a random one with probability ``epsilon``; ``tried`` grasps are suppressed."""
+        q = suppress_tried(self.q_maps(attention), attention.crop, tried)
         explored = False
         if epsilon > 0 and rng is not None and rng.random() < epsilon:
             rotation, row, col = self._explore(attention, rng)

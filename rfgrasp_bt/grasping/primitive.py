@@ -8,18 +8,26 @@ time budget (:data:`PHASE_TIMEOUTS`: a descent stalled on something, an arm trac
 stopped where it is and the next phase starts from there, as a force-limited controller would.
 Whether something is held is read from the jaw opening after the lift: a closed gripper has (nearly)
 zero opening, a held object keeps it apart.
+
+A parallel-jaw grasp at yaw theta and theta + pi is the same grasp, but the wrist camera sits beside the
+gripper, so the two put it on opposite sides. Given a ``clearance`` query (the fused map's
+``obstacle_distance``), the primitive takes the half turn whose camera (and its mount) stays farther from
+mapped obstacles at the descent pose (the palm is on the turning axis, the same for both); without one,
+or when both are equally clear, the one nearest the tool's current yaw (the least wrist travel).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..interfaces import Robot
+from ..kinematics import UR5E, ArmModel
 
-__all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose"]
+__all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose", "clearer_half_turn"]
 
 OPEN = 0.085
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
@@ -65,10 +73,14 @@ class GraspPrimitive:
         approach_height: float = 0.12,
         lift_height: float = 0.15,
         held_opening: float = 0.004,
+        clearance: Callable[[np.ndarray], np.ndarray] | None = None,
+        arm: ArmModel = UR5E,
     ) -> None:
         self.robot = robot
         self.position = np.asarray(position, dtype=float)
         self.yaw = _yaw_near(float(yaw), robot.tool_pose())
+        if clearance is not None:
+            self.yaw = clearer_half_turn(self.position, self.yaw, clearance, arm)
         self.approach_height = approach_height
         self.lift_height = lift_height
         self.held_opening = held_opening
@@ -148,6 +160,35 @@ class GraspPrimitive:
         self.phase = following
         self._commanded = False
         return True
+
+
+def _wrist_points(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
+    """World points (2, 3) of the camera mount's midpoint and the camera with the tool at ``position``, ``yaw``.
+
+    The palm and fingers lie on the axis the half turn spins about, so only the off-axis camera tells
+    the two half turns apart.
+    """
+    flange = top_down_pose(position, yaw) @ np.linalg.inv(arm.flange_to_tool)
+    camera = (flange @ arm.flange_to_camera)[:3, 3]
+    return np.stack([0.5 * (flange[:3, 3] + camera), camera])
+
+
+def clearer_half_turn(
+    position: np.ndarray,
+    yaw: float,
+    clearance: Callable[[np.ndarray], np.ndarray],
+    arm: ArmModel = UR5E,
+    tie: float = 0.01,
+) -> float:
+    """``yaw`` or ``yaw + pi``: the one whose wrist camera is farther from obstacles with the tool at ``position``.
+
+    ``clearance`` maps world points (N, 3) to obstacle distances. Within ``tie`` (one map voxel) of each
+    other the two count as equal and ``yaw`` is kept.
+    """
+    flipped = yaw + math.pi
+    kept_clearance = float(np.min(clearance(_wrist_points(position, yaw, arm))))
+    flipped_clearance = float(np.min(clearance(_wrist_points(position, flipped, arm))))
+    return flipped if flipped_clearance > kept_clearance + tie else yaw
 
 
 def _yaw_near(yaw: float, current_tool_pose: np.ndarray) -> float:

@@ -1,0 +1,149 @@
+"""Retries that learn: failed grasps are not repeated, and the jaw's half turn keeps the wrist camera clear."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import torch
+from py_trees.common import Status
+from scipy.spatial import cKDTree
+
+from rfgrasp_bt.grasping.observation import rf_attention
+from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
+from rfgrasp_bt.grasping.primitive import GraspPrimitive, _wrist_points, clearer_half_turn, top_down_pose
+from rfgrasp_bt.interfaces import TagEstimate
+from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.perception.heightmap import HeightMaps
+from rfgrasp_bt.skill import SkillContext
+from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, tried_grasps_key
+
+torch.set_num_threads(1)
+
+TARGET = "E200-TEST-RETRY"
+
+
+def _scene_maps() -> HeightMaps:
+    """A 0.3 m square table patch at 2 mm cells with a 5 x 3.5 x 4 cm green box at (0.2, 0.0)."""
+    cells, resolution = 150, 0.002
+    origin = np.array([0.05, -0.15])
+    height = np.zeros((cells, cells), np.float32)
+    color = np.full((cells, cells, 3), 120, np.uint8)
+    rows, cols = np.indices((cells, cells))
+    x, y = origin[0] + (rows + 0.5) * resolution, origin[1] + (cols + 0.5) * resolution
+    box = (np.abs(x - 0.2) < 0.025) & (np.abs(y) < 0.0175)
+    height[box] = 0.04
+    color[box] = (30, 200, 40)
+    return HeightMaps(color, height, np.ones((cells, cells), bool), origin, resolution)
+
+
+def _tag() -> TagEstimate:
+    return TagEstimate(TARGET, np.array([0.2, 0.0, 0.02]), np.diag([0.01**2, 0.01**2, 0.01**2]))
+
+
+@pytest.mark.parametrize("kind", ["heuristic", "rf"])
+def test_each_failed_grasp_is_not_chosen_again(kind: str) -> None:
+    policy = GraspPolicy("heuristic") if kind == "heuristic" else load_policy("rf")
+    attention = rf_attention(_scene_maps(), _tag())
+    tried: list[TriedGrasp] = []
+    seen: list[tuple[int, int, int]] = []
+    for _ in range(5):
+        decision = policy.decide(attention, tried=tried)
+        key = (decision.rotation, decision.row, decision.col)
+        assert key not in seen, f"grasp {key} repeated after it failed"
+        seen.append(key)
+        tried.append(TriedGrasp(decision.position[:2].copy(), decision.rotation))
+    first = policy.decide(attention)
+    assert (first.rotation, first.row, first.col) == seen[0], "without failures the decision is unchanged"
+    again = [policy.decide(attention, tried=tried[:1]) for _ in range(2)]
+    assert (again[0].rotation, again[0].row, again[0].col) == (again[1].rotation, again[1].row, again[1].col)
+
+
+@pytest.fixture()
+def world() -> Iterator[object]:
+    from rfgrasp_bt.sim.world import load_world
+
+    scene = {
+        "name": "grasp_retry_test",
+        "targets": [TARGET],
+        "objects": [
+            {
+                "name": "target",
+                "shape": "box",
+                "size": [0.05, 0.035, 0.04],
+                "position": [0.2, 0.03],
+                "color": "green",
+                "tag": {"epc": TARGET},
+            }
+        ],
+    }
+    w = load_world(scene, seed=3)
+    yield w
+    w.close()
+
+
+def _run(skill: AttemptGrasp, world: object, max_ticks: int = 600) -> Status:
+    for _ in range(max_ticks):
+        skill.tick_once()
+        if skill.status != Status.RUNNING:
+            return skill.status
+        world.step()  # type: ignore[attr-defined]
+    raise AssertionError(f"still running after {max_ticks} ticks: {skill.feedback_message}")
+
+
+def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    read = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    assert read is not None
+    empty_table = TagEstimate(TARGET, np.array([0.05, -0.15, 0.02]), read.covariance, read.time, read.antennas_used)
+    decisions = []
+    for attempt in range(2):
+        skill = AttemptGrasp(f"grasp{attempt}", {"target": empty_table, "policy": "heuristic"})
+        skill.setup(context=ctx)
+        assert _run(skill, world) == Status.FAILURE
+        decisions.append(ctx.resources[LAST_REPORT].decision)
+    assert len(ctx.resources[tried_grasps_key(TARGET)]) == 2
+    first, second = decisions
+    assert (first.rotation, first.row, first.col) != (second.rotation, second.row, second.col)
+
+
+class _ToolAt:
+    """Just enough of a robot for the primitive's constructor: the tool's current pose."""
+
+    def __init__(self, yaw: float) -> None:
+        self._pose = top_down_pose(np.array([0.3, 0.0, 0.3]), yaw)
+
+    def tool_pose(self) -> np.ndarray:
+        return self._pose
+
+
+def _wall_distance(side: float) -> object:
+    """Obstacle distance to a tall wall of points 6 cm to one side (``side`` = +1 or -1) of the grasp in y."""
+    xs, zs = np.meshgrid(np.arange(0.1, 0.3, 0.01), np.arange(0.0, 0.25, 0.01))
+    wall = np.stack([xs.ravel(), np.full(xs.size, 0.06 * side), zs.ravel()], axis=1)
+    tree = cKDTree(wall)
+    return lambda points: tree.query(np.atleast_2d(points))[0]
+
+
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_half_turn_keeps_the_camera_away_from_an_obstacle(side: float) -> None:
+    grasp = np.array([0.2, 0.0, 0.02])
+    distance = _wall_distance(side)
+    for yaw in (0.0, math.radians(75.0), math.radians(-100.0)):
+        chosen = clearer_half_turn(grasp, yaw, distance)
+        other = chosen + math.pi
+        camera_chosen = float(distance(_wrist_points(grasp, chosen, UR5E)[-1:])[0])
+        camera_other = float(distance(_wrist_points(grasp, other, UR5E)[-1:])[0])
+        assert camera_chosen > camera_other, (yaw, camera_chosen, camera_other)
+    primitive = GraspPrimitive(_ToolAt(0.0), grasp, 0.0, 0.01, clearance=distance)  # type: ignore[arg-type]
+    camera = _wrist_points(grasp, primitive.yaw, UR5E)[-1]
+    assert np.sign(camera[1]) == -side, "the camera ends up on the side away from the wall"
+
+
+def test_without_obstacles_the_half_turn_nearest_the_wrist_is_kept() -> None:
+    grasp = np.array([0.2, 0.0, 0.02])
+    far = lambda points: np.full(len(np.atleast_2d(points)), np.inf)  # noqa: E731
+    primitive = GraspPrimitive(_ToolAt(0.1), grasp, 0.0, 0.01, clearance=far)  # type: ignore[arg-type]
+    assert math.cos(primitive.yaw) == pytest.approx(1.0), "the same tool pose as yaw 0, not its half turn"
