@@ -10,6 +10,7 @@ import pytest
 import torch
 from py_trees.common import Status
 from scipy.spatial import cKDTree
+from ticking import tick_until_done
 
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
@@ -84,15 +85,6 @@ def world() -> Iterator[object]:
     w.close()
 
 
-def _run(skill: AttemptGrasp, world: object, max_ticks: int = 600) -> Status:
-    for _ in range(max_ticks):
-        skill.tick_once()
-        if skill.status != Status.RUNNING:
-            return skill.status
-        world.step()  # type: ignore[attr-defined]
-    raise AssertionError(f"still running after {max_ticks} ticks: {skill.feedback_message}")
-
-
 def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
     ctx = SkillContext(world)  # type: ignore[arg-type]
     read = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
@@ -102,7 +94,7 @@ def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
     for attempt in range(2):
         skill = AttemptGrasp(f"grasp{attempt}", {"target": empty_table, "policy": "heuristic"})
         skill.setup(context=ctx)
-        assert _run(skill, world) == Status.FAILURE
+        assert tick_until_done(skill, world) == Status.FAILURE
         decisions.append(ctx.resources[LAST_REPORT].decision)
     assert len(ctx.resources[tried_grasps_key(TARGET)]) == 2
     first, second = decisions

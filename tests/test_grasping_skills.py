@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 import torch
 from py_trees.common import Status
+from ticking import tick_until_done
 
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.skill import Skill, SkillContext
+from rfgrasp_bt.skill import SkillContext
 from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
 from rfgrasp_bt.viz.logger import RerunLogger
 
@@ -43,15 +44,6 @@ def world() -> Iterator[object]:
     w.close()
 
 
-def _tick_until_done(skill: Skill, world: object, max_ticks: int = 600) -> Status:
-    for _ in range(max_ticks):
-        skill.tick_once()
-        if skill.status != Status.RUNNING:
-            return skill.status
-        world.step()  # type: ignore[attr-defined]
-    raise AssertionError(f"{skill.name} still running after {max_ticks} ticks: {skill.feedback_message}")
-
-
 def _estimate_at(world: object, position: np.ndarray) -> TagEstimate:
     """The target's RF estimate, moved to ``position``: an RF fix that points at the wrong item."""
     read = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
@@ -62,13 +54,13 @@ def _estimate_at(world: object, position: np.ndarray) -> TagEstimate:
 def _grasp(world: object, ctx: SkillContext, target: TagEstimate) -> Status:
     skill = AttemptGrasp("grasp", {"target": target, "policy": "heuristic"})
     skill.setup(context=ctx)
-    return _tick_until_done(skill, world)
+    return tick_until_done(skill, world)
 
 
 def _verify(world: object, ctx: SkillContext) -> tuple[Status, str]:
     skill = VerifyRFIDMoved("verify", {"tag": TARGET})
     skill.setup(context=ctx)
-    return _tick_until_done(skill, world), skill.feedback_message
+    return tick_until_done(skill, world), skill.feedback_message
 
 
 def test_lifting_the_target_is_verified_by_rf(world: object) -> None:
