@@ -176,7 +176,7 @@ def test_skills_lists_ports_and_docs(use_fake_registry) -> None:
 
 
 def test_schema_accepts_the_examples_and_rejects_bad_trees(use_fake_registry) -> None:
-    jsonschema = pytest.importorskip("jsonschema")
+    import jsonschema  # a dev dependency
     import yaml
 
     schema = json.loads(invoke("schema").output)

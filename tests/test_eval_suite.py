@@ -78,11 +78,7 @@ def test_a_changed_parameter_changes_the_trial_id(tmp_path: Path) -> None:
 
 def test_builtin_paper_suite_is_the_papers_grid() -> None:
     assert {"paper", "generalized"} <= set(builtin_suites())
-    try:
-        suite = load_suite("paper")
-    except InputError as exc:  # until both task trees exist, the suite names what is missing
-        assert all("file not found: trees/" in str(p) for p in exc.problems), exc
-        pytest.skip(f"paper suite not loadable yet: {exc}")
+    suite = load_suite("paper")
     specs = suite.trials()
     assert len(specs) == 2 * 6 * 10
     assert [s.occlusions_distractors for s in specs[:12:2]] == list(PAPER_SCENARIOS)

@@ -170,8 +170,6 @@ def test_cli_show_scenario_exits_2_on_a_bad_file_and_renders_good_ones(tmp_path)
 
 def test_cli_run_exits_2_on_a_bad_scenario(tmp_path):
     tree = Path(__file__).parents[1] / "trees" / "single_target.yaml"
-    if not tree.exists():
-        pytest.skip("the single_target tree is not there")
     bad = tmp_path / "bad.yaml"
     bad.write_text(BAD)
     result = CliRunner().invoke(main, ["run", str(tree), "--scenario", str(bad)])
