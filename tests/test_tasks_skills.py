@@ -75,7 +75,7 @@ class FakeRobot:
         return self.pose.copy()
 
     def command_joints(self, q_target: np.ndarray) -> None:
-        pass
+        """Joint moves are not modelled: the fake moves only in Cartesian space."""
 
     def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
         if not self.reachable:
@@ -186,7 +186,7 @@ class FakeWorld:
         return {"travelled_distance": self.travelled}
 
     def close(self) -> None:
-        pass
+        """Nothing to release."""
 
     def box_between_jaws(self, tip: np.ndarray) -> Box | None:
         for box in sorted(self.boxes, key=lambda b: -b.top):

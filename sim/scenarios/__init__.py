@@ -127,7 +127,7 @@ def generate(
 
 
 class _NoRoom(Exception):
-    pass
+    """No free spot is left for the next body; the generator retries with another layout."""
 
 
 def _layout(
