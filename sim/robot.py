@@ -5,7 +5,8 @@ command a dense chain of IK solutions along the Cartesian line (5 mm apart); :me
 advances a set-point along that path within the joint velocity limits (scaled by
 ``joint_speed_scale``) and, for Cartesian paths, at ``linear_speed``; the joint motors (position
 control, UR5e torque limits) track the set-point, so the arm is a dynamic body that can push and be
-blocked, never teleported. A new command replaces the motion in progress and starts from the
+blocked, never teleported; while blocked (following error over :attr:`SimRobot.MAX_FOLLOWING_ERROR`)
+the set-point waits instead of running ahead. A new command replaces the motion in progress and starts from the
 current set-point. Motions carry no acceleration limit (set-point velocity steps; the motors smooth
 them): a simplification of the UR controller. The fingers are position-controlled with a force
 limit, so they stop on an object and keep squeezing it.
@@ -63,6 +64,10 @@ class SimRobot:
     SETTLE_TOLERANCE = 0.004
     #: IK never returns a branch with the elbow or the first wrist joint lower than this (world z, m).
     MIN_ELBOW_HEIGHT = 0.10
+    #: Following error (rad) beyond which the set-point waits for the arm: a blocked arm pushes with its
+    #: torque limit but does not wind up a lead that would whip it forward once it comes free.
+    #: Unobstructed tracking stays under 0.04 rad.
+    MAX_FOLLOWING_ERROR = 0.08
 
     def __init__(
         self,
@@ -214,6 +219,8 @@ class SimRobot:
         """Advance the set-point by one physics step and send the motor commands."""
         previous = self._setpoint.copy()
         budget = self._dt
+        if self._path and np.max(np.abs(self.joint_positions() - self._setpoint)) > self.MAX_FOLLOWING_ERROR:
+            budget = 0.0
         limits = self.arm.velocity_limits * self.joint_speed_scale
         while self._path and budget > 1e-12:
             goal, goal_tcp = self._path[0]

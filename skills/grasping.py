@@ -34,6 +34,11 @@ from rfgrasp_bt.skill import InputPort, Skill, Status
 
 __all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT", "tried_grasps_key"]
 
+#: The tool moves across to a grasp this high (m) over what the map shows within
+#: ``TRANSIT_HALF_WIDTH`` of its way (the open jaws and the wrist camera beside them).
+TRANSIT_CLEARANCE = 0.06
+TRANSIT_HALF_WIDTH = 0.08
+
 #: Where ``attempt_grasp`` leaves its report for ``verify_rfid_moved`` (a per-run shared resource).
 LAST_REPORT = "grasp/last_report"
 
@@ -109,12 +114,15 @@ class AttemptGrasp(Skill):
         tried: list[TriedGrasp] = self.ctx.resource(tried_grasps_key(self._epc), list)
         self._decision = policy.decide(attention, tried=tried)
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
+        tool_xy = self.ctx.robot.tool_pose()[:2, 3]
+        obstacles_top = heightmaps.highest_along(tool_xy, self._decision.position, TRANSIT_HALF_WIDTH)
         self._primitive = GraspPrimitive(
             self.ctx.robot,
             self._decision.position,
             self._decision.yaw,
             self.ctx.world.control_period,
             clearance=workspace_map.obstacle_distance,
+            transit_height=obstacles_top + TRANSIT_CLEARANCE,
         )
         self.feedback_message = (
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"

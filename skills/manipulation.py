@@ -3,8 +3,9 @@
 Every motion is a short script of steps (top-down tool poses, gripper commands, pauses) run by
 :class:`MotionScript`: one command at a time, the next issued when the robot reports the last one
 settled, so ``update()`` never blocks. Moves are straight Cartesian lines (vertical near objects,
-level at :data:`CARRY_HEIGHT`, above every occluder of the scenarios, when carrying); joint-space
-moves only where a line has no IK solution all along.
+level at :data:`CARRY_HEIGHT`, above every occluder of the scenarios, when carrying, in segments
+round the robot's base axis where the direct line would pass over it: :func:`carry_waypoints`);
+joint-space moves only where a line has no IK solution all along.
 """
 
 from __future__ import annotations
@@ -30,10 +31,12 @@ from .rfid import TagReadings, tag_follows_tool
 
 __all__ = [
     "CARRY_HEIGHT",
+    "MIN_CARRY_RADIUS",
     "ToolMove",
     "GripperMove",
     "Pause",
     "MotionScript",
+    "carry_waypoints",
     "release_steps",
     "TopSurfaceGrasp",
     "find_top_surface_grasp",
@@ -48,6 +51,10 @@ __all__ = [
 
 #: Tool height (m above the table top) for carrying items between places: clears every occluder.
 CARRY_HEIGHT = 0.38
+#: Carries keep the tool this far (m, horizontally) from the robot's base axis.
+MIN_CARRY_RADIUS = 0.30
+#: Largest bearing change (rad) of one straight segment of a carry around the base.
+ARC_STEP = 0.35
 #: A jaw opening below this after closing means the fingers met: nothing is held.
 HOLDING_THRESHOLD = 0.003
 #: Ticks (at the world's control period) one motion step may take before the script gives up.
@@ -88,15 +95,21 @@ Step = ToolMove | GripperMove | Pause
 
 
 class MotionScript:
-    """Runs motion steps one after another without blocking: call :meth:`advance` once per tick."""
+    """Runs motion steps one after another without blocking: call :meth:`advance` once per tick.
 
-    def __init__(self, robot: Robot, steps: list[Step]) -> None:
+    With ``holding_until`` (a step's label), the script carries an item up to that step: it fails as
+    soon as the jaws close on nothing, rather than finishing the motion with empty hands.
+    """
+
+    def __init__(self, robot: Robot, steps: list[Step], holding_until: str | None = None) -> None:
         self.robot = robot
         self.steps = list(steps)
         self.index = 0
         self.error = ""
         self._started = False
         self._ticks = 0
+        labels = [step.label for step in self.steps]
+        self._holding_steps = labels.index(holding_until) if holding_until in labels else 0
 
     @property
     def current(self) -> str:
@@ -106,6 +119,9 @@ class MotionScript:
         """RUNNING while steps remain, SUCCESS when all are done, FAILURE (with :attr:`error`) when one fails."""
         while self.index < len(self.steps):
             step = self.steps[self.index]
+            if self.index < self._holding_steps and self.robot.gripper_opening() < HOLDING_THRESHOLD:
+                self.error = f"the held item slipped out of the jaws during '{step.label}'"
+                return Status.FAILURE
             if not self._started:
                 if not self._start(step):
                     return Status.FAILURE
@@ -147,14 +163,45 @@ def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
     return [ToolMove((float(x), float(y), max(float(z), CARRY_HEIGHT)), _tool_yaw(robot), linear=True, label=label)]
 
 
+def carry_waypoints(
+    start_xy: np.ndarray, goal_xy: np.ndarray, base_xy: np.ndarray, min_radius: float = MIN_CARRY_RADIUS
+) -> list[np.ndarray]:
+    """Level waypoints (x, y) from ``start_xy`` to ``goal_xy`` that keep ``min_radius`` from the robot's base.
+
+    The straight line when it stays clear; otherwise an arc about the base axis (bearing and radius
+    interpolated, the radius never under ``min_radius``), in segments of at most ``ARC_STEP`` rad, the
+    shorter way round. Near the base axis a top-down tool has no IK solution, and a joint-space
+    detour there swings the arm fast enough to fling a held item.
+    """
+    start, goal, base = (np.asarray(v, dtype=float)[:2] for v in (start_xy, goal_xy, base_xy))
+    span = goal - start
+    t = float(np.clip(np.dot(base - start, span) / max(float(np.dot(span, span)), 1e-12), 0.0, 1.0))
+    if float(np.linalg.norm(start + t * span - base)) >= min_radius:
+        return [goal]
+    r0, r1 = float(np.linalg.norm(start - base)), float(np.linalg.norm(goal - base))
+    a0 = math.atan2(start[1] - base[1], start[0] - base[0])
+    sweep = math.remainder(math.atan2(goal[1] - base[1], goal[0] - base[0]) - a0, 2 * math.pi)
+    count = max(1, math.ceil(abs(sweep) / ARC_STEP))
+    waypoints = []
+    for k in range(1, count):
+        f = k / count
+        radius, bearing = max(min_radius, (1 - f) * r0 + f * r1), a0 + f * sweep
+        waypoints.append(base + radius * np.array([math.cos(bearing), math.sin(bearing)]))
+    return [*waypoints, goal]
+
+
 def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_ticks: int) -> list[Step]:
     """Lift, carry to above ``spot`` at carry height, lower to ``release_height``, open, settle, retreat."""
     x, y = float(spot[0]), float(spot[1])
     yaw = _tool_yaw(robot)
+    route = carry_waypoints(robot.tool_pose()[:2, 3], np.array([x, y]), np.array(WORKSPACE.robot_base[:2]))
     return [
         *lift_steps(robot),
-        # A straight, steady carry: shorter than a joint-space arc, and it does not fling the item out.
-        ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="carry", joint_fallback=True),
+        # Straight, steady segments at carry height: a joint-space move would fling the item out.
+        *(
+            ToolMove((float(wx), float(wy), CARRY_HEIGHT), yaw, linear=True, label="carry", joint_fallback=True)
+            for wx, wy in route
+        ),
         # Lowering onto what is already there may stall: the jaws then open where the tool stopped.
         ToolMove((x, y, release_height), yaw, linear=True, label="lower", give_up_ticks=settle_ticks * 6),
         GripperMove(GRIPPER_OPEN, label="release"),
@@ -341,7 +388,8 @@ class SetAside(Skill):
     For a wrongly grasped item (a cover, a distractor). ``nearby`` picks a spot seen empty, at least
     16 cm from the target, closest to the tool (less travel); without one, or without a set-aside
     place, the item goes to the table margin farthest from the target. Items set aside are spread out.
-    SUCCESS once released and the arm is back at carry height; FAILURE when nothing is held.
+    SUCCESS once released and the arm is back at carry height; FAILURE when nothing is held, or when
+    the item slips out of the jaws before the release.
     """
 
     NAME = "set_aside"
@@ -360,7 +408,9 @@ class SetAside(Skill):
         spot = choose_set_aside_spot(self.ctx, str(self.get("place")), away.position if away is not None else None)
         height = float(spot[2]) + float(self.get("release_height"))
         self._script = MotionScript(
-            robot, release_steps(robot, spot, height, _settle_ticks(self.ctx.world.control_period))
+            robot,
+            release_steps(robot, spot, height, _settle_ticks(self.ctx.world.control_period)),
+            holding_until="release",
         )
 
     def update(self) -> Status:
@@ -379,7 +429,8 @@ class PlaceInBin(Skill):
     """Carry the held item to a named bin and release it; SUCCESS only when the tag's RF estimate reads inside.
 
     The check after the release is the reader's, not the robot's belief: a fused RF estimate of
-    ``tag`` must lie inside the place's box (within ``margin``).
+    ``tag`` must lie inside the place's box (within ``margin``). FAILURE at once when the jaws lose
+    the item on the way (they close on nothing), so a tree can retrieve it again.
     """
 
     NAME = "place_in_bin"
@@ -408,7 +459,7 @@ class PlaceInBin(Skill):
         height = float(self._place.center[2]) + float(self.get("release_height"))
         spot = _spread(self._place, int(self.ctx.metrics.values.get("items_placed", 0)))
         steps = release_steps(robot, spot, height, _settle_ticks(self.ctx.world.control_period))
-        self._script = MotionScript(robot, steps)
+        self._script = MotionScript(robot, steps, holding_until="release")
 
     def update(self) -> Status:
         if self._script is None:
@@ -544,7 +595,8 @@ class RemoveCover(Skill):
             return Status.FAILURE
         spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position)
         settle = _settle_ticks(self.ctx.world.control_period)
-        self._script = MotionScript(robot, release_steps(robot, spot, float(spot[2]) + 0.12, settle))
+        steps = release_steps(robot, spot, float(spot[2]) + 0.12, settle)
+        self._script = MotionScript(robot, steps, holding_until="release")
         self._phase = "set aside"
         self.ctx.metrics.add("items_set_aside")
         return Status.RUNNING

@@ -13,6 +13,13 @@
 3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
    ``motion_done`` (RUNNING meanwhile), then observe again.
 
+Two recoveries sit outside the optimiser, each a plain Cartesian motion: a plan that holds still
+lifts the tool (a back-off); a search that stalls (the camera stays within ``_STALL_RADIUS`` over
+``_STALL_REPLANS`` replans, the criterion unmet: the optimiser pinned in a local minimum against a
+box) moves the camera to the RF seed's viewpoint, one that sees the tag past the mapped boxes, over
+the top of them (:func:`~rfgrasp_bt.planning.clear_viewpoint`, :func:`~rfgrasp_bt.planning.over_the_top`),
+and replans from there. Both together are limited to ``_MAX_BACK_OFFS`` per search.
+
 With ``rf_bias: false`` the same skill is the paper's unbiased explorer: uniform beta, no tag, no RF
 seed, and the green-pixel test to stop.
 """
@@ -25,8 +32,17 @@ import numpy as np
 
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
+from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception import WorkspaceMap, count_green_pixels
-from rfgrasp_bt.planning import CameraModel, GBSPPlanner, PlannerConfig, PlanResult, fit_boxes
+from rfgrasp_bt.planning import (
+    CameraModel,
+    GBSPPlanner,
+    PlannerConfig,
+    PlanResult,
+    clear_viewpoint,
+    fit_boxes,
+    over_the_top,
+)
 from rfgrasp_bt.planning.viz import log_executed, log_plan
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
@@ -41,6 +57,11 @@ _BACK_OFF_CEILING = 0.65
 _MAX_BACK_OFFS = 3
 #: Ticks a waypoint may take before the servo stops and replans from where the arm is (blocked motion).
 _WAYPOINT_TICKS = 60
+#: A search has stalled when the camera stayed within this radius (m) over this many replans.
+_STALL_RADIUS = 0.05
+_STALL_REPLANS = 8
+#: Ticks one straight leg of the move to the seed's viewpoint may take.
+_ROUTE_LEG_TICKS = 160
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
 
 
@@ -111,6 +132,8 @@ class RFVisualServo(Skill):
         self._frame: CameraFrame | None = None
         self._move_ticks = 0
         self._replans = 0
+        self._recent_cameras: list[np.ndarray] = []
+        self._route: list[np.ndarray] = []
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -129,6 +152,8 @@ class RFVisualServo(Skill):
             return Status.FAILURE
         if self._phase == "move":
             return self._move()
+        if self._phase == "reseed":
+            return self._follow_route()
         if self._phase == "observe":
             return self._observe(rf_bias)
         return self._plan(rf_bias)
@@ -155,7 +180,56 @@ class RFVisualServo(Skill):
             self.feedback_message = f"criterion not met after {self._replans} replans ({why})"
             return Status.FAILURE
         self.feedback_message = f"exploring ({self._distance:.2f} m): {why}"
+        self._recent_cameras = [*self._recent_cameras, frame.T_world_camera[:3, 3].copy()][-_STALL_REPLANS:]
+        if rf_bias and self._stalled():
+            return self._reseed()
         self._phase = "plan"
+        return Status.RUNNING
+
+    def _stalled(self) -> bool:
+        cameras = np.array(self._recent_cameras)
+        spread = np.linalg.norm(cameras - cameras.mean(axis=0), axis=1).max()
+        return len(cameras) == _STALL_REPLANS and float(spread) < _STALL_RADIUS
+
+    def _reseed(self) -> Status:
+        """The search stalled: take the camera over the boxes to the seed's viewpoint on the tag, then replan."""
+        if self._back_offs >= _MAX_BACK_OFFS:
+            self._phase = "plan"
+            return Status.RUNNING
+        robot, tag = self.ctx.robot, self._tag
+        boxes = fit_boxes(shared_map(self.ctx).occupied_points(), shared_map(self.ctx).voxel_size)
+        camera = robot.camera_pose()
+        config = PlannerConfig()
+        goal = clear_viewpoint(tag.position, camera, boxes, config.standoff, config.lean)
+        corners = [*over_the_top(camera[:3, 3], goal[:3, 3], tag.position, boxes), goal[:3, 3]]
+        camera_to_tool = np.linalg.inv(UR5E.flange_to_camera) @ UR5E.flange_to_tool
+        self._route = []
+        for corner in corners:
+            pose = goal.copy()
+            pose[:3, 3] = corner
+            self._route.append(pose @ camera_to_tool)
+        self._back_offs += 1
+        self._recent_cameras, self._queue, self._executed = [], [], None
+        self.ctx.metrics.add("servo_reseeds")
+        where = np.round(goal[:3, 3], 2).tolist()
+        self.feedback_message = f"search stalled: moving the camera to a clear view of the tag at {where}"
+        self._phase = "reseed"
+        self._move_ticks = _ROUTE_LEG_TICKS + 1  # command the first corner now
+        return self._follow_route()
+
+    def _follow_route(self) -> Status:
+        robot = self.ctx.robot
+        self._move_ticks += 1
+        if self._move_ticks <= _ROUTE_LEG_TICKS and not robot.motion_done():
+            return Status.RUNNING
+        while self._route:
+            pose = self._route.pop(0)
+            if robot.command_tool_pose(pose, linear=True) or robot.command_tool_pose(pose, linear=False):
+                self._move_ticks = 0
+                return Status.RUNNING
+        if not robot.motion_done():
+            robot.stop()
+        self._phase = "observe"
         return Status.RUNNING
 
     def _plan(self, rf_bias: bool) -> Status:
@@ -231,7 +305,7 @@ class RFVisualServo(Skill):
         )
 
     def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID and getattr(self, "_phase", None) == "move":
+        if new_status == Status.INVALID and getattr(self, "_phase", None) in ("move", "reseed"):
             self.ctx.robot.stop()
 
 

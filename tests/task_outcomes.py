@@ -103,6 +103,7 @@ def run_task(
         "status": result.status,
         "travelled_distance": float(result.metrics.get("travelled_distance", 0.0)),
         "grasp_attempts": float(result.metrics.get("grasp_attempts", 0.0)),
+        "exploration_distance": float(result.metrics.get("exploration_distance", 0.0)),
         "ticks": result.ticks,
         "sim_time": result.sim_time,
         "failure": f"{failure.path}: {failure.message}" if failure else "",

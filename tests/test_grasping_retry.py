@@ -139,3 +139,53 @@ def test_without_obstacles_the_half_turn_nearest_the_wrist_is_kept() -> None:
     far = lambda points: np.full(len(np.atleast_2d(points)), np.inf)  # noqa: E731
     primitive = GraspPrimitive(_ToolAt(0.1), grasp, 0.0, 0.01, clearance=far)  # type: ignore[arg-type]
     assert math.cos(primitive.yaw) == pytest.approx(1.0), "the same tool pose as yaw 0, not its half turn"
+
+
+class _RecordingRobot(_ToolAt):
+    """Moves instantly to every commanded pose and records them (a kinematic double)."""
+
+    def __init__(self, start: np.ndarray) -> None:
+        self._pose = top_down_pose(start, 0.0)
+        self.commands: list[tuple[np.ndarray, bool]] = []
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        self.commands.append((pose[:3, 3].copy(), linear))
+        self._pose = np.array(pose)
+        return True
+
+    def command_gripper(self, opening: float) -> None:
+        self.opening = opening
+
+    def gripper_opening(self) -> float:
+        return 0.02
+
+    def motion_done(self) -> bool:
+        return True
+
+    def stop(self) -> None:
+        """Nothing moves after a command."""
+
+
+def test_the_grasp_rises_and_crosses_above_the_obstacles_before_descending() -> None:
+    robot = _RecordingRobot(np.array([0.05, 0.07, 0.18]))  # low, beside a 22 cm box
+    grasp = np.array([0.22, 0.16, 0.02])
+    primitive = GraspPrimitive(robot, grasp, 0.0, 0.05, transit_height=0.28)  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    rise, approach, descend, lift = (position for position, _ in robot.commands)
+    assert all(linear for _, linear in robot.commands), "straight lines, no joint-space sweep"
+    np.testing.assert_allclose(rise, [0.05, 0.07, 0.28], atol=1e-9)
+    np.testing.assert_allclose(approach, [0.22, 0.16, 0.28], atol=1e-9)
+    np.testing.assert_allclose(descend, grasp, atol=1e-9)
+    assert lift[2] == pytest.approx(grasp[2] + 0.15)
+    assert primitive.outcome is not None and primitive.outcome.holding
+
+
+def test_without_obstacles_the_grasp_approaches_at_its_usual_height() -> None:
+    robot = _RecordingRobot(np.array([0.05, 0.0, 0.45]))
+    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.02]), 0.0, 0.05)  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    rise, approach = robot.commands[0][0], robot.commands[1][0]
+    assert rise[2] == pytest.approx(0.45), "already high enough: no rise"
+    assert approach[2] == pytest.approx(0.02 + 0.12)

@@ -134,3 +134,14 @@ def test_baseline_switches_on_more_than_100_green_pixels() -> None:
     assert count_green_pixels(hidden) <= 100
     assert not sees_green_target(hidden)
     assert not sees_green_target(close, ServoingConfig(baseline_green_pixels=10**6))
+
+
+def test_highest_along_reads_the_tallest_block_in_the_corridor() -> None:
+    maps = _fused_map(Scene(BLOCKS)).heightmaps()
+    # From beside the red block to beyond the blue one (12 cm tall, at (-0.05, 0.10)).
+    across_blue = maps.highest_along(np.array([-0.05, -0.10]), np.array([-0.05, 0.30]), 0.03)
+    assert across_blue == pytest.approx(0.12, abs=0.01)
+    clear = maps.highest_along(np.array([0.30, -0.30]), np.array([0.35, 0.30]), 0.02)
+    assert clear < 0.01
+    outside = maps.highest_along(np.array([5.0, 5.0]), np.array([6.0, 5.0]), 0.05)
+    assert outside == 0.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from rfgrasp_bt.planning.belief import CameraModel, ekf_update_covariance, ekf_update_eigenvalues, visibility
 from rfgrasp_bt.planning.obstacles import ObstacleBox, boxes_matrix, fit_boxes
@@ -77,3 +78,17 @@ def test_fit_boxes_follows_a_wall_standing_at_an_angle() -> None:
     behind = np.array([0.2, 0.1, 0.05]) + 0.06 * np.array([-s, c, 0.0])
     assert box.distance(behind) > 0.0
     assert box.distance(np.array([0.2, 0.1, 0.1])) < 0.0
+
+
+def test_fit_boxes_stays_square_to_a_box_seen_from_one_side_and_above() -> None:
+    # A 10 x 20 x 22 cm box seen from -x and above: its front face and its top, an L of voxels.
+    step = 0.01
+    ys, zs = np.meshgrid(np.arange(0.065, 0.26, step), np.arange(0.02, 0.22, step))
+    front = np.stack([np.full(ys.size, 0.085), ys.ravel(), zs.ravel()], axis=1)
+    xs, ys = np.meshgrid(np.arange(0.085, 0.18, step), np.arange(0.065, 0.26, step))
+    top = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.215)], axis=1)
+    (box,) = fit_boxes(np.vstack([front, top]))
+    assert abs(np.sin(2 * box.yaw)) < 1e-6, "axis-aligned, like the box (not the L's diagonal)"
+    footprint = 4 * box.half_extents[0] * box.half_extents[1]
+    assert footprint == pytest.approx(0.10 * 0.20, rel=0.15)
+    assert box.distance(np.array([0.224, 0.159, 0.03])) > 0.03, "the space behind the box stays free"

@@ -88,8 +88,13 @@ def test_infeasible_solver_result_takes_the_clipped_seed(monkeypatch: pytest.Mon
     assert result.used_fallback
     assert "infeasible" in result.message and "fell back to the clipped seed" in result.message
     assert_constraints_hold(result, boxes, planner.config)
-    moved = np.max(np.abs(np.diff(result.joint_trajectory, axis=0)), axis=1)
-    assert moved[0] > 0 and moved[-1] == 0.0  # follows the seed, then holds before the box
+    # The clipped seed: the seed's own steps as far as they stay feasible, then holding still.
+    trajectory, seed_now = result.joint_trajectory, result.seed_trajectory
+    moved = np.max(np.abs(np.diff(trajectory, axis=0)), axis=1)
+    followed = int(np.argmax(moved == 0.0)) if np.any(moved == 0.0) else len(moved)
+    assert followed >= 1, "the seed moves before anything stops it"
+    np.testing.assert_allclose(trajectory[: followed + 1], seed_now[: followed + 1], atol=1e-9)
+    assert np.all(moved[followed:] == 0.0)
 
 
 def test_start_breaking_a_margin_relaxes_that_bound_instead_of_failing() -> None:

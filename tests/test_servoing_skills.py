@@ -180,3 +180,25 @@ def test_exploration_done_condition_fails_at_the_hidden_start_then_holds_after_t
         condition.setup(context=run.context)
         condition.tick_once()
         assert condition.status == Status.SUCCESS
+
+
+@pytest.mark.slow
+def test_a_stalled_search_moves_to_a_clear_view_over_the_box() -> None:
+    """Sorting scene, seed 3: the optimiser pins the camera against the front of the 22 cm box that hides
+    the first fragile item; the stall recovery takes it over the box to a view that meets eq. (2)."""
+    world = load_world("prioritized_sorting", seed=3)
+    estimate = world.rfid.locate("E200-0000-0101")
+    skill = RFVisualServo("servo", {"target": estimate})
+    context = SkillContext(world)
+    skill.setup(context=context)
+    for _ in range(MAX_TICKS):
+        skill.tick_once()
+        if skill.status != Status.RUNNING:
+            break
+        world.step()
+    assert skill.status == Status.SUCCESS, skill.feedback_message
+    assert context.metrics.values.get("servo_reseeds", 0) >= 1
+    assert context.metrics.values["exploration_distance"] < 5.0
+    camera = world.robot.camera_pose()[:3, 3]
+    assert camera[0] > 0.18 or camera[2] > 0.45, "the camera ended past or high over the box, not in front of it"
+    world.close()

@@ -137,3 +137,30 @@ def test_scene_robot_camera_and_tags_are_logged_to_rerun():
     logger.close()
     assert size_static > 20_000
     assert size_dynamic > 100_000  # the RGB and depth images
+
+
+def test_a_blocked_arm_does_not_wind_up_a_lead_and_moves_on_gently_once_free():
+    wall = {
+        "name": "wall",
+        "occluders": [{"name": "wall", "kind": "box", "size": [0.04, 0.40, 0.30], "position": [0.30, 0.0]}],
+    }
+    with load_world(wall, seed=0) as w:
+        robot = w.robot
+        assert robot.command_tool_pose(top_down_pose(np.array([0.15, 0.0, 0.15]), 0.0))
+        assert w.run_until_motion_done(10.0)
+        # Straight through the wall: the wrist meets it and the arm stalls against it.
+        assert robot.command_tool_pose(top_down_pose(np.array([0.42, 0.0, 0.15]), 0.0), linear=True)
+        lead = []
+        for _ in range(60):
+            w.step()
+            lead.append(float(np.max(np.abs(robot.joint_positions() - robot._setpoint))))
+        assert robot.tool_pose()[0, 3] < 0.28, "the wall stops the tool"
+        assert max(lead) < robot.MAX_FOLLOWING_ERROR + 0.05, "the set-point waits for the blocked arm"
+        robot.stop()
+        assert robot.command_tool_pose(top_down_pose(np.array([0.15, 0.0, 0.40]), 0.0), linear=True)
+        peak = 0.0
+        while not robot.motion_done() and w.sim_time < 20.0:
+            w.step()
+            peak = max(peak, float(np.max(np.abs(robot.joint_velocities()))))
+        assert robot.motion_done()
+        assert peak <= float(np.max(UR5E.velocity_limits * 0.5)) * 1.1, "no whip once free"

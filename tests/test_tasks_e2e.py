@@ -24,3 +24,13 @@ def test_task_completes_by_ground_truth(task: str) -> None:
     assert outcome["completed"], f"{task}: {outcome['judged']}; tree {outcome['status']} {outcome['failure']}"
     assert outcome["status"] == "SUCCESS", outcome["failure"]
     assert outcome["grasp_attempts"] >= 1
+
+
+@pytest.mark.parametrize("seed", [1, 3, 7])
+def test_sorting_completes_where_carries_approaches_and_the_servo_used_to_fail(seed: int) -> None:
+    """Seed 1: a carry over the robot's base flung an item; 7: a grasp approach swept through the box and
+    pushed the last item out of reach; 3: the servo stalled in front of the box hiding the first item."""
+    outcome = run_task("prioritized_sorting", seed=seed)
+    assert outcome["completed"], f"{outcome['judged']}; tree {outcome['status']} {outcome['failure']}"
+    assert outcome["grasp_attempts"] <= 30
+    assert outcome["exploration_distance"] <= 15.0

@@ -19,12 +19,14 @@ from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
 from rfgrasp_bt.skills.manipulation import (
     CARRY_HEIGHT,
+    MIN_CARRY_RADIUS,
     MotionScript,
     MoveHome,
     PlaceInBin,
     RemoveCover,
     SetAside,
     ToolMove,
+    carry_waypoints,
     find_top_surface_grasp,
     free_spot_near,
     set_aside_spot,
@@ -458,3 +460,32 @@ def test_nearby_spot_is_free_clear_of_the_target_and_close_to_the_tool() -> None
 
 def test_nearby_spot_needs_the_table_to_have_been_seen() -> None:
     assert free_spot_near(_maps(observed=False), np.array([0.2, 0.1, 0.0]), {}, np.array([0.0, 0.0])) is None
+
+
+def test_carries_go_straight_when_clear_and_round_the_base_when_not() -> None:
+    base = np.array([-0.10, 0.0])
+    assert len(carry_waypoints(np.array([0.3, 0.2]), np.array([0.3, -0.2]), base)) == 1
+    start, goal = np.array([0.03, 0.19]), np.array([-0.27, -0.45])  # the straight line passes over the base
+    route = carry_waypoints(start, goal, base)
+    assert len(route) > 2 and np.allclose(route[-1], goal)
+    dense = np.concatenate([np.linspace(a, b, 20) for a, b in zip([start, *route[:-1]], route, strict=True)], axis=0)
+    assert all(np.linalg.norm(corner - base) >= MIN_CARRY_RADIUS - 1e-9 for corner in route[:-1])
+    start_radius = float(np.linalg.norm(start - base))  # 0.23 m: it may start closer, but never gets closer
+    assert np.linalg.norm(dense - base, axis=1).min() >= start_radius - 1e-6
+    assert dense[:, 0].max() > 0.15, "round the front of the robot, over the table, the shorter way"
+
+
+def test_a_carry_fails_as_soon_as_the_item_slips_out() -> None:
+    item = _block("item", (0.0, 0.2), epc="b-1")
+    world = FakeWorld([item], {"bin": BIN})
+    _holding(world, item)
+    skill = PlaceInBin("place", {"tag": "b-1", "place": "bin"})
+    skill.setup(context=SkillContext(world))
+    for _ in range(15):
+        skill.tick_once()
+        world.step()
+    assert skill.status == Status.RUNNING
+    world.robot.held, world.robot.opening, world.robot.opening_target = None, 0.0, 0.0  # the jaws lose it
+    skill.tick_once()
+    assert skill.status == Status.FAILURE
+    assert skill.feedback_message.startswith("the held item slipped out of the jaws during '")

@@ -1,7 +1,10 @@
 """The top-down parallel-jaw grasp primitive, advanced one control tick at a time.
 
-approach (joint-space move to a pose above the grasp point, jaws open) -> descend (straight line)
--> close -> lift (straight line) -> done. Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
+open -> rise (straight up to the transit height, when the tool is lower) -> approach (straight line,
+level, to above the grasp point, jaws open; joint space where the line has no IK solution) -> descend
+(straight line) -> close -> lift (straight line) -> done. The transit height clears what the map shows
+between the tool and the grasp, so the arm never sweeps through an occluder on the way in.
+Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
 :meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
 settled and returns whether the primitive is still running. A phase that does not settle within its
 time budget (:data:`PHASE_TIMEOUTS`: a descent stalled on something, an arm tracking a load) is
@@ -31,7 +34,7 @@ __all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose", "clearer_half_turn
 
 OPEN = 0.085
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
-PHASE_TIMEOUTS = {"open": 2.0, "approach": 6.0, "descend": 3.0, "close": 2.0, "lift": 3.0}
+PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
 
 
 def top_down_pose(position: np.ndarray, yaw: float) -> np.ndarray:
@@ -62,7 +65,7 @@ class GraspOutcome:
 class GraspPrimitive:
     """One grasp attempt at a world point and jaw yaw."""
 
-    PHASES = ("open", "approach", "descend", "close", "lift", "done")
+    PHASES = ("open", "rise", "approach", "descend", "close", "lift", "done")
 
     def __init__(
         self,
@@ -74,14 +77,17 @@ class GraspPrimitive:
         lift_height: float = 0.15,
         held_opening: float = 0.004,
         clearance: Callable[[np.ndarray], np.ndarray] | None = None,
+        transit_height: float | None = None,
         arm: ArmModel = UR5E,
     ) -> None:
+        """``transit_height``: the world z the tool keeps while it moves across to the grasp (at least
+        ``approach_height`` above the grasp point); None for just that."""
         self.robot = robot
         self.position = np.asarray(position, dtype=float)
         self.yaw = _yaw_near(float(yaw), robot.tool_pose())
         if clearance is not None:
             self.yaw = clearer_half_turn(self.position, self.yaw, clearance, arm)
-        self.approach_height = approach_height
+        self.approach_height = max(approach_height, (transit_height or -math.inf) - float(self.position[2]))
         self.lift_height = lift_height
         self.held_opening = held_opening
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
@@ -117,8 +123,14 @@ class GraspPrimitive:
         """Issue the current phase's command; False when the pose is unreachable."""
         if self.phase == "open":
             self.robot.command_gripper(OPEN)
+        elif self.phase == "rise":
+            pose = self.robot.tool_pose()
+            pose[2, 3] = max(float(pose[2, 3]), float(self.position[2]) + self.approach_height)
+            self.robot.command_tool_pose(pose, linear=True)  # no straight way up: approach from here
+            return True
         elif self.phase == "approach":
-            return self.robot.command_tool_pose(self._pose(self.approach_height), linear=False)
+            above = self._pose(self.approach_height)
+            return self.robot.command_tool_pose(above, linear=True) or self.robot.command_tool_pose(above, linear=False)
         elif self.phase == "descend":
             return self.robot.command_tool_pose(self._pose(0.0), linear=True)
         elif self.phase == "close":
@@ -149,7 +161,7 @@ class GraspPrimitive:
         settled = self.robot.motion_done()
         if not settled and self._phase_ticks < self.max_phase_ticks[self.phase]:
             return True
-        if not settled and self.phase in ("open", "approach", "descend"):
+        if not settled and self.phase in ("open", "rise", "approach", "descend"):
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
             # the fingers where they are, which would stop them squeezing what they hold.
             self.robot.stop()

@@ -42,7 +42,7 @@ from ..interfaces import TagEstimate
 from ..kinematics import UR5E, ArmModel, camera_pose
 from .belief import CameraModel, box_distance, ekf_update_eigenvalues, visibility
 from .obstacles import BOX_ROWS, ObstacleBox, boxes_matrix
-from .seed import look_at_viewpoint, straight_line_seed
+from .seed import clear_viewpoint, over_the_top, straight_line_seed
 from .symbolic_kinematics import SymbolicArm, symbolic_frames
 
 __all__ = ["PlannerConfig", "PlanResult", "GBSPPlanner", "RegionLike", "BOX_BUCKETS"]
@@ -350,7 +350,7 @@ class GBSPPlanner:
         bounds = (np.minimum(problem.lbg, g_start - 1e-4), np.maximum(problem.ubg, g_start + 1e-4))
         relaxed = int(np.count_nonzero(bounds[0] < problem.lbg) + np.count_nonzero(bounds[1] > problem.ubg)) // T
 
-        seed = self._seed(q0, chosen, tag_estimate if rf_bias else None)
+        seed = self._seed(q0, chosen, tag_estimate if rf_bias else None, boxes)
         seed_u = np.diff(seed, axis=0)
         seed_x = seed_u.ravel()
 
@@ -521,8 +521,11 @@ class GBSPPlanner:
         betas[0] = cfg.beta_target * (cfg.beta_start_fraction + (1.0 - cfg.beta_start_fraction) * ramp)
         return betas
 
-    def _seed(self, q0: np.ndarray, regions: list, tag: TagEstimate | None) -> np.ndarray:
-        """RF on: straight line toward a viewpoint on the tag; off: toward the regions' centroid (or hold)."""
+    def _seed(
+        self, q0: np.ndarray, regions: list, tag: TagEstimate | None, boxes: Sequence[ObstacleBox] = ()
+    ) -> np.ndarray:
+        """RF on: straight line toward a viewpoint that sees the tag past ``boxes``; off: toward the
+        regions' centroid (or hold)."""
         cfg = self.config
         if tag is not None:
             aim = np.asarray(tag.position, dtype=float)
@@ -531,8 +534,9 @@ class GBSPPlanner:
         else:
             return np.repeat(q0[None], cfg.horizon + 1, axis=0)
         start = camera_pose(q0, self.base, self.arm)
-        goal = look_at_viewpoint(aim, start, cfg.standoff, cfg.lean, self.base)
-        seed = straight_line_seed(q0, goal, cfg.horizon, cfg.step_limit, self.base, self.arm)
+        goal = clear_viewpoint(aim, start, boxes, cfg.standoff, cfg.lean, self.base)
+        via = over_the_top(start[:3, 3], goal[:3, 3], aim, boxes) if tag is not None else []
+        seed = straight_line_seed(q0, goal, cfg.horizon, cfg.step_limit, self.base, self.arm, via=via)
         return np.clip(seed, self.lower, self.upper)
 
     def _cost(self, problem: _Problem, x: np.ndarray, p: np.ndarray) -> float:

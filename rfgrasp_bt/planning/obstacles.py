@@ -1,7 +1,7 @@
 """Obstacles for the planner: vertical boxes (yawed about z) fitted to the map's occupied voxels.
 
 Boxes keep the collision and occlusion constraints few and smooth (a handful per scene instead of
-thousands of voxels). Each box is oriented along its cluster's principal horizontal axis, so a wall
+thousands of voxels). Each box is the smallest-footprint rectangle around its cluster, so a wall
 standing at an angle does not swell into an axis-aligned box that swallows the space behind it.
 Objects rest on the table, so each box reaches down to the table top; the unseen back of an object
 is not added (that space is an occluded region, which the planner explores).
@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
 
 __all__ = ["ObstacleBox", "fit_boxes", "boxes_matrix", "BOX_ROWS"]
 
@@ -74,7 +75,7 @@ def _split_boxes(
     """One box for a compact cluster; a sparse one (say two walls meeting at an angle) is split in two.
 
     Sparse: less than ``_MIN_FILL`` of the box's footprint is covered by the cluster. The split cuts the
-    principal horizontal axis at the median, recursively (``depth`` levels at most).
+    box's long axis at the median, recursively (``depth`` levels at most).
     """
     box = _oriented_box(centres, voxel_size, table_height)
     cells = np.unique(np.floor(centres[:, :2] / voxel_size).astype(int), axis=0)
@@ -89,15 +90,35 @@ def _split_boxes(
     ]
 
 
+def _footprint_yaw(xy: np.ndarray) -> float:
+    """Yaw of the smallest-area rectangle around the points (N, 2), its x axis along the longer side.
+
+    The smallest rectangle has a side on the convex hull (rotating calipers), so the hull's edge
+    directions are the only candidates. Unlike the principal axis, it stays square to a box seen from
+    one side and above, whose voxels form an L.
+    """
+    if len(xy) < 3:
+        return 0.0
+    try:
+        hull = xy[ConvexHull(xy).vertices]
+    except QhullError:  # collinear: the line's own direction
+        hull = xy
+        span = xy[np.argmax(np.linalg.norm(xy - xy[0], axis=1))] - xy[0]
+        return float(np.arctan2(span[1], span[0]))
+    edges = np.roll(hull, -1, axis=0) - hull
+    best_yaw, best_area = 0.0, np.inf
+    for yaw in np.unique(np.mod(np.arctan2(edges[:, 1], edges[:, 0]), np.pi / 2)):
+        c, s = np.cos(yaw), np.sin(yaw)
+        extent = np.ptp(hull @ np.array([[c, -s], [s, c]]), axis=0)
+        if extent[0] * extent[1] < best_area - 1e-12:
+            best_area = extent[0] * extent[1]
+            best_yaw = float(yaw if extent[0] >= extent[1] else yaw + np.pi / 2)
+    return best_yaw
+
+
 def _oriented_box(centres: np.ndarray, voxel_size: float, table_height: float) -> ObstacleBox:
-    """The box around voxel centres along their principal horizontal axis, from the table up."""
-    xy = centres[:, :2] - centres[:, :2].mean(axis=0)
-    if len(xy) > 2:
-        w, v = np.linalg.eigh(np.cov(xy.T))
-        axis = v[:, int(np.argmax(w))]
-        yaw = float(np.arctan2(axis[1], axis[0]))
-    else:
-        yaw = 0.0
+    """The smallest-footprint box around voxel centres (see :func:`_footprint_yaw`), from the table up."""
+    yaw = _footprint_yaw(centres[:, :2] - centres[:, :2].mean(axis=0))
     c, s = np.cos(yaw), np.sin(yaw)
     local = np.column_stack([c * centres[:, 0] + s * centres[:, 1], -s * centres[:, 0] + c * centres[:, 1]])
     low = np.array([*(local.min(axis=0) - voxel_size / 2), table_height])

@@ -3,11 +3,15 @@
 The paper seeds the optimiser with a straight line from the end-effector to the RFID location
 (Sec. IV-B(a)). Driving the camera *onto* the tag would put it inside the clutter and too close to
 focus, so the line ends at a viewpoint ``standoff`` metres from the tag, above it and leaning back
-toward the robot, with the camera looking at the tag. The unbiased explorer uses the same line toward
-the centroid of the occluded regions instead (no RF information).
+toward the robot, with the camera looking at the tag. When an obstacle box stands in that view (a
+target hidden behind a box, seen from the robot's side), :func:`clear_viewpoint` leans the other way:
+the nearest of a ring of such viewpoints whose line of sight to the tag misses every box. The unbiased
+explorer uses the same line toward the centroid of the occluded regions instead (no RF information).
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
@@ -15,8 +19,21 @@ from scipy.spatial.transform import Rotation, Slerp
 from ..config import WORKSPACE
 from ..kinematics import UR5E, ArmModel, camera_pose
 from .ik import solve_pose_ik
+from .obstacles import ObstacleBox
 
-__all__ = ["look_at_viewpoint", "straight_line_seed", "limit_steps"]
+__all__ = [
+    "look_at_viewpoint",
+    "clear_viewpoint",
+    "sight_is_clear",
+    "over_the_top",
+    "straight_line_seed",
+    "limit_steps",
+]
+
+#: How far (m) the gripper hangs below the wrist camera: what must clear a box under the camera.
+TOOL_DROP = 0.15
+#: Bearings (rad) the lean is turned through, in order of preference, when the view toward the robot is blocked.
+_LEAN_TURNS = (0.0, np.pi / 4, -np.pi / 4, np.pi / 2, -np.pi / 2, 3 * np.pi / 4, -3 * np.pi / 4, np.pi)
 
 
 def look_at_viewpoint(
@@ -25,11 +42,12 @@ def look_at_viewpoint(
     standoff: float = 0.30,
     lean: float = 0.35,
     base: np.ndarray | None = None,
+    turn: float = 0.0,
 ) -> np.ndarray:
     """Camera pose ``standoff`` m from ``target`` (above it, leaning toward the robot) looking at it.
 
-    The roll about the viewing axis is the one closest to the current camera's, so the seed does not
-    spin the wrist.
+    ``turn`` rotates the lean's bearing about the vertical (pi: leaning away from the robot). The roll
+    about the viewing axis is the one closest to the current camera's, so the seed does not spin the wrist.
     """
     base = WORKSPACE.base_pose() if base is None else base
     target = np.asarray(target, dtype=float)
@@ -37,6 +55,8 @@ def look_at_viewpoint(
     toward_robot[2] = 0.0
     norm = np.linalg.norm(toward_robot)
     toward_robot = toward_robot / norm if norm > 1e-9 else np.zeros(3)
+    c, s = np.cos(turn), np.sin(turn)
+    toward_robot = np.array([c * toward_robot[0] - s * toward_robot[1], s * toward_robot[0] + c * toward_robot[1], 0.0])
     direction = np.array([0.0, 0.0, 1.0]) + lean * toward_robot
     direction /= np.linalg.norm(direction)
     position = target + standoff * direction
@@ -49,6 +69,51 @@ def look_at_viewpoint(
     pose[:3, :3] = np.column_stack([x, np.cross(z, x), z])
     pose[:3, 3] = position
     return pose
+
+
+def sight_is_clear(
+    camera: np.ndarray, target: np.ndarray, boxes: Sequence[ObstacleBox], clearance: float = 0.05
+) -> bool:
+    """Whether a camera at ``camera`` (3,), and the tool below it, stay ``clearance`` outside every box and
+    the camera sees ``target`` past them.
+
+    Boxes that hold the target (its own object, the pile it lies in) do not count: no viewpoint sees
+    past those, and the planner's occluded regions deal with them.
+    """
+    target = np.asarray(target, dtype=float)
+    camera = np.asarray(camera, dtype=float)
+    blocking = [box for box in boxes if box.distance(target) > 0.02]
+    length = float(np.linalg.norm(target - camera))
+    samples = np.linspace(0.0, max(length - 0.06, 0.0) / max(length, 1e-9), 24)
+    if not _clear(camera, blocking, TOOL_DROP, clearance):
+        return False
+    return not any(box.distance(camera + f * (target - camera)) < 0.0 for box in blocking for f in samples)
+
+
+def clear_viewpoint(
+    target: np.ndarray,
+    current_camera: np.ndarray,
+    boxes: Sequence[ObstacleBox],
+    standoff: float = 0.30,
+    lean: float = 0.35,
+    base: np.ndarray | None = None,
+) -> np.ndarray:
+    """:func:`look_at_viewpoint`, or, when a box blocks it, the nearest turned one that sees the target.
+
+    Without boxes, or when every turn is blocked, the viewpoint leaning toward the robot.
+    """
+    default = look_at_viewpoint(target, current_camera, standoff, lean, base)
+    if not boxes or sight_is_clear(default[:3, 3], target, boxes):
+        return default
+    clear = [
+        pose
+        for turn in _LEAN_TURNS[1:]
+        for pose in [look_at_viewpoint(target, current_camera, standoff, lean, base, turn)]
+        if sight_is_clear(pose[:3, 3], target, boxes)
+    ]
+    if not clear:
+        return default
+    return min(clear, key=lambda pose: float(np.linalg.norm(pose[:3, 3] - current_camera[:3, 3])))
 
 
 def limit_steps(path: np.ndarray, horizon: int, step_limit: float) -> np.ndarray:
@@ -81,15 +146,22 @@ def straight_line_seed(
     base: np.ndarray | None = None,
     arm: ArmModel = UR5E,
     resolution: float = 0.02,
+    via: Sequence[np.ndarray] = (),
 ) -> np.ndarray:
-    """(horizon + 1, n) joints moving the camera on a straight line (slerped orientation) toward ``goal``."""
+    """(horizon + 1, n) joints moving the camera on a straight line (slerped orientation) toward ``goal``.
+
+    With ``via`` positions the line is a polyline through them (orientation slerped over its length).
+    """
     base = WORKSPACE.base_pose() if base is None else base
     start = camera_pose(q0, base, arm)
-    length = np.linalg.norm(goal[:3, 3] - start[:3, 3])
+    corners = np.array([start[:3, 3], *(np.asarray(v, dtype=float) for v in via), goal[:3, 3]])
+    legs = np.linalg.norm(np.diff(corners, axis=0), axis=1)
+    length = float(legs.sum())
     angle = np.linalg.norm(Rotation.from_matrix(goal[:3, :3] @ start[:3, :3].T).as_rotvec())
     n = max(2, int(np.ceil(max(length / resolution, angle / (resolution * 5)))) + 1)
     fractions = np.linspace(0.0, 1.0, n)[1:]
     rotations = Slerp([0.0, 1.0], Rotation.from_matrix(np.stack([start[:3, :3], goal[:3, :3]])))(fractions).as_matrix()
+    along = np.concatenate([[0.0], np.cumsum(legs)]) / max(length, 1e-12)
     path = [np.asarray(q0, dtype=float)]
     q = path[0]
     travel = 0.0  # the step-limited trajectory cannot get past this much Chebyshev path length
@@ -98,8 +170,38 @@ def straight_line_seed(
             break
         pose = np.eye(4)
         pose[:3, :3] = rotation
-        pose[:3, 3] = (1 - s) * start[:3, 3] + s * goal[:3, 3]
+        pose[:3, 3] = [np.interp(s, along, corners[:, axis]) for axis in range(3)]
         q, _ = solve_pose_ik(pose, q, mount=arm.flange_to_camera, base=base, arm=arm, iterations=30)
         travel += float(np.max(np.abs(q - path[-1])))
         path.append(q)
     return limit_steps(np.array(path), horizon, step_limit)
+
+
+def over_the_top(
+    start: np.ndarray,
+    goal: np.ndarray,
+    target: np.ndarray,
+    boxes: Sequence[ObstacleBox],
+    drop: float = TOOL_DROP,
+    margin: float = 0.05,
+) -> list[np.ndarray]:
+    """Via positions for the seed's camera line from ``start`` to ``goal`` (3,): none when the line is clear.
+
+    A line on which the camera, or the tool hanging ``drop`` below it, comes within ``margin`` of a box
+    (other than the target's own) goes up first, across at the height that clears every such box,
+    then down to the goal.
+    """
+    start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
+    blocking = [box for box in boxes if box.distance(target) > 0.02]
+    if all(_clear(start + f * (goal - start), blocking, drop, margin) for f in np.linspace(0.0, 1.0, 24)):
+        return []
+    top = max(float(box.center[2] + box.half_extents[2]) for box in blocking)
+    height = max(float(start[2]), float(goal[2]), top + drop + margin)
+    return [np.array([start[0], start[1], height]), np.array([goal[0], goal[1], height])]
+
+
+def _clear(camera: np.ndarray, boxes: Sequence[ObstacleBox], drop: float, margin: float) -> bool:
+    """The camera and the points down to ``drop`` below it stay ``margin`` outside every box."""
+    return all(
+        box.distance(camera - np.array([0.0, 0.0, d])) >= margin for box in boxes for d in np.linspace(0.0, drop, 4)
+    )
