@@ -16,6 +16,8 @@ __all__ = [
     "DHJoint",
     "ArmModel",
     "UR5E",
+    "GripperGeometry",
+    "GRIPPER",
     "dh_matrix",
     "forward_kinematics",
     "link_frames",
@@ -92,6 +94,33 @@ UR5E = ArmModel(
     flange_to_tool=_translation(0.0, 0.0, 0.150),
     flange_to_camera=_camera_mount(),
 )
+
+
+@dataclass(frozen=True)
+class GripperGeometry:
+    """A 2F-85-like parallel jaw, in the flange frame (fingers close along flange x).
+
+    The URDF (``rfgrasp_bt.sim.urdf``) is built from it, and the grasp checks of the skills read it.
+    """
+
+    stroke: float = 0.085
+    palm_size: tuple[float, float, float] = (0.11, 0.05, 0.09)
+    finger_size: tuple[float, float, float] = (0.01, 0.022, 0.07)  # thickness (x), width (y), length (z)
+    max_force: float = 60.0  # N per finger
+    max_speed: float = 0.15  # m/s per finger
+    mass_palm: float = 0.8
+    mass_finger: float = 0.05
+
+    @property
+    def finger_base_z(self) -> float:
+        return self.palm_size[2]
+
+    @property
+    def tip_z(self) -> float:
+        return self.palm_size[2] + self.finger_size[2]
+
+
+GRIPPER = GripperGeometry()
 
 
 def dh_matrix(theta: float, joint: DHJoint) -> np.ndarray:

@@ -12,12 +12,11 @@ are independent prismatic joints (pybullet ignores ``<mimic>``); the sim drives 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from rfgrasp_bt.kinematics import UR5E, ArmModel
+from rfgrasp_bt.kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
 
 __all__ = ["ARM_JOINT_NAMES", "FINGER_JOINT_NAMES", "GripperGeometry", "GRIPPER", "robot_urdf"]
 
@@ -33,30 +32,6 @@ _ARM_LINK_NAMES = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_l
 _ARM_LINK_MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)  # UR5e data (kg)
 _ARM_LINK_RADII = (0.06, 0.055, 0.045, 0.04, 0.04, 0.035)
 FINGER_JOINT_NAMES = ("left_finger_joint", "right_finger_joint")
-
-
-@dataclass(frozen=True)
-class GripperGeometry:
-    """A 2F-85-like parallel jaw, in the flange frame (fingers close along flange x)."""
-
-    stroke: float = 0.085
-    palm_size: tuple[float, float, float] = (0.11, 0.05, 0.09)
-    finger_size: tuple[float, float, float] = (0.01, 0.022, 0.07)  # thickness (x), width (y), length (z)
-    max_force: float = 60.0  # N per finger
-    max_speed: float = 0.15  # m/s per finger
-    mass_palm: float = 0.8
-    mass_finger: float = 0.05
-
-    @property
-    def finger_base_z(self) -> float:
-        return self.palm_size[2]
-
-    @property
-    def tip_z(self) -> float:
-        return self.palm_size[2] + self.finger_size[2]
-
-
-GRIPPER = GripperGeometry()
 
 
 def _xyz(v: np.ndarray | tuple[float, ...]) -> str:

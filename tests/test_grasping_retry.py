@@ -19,7 +19,7 @@ from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, tried_grasps_key
+from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, palm_clears, tried_grasps_key
 
 torch.set_num_threads(1)
 
@@ -189,3 +189,40 @@ def test_without_obstacles_the_grasp_approaches_at_its_usual_height() -> None:
     rise, approach = robot.commands[0][0], robot.commands[1][0]
     assert rise[2] == pytest.approx(0.45), "already high enough: no rise"
     assert approach[2] == pytest.approx(0.02 + 0.12)
+
+
+def _maps_with_wall() -> HeightMaps:
+    """The scene of ``_scene_maps`` plus a 22 cm wall 6 cm from the box centre in +y (outside the RF crop)."""
+    maps = _scene_maps()
+    cols = np.indices(maps.shape)[1]
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(y > 0.06) & (y < 0.10)] = 0.22
+    return maps
+
+
+def test_the_palm_check_rejects_a_grasp_whose_palm_would_hit_the_wall() -> None:
+    maps = _maps_with_wall()
+    grasp = np.array([0.2, 0.0, 0.02])
+    assert palm_clears(maps, grasp, 0.0), "closing along x: the palm spans x, clear of the wall"
+    assert not palm_clears(maps, grasp, math.pi / 2), "closing along y: the palm's end reaches the wall"
+    assert palm_clears(_scene_maps(), grasp, math.pi / 2), "without the wall both are clear"
+
+
+def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:
+    policy = GraspPolicy("heuristic")
+    attention = rf_attention(_scene_maps(), _tag())
+    best = policy.decide(attention)
+    rejected: list[tuple[int, int, int]] = []
+
+    def not_the_best(decision: object) -> bool:
+        key = (decision.rotation, decision.row, decision.col)  # type: ignore[attr-defined]
+        if key == (best.rotation, best.row, best.col):
+            rejected.append(key)
+            return False
+        return True
+
+    chosen = policy.decide(attention, feasible=not_the_best)
+    assert rejected and (chosen.rotation, chosen.row, chosen.col) != rejected[0]
+    assert chosen.q_value <= best.q_value
+    never = policy.decide(attention, feasible=lambda decision: False, max_candidates=5)
+    assert (never.rotation, never.row, never.col) == (best.rotation, best.row, best.col), "none passes: the best"

@@ -13,7 +13,7 @@ point under the attention kernel and closes the jaws across the local object's n
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -130,15 +130,33 @@ class GraspPolicy:
         epsilon: float = 0.0,
         rng: np.random.Generator | None = None,
         tried: Sequence[TriedGrasp] = (),
+        feasible: Callable[[GraspDecision], bool] | None = None,
+        max_candidates: int = 40,
     ) -> GraspDecision:
-        """The best grasp, or a random one with probability ``epsilon``; ``tried`` grasps are suppressed."""
+        """The best grasp, or a random one with probability ``epsilon``; ``tried`` grasps are suppressed.
+
+        With ``feasible`` (a check the network cannot make from its crop: the arm's reach, the palm
+        clearing what lies beyond the crop), the best grasp that passes it: each rejected candidate is
+        suppressed like a tried grasp, up to ``max_candidates``; if none passes, the best one anyway.
+        """
         q = suppress_tried(self.q_maps(attention), attention.crop, tried)
-        explored = False
         if epsilon > 0 and rng is not None and rng.random() < epsilon:
-            rotation, row, col = self._explore(attention, rng)
-            explored = True
-        else:
-            rotation, row, col = (int(i) for i in np.unravel_index(int(np.argmax(q)), q.shape))
+            return self._decision(attention, q, *self._explore(attention, rng), explored=True)
+        best = self._decision(attention, q, *np.unravel_index(int(np.argmax(q)), q.shape))
+        if feasible is None:
+            return best
+        candidate = best
+        for _ in range(max_candidates):
+            if feasible(candidate):
+                return candidate
+            q = suppress_tried(q, attention.crop, [TriedGrasp(candidate.position[:2].copy(), candidate.rotation)])
+            candidate = self._decision(attention, q, *np.unravel_index(int(np.argmax(q)), q.shape))
+        return best
+
+    def _decision(
+        self, attention: AttentionCrop, q: np.ndarray, rotation: int, row: int, col: int, explored: bool = False
+    ) -> GraspDecision:
+        rotation, row, col = int(rotation), int(row), int(col)
         return GraspDecision(
             rotation=rotation,
             row=row,
