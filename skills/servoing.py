@@ -32,16 +32,13 @@ import numpy as np
 
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
-from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception import WorkspaceMap, count_green_pixels
 from rfgrasp_bt.planning import (
     CameraModel,
     GBSPPlanner,
     PlannerConfig,
     PlanResult,
-    clear_viewpoint,
     fit_boxes,
-    over_the_top,
 )
 from rfgrasp_bt.planning.viz import log_executed, log_plan
 from rfgrasp_bt.registry import register_skill
@@ -196,15 +193,12 @@ class RFVisualServo(Skill):
         if self._back_offs >= _MAX_BACK_OFFS:
             self._phase = "plan"
             return Status.RUNNING
-        robot, tag = self.ctx.robot, self._tag
-        boxes = fit_boxes(shared_map(self.ctx).occupied_points(), shared_map(self.ctx).voxel_size)
-        camera = robot.camera_pose()
-        config = PlannerConfig()
-        goal = clear_viewpoint(tag.position, camera, boxes, config.standoff, config.lean)
-        corners = [*over_the_top(camera[:3, 3], goal[:3, 3], tag.position, boxes), goal[:3, 3]]
-        camera_to_tool = np.linalg.inv(UR5E.flange_to_camera) @ UR5E.flange_to_tool
+        world_map, planner = shared_map(self.ctx), self._planner
+        boxes = fit_boxes(world_map.occupied_points(), world_map.voxel_size)
+        goal, via = planner.seed_viewpoint(self.ctx.robot.camera_pose(), self._tag.position, boxes)
+        camera_to_tool = np.linalg.inv(planner.arm.flange_to_camera) @ planner.arm.flange_to_tool
         self._route = []
-        for corner in corners:
+        for corner in [*via, goal[:3, 3]]:
             pose = goal.copy()
             pose[:3, 3] = corner
             self._route.append(pose @ camera_to_tool)
@@ -214,14 +208,17 @@ class RFVisualServo(Skill):
         where = np.round(goal[:3, 3], 2).tolist()
         self.feedback_message = f"search stalled: moving the camera to a clear view of the tag at {where}"
         self._phase = "reseed"
-        self._move_ticks = _ROUTE_LEG_TICKS + 1  # command the first corner now
-        return self._follow_route()
+        return self._next_leg()
 
     def _follow_route(self) -> Status:
-        robot = self.ctx.robot
         self._move_ticks += 1
-        if self._move_ticks <= _ROUTE_LEG_TICKS and not robot.motion_done():
+        if self._move_ticks <= _ROUTE_LEG_TICKS and not self.ctx.robot.motion_done():
             return Status.RUNNING
+        return self._next_leg()
+
+    def _next_leg(self) -> Status:
+        """Command the route's next straight leg (joint space where the line has no IK); observe when done."""
+        robot = self.ctx.robot
         while self._route:
             pose = self._route.pop(0)
             if robot.command_tool_pose(pose, linear=True) or robot.command_tool_pose(pose, linear=False):

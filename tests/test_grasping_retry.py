@@ -166,26 +166,29 @@ class _RecordingRobot(_ToolAt):
         """Nothing moves after a command."""
 
 
+def _run_to_the_end(primitive: GraspPrimitive, max_ticks: int = 1000) -> None:
+    """Tick the primitive until it finishes; it must hold something (the double's jaws stay apart)."""
+    for _ in range(max_ticks):
+        if not primitive.tick():
+            break
+    assert primitive.outcome is not None and primitive.outcome.holding
+
+
 def test_the_grasp_rises_and_crosses_above_the_obstacles_before_descending() -> None:
     robot = _RecordingRobot(np.array([0.05, 0.07, 0.18]))  # low, beside a 22 cm box
     grasp = np.array([0.22, 0.16, 0.02])
-    primitive = GraspPrimitive(robot, grasp, 0.0, 0.05, transit_height=0.28)  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
+    _run_to_the_end(GraspPrimitive(robot, grasp, 0.0, 0.05, transit_height=0.28))  # type: ignore[arg-type]
     rise, approach, descend, lift = (position for position, _ in robot.commands)
     assert all(linear for _, linear in robot.commands), "straight lines, no joint-space sweep"
     np.testing.assert_allclose(rise, [0.05, 0.07, 0.28], atol=1e-9)
     np.testing.assert_allclose(approach, [0.22, 0.16, 0.28], atol=1e-9)
     np.testing.assert_allclose(descend, grasp, atol=1e-9)
     assert lift[2] == pytest.approx(grasp[2] + 0.15)
-    assert primitive.outcome is not None and primitive.outcome.holding
 
 
 def test_without_obstacles_the_grasp_approaches_at_its_usual_height() -> None:
     robot = _RecordingRobot(np.array([0.05, 0.0, 0.45]))
-    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.02]), 0.0, 0.05)  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
+    _run_to_the_end(GraspPrimitive(robot, np.array([0.2, 0.0, 0.02]), 0.0, 0.05))  # type: ignore[arg-type]
     rise, approach = robot.commands[0][0], robot.commands[1][0]
     assert rise[2] == pytest.approx(0.45), "already high enough: no rise"
     assert approach[2] == pytest.approx(0.02 + 0.12)

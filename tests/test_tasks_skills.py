@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import py_trees
 import pytest
+from ticking import tick_until_done
 
 from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate, TagInfo
 from rfgrasp_bt.perception.heightmap import HeightMaps
@@ -222,12 +223,7 @@ SET_ASIDE = Place("set_aside", np.array([0.2, 0.5, 0.0]), np.array([0.1, 0.08, 0
 def run_skill(skill: py_trees.behaviour.Behaviour, world: FakeWorld, max_ticks: int = 2000) -> Status:
     """Tick one skill with the world stepping between ticks, as the runtime does."""
     skill.setup(context=SkillContext(world))
-    for _ in range(max_ticks):
-        skill.tick_once()
-        if skill.status != Status.RUNNING:
-            return skill.status
-        world.step()
-    raise AssertionError(f"{skill.name} still RUNNING after {max_ticks} ticks: {skill.feedback_message}")
+    return tick_until_done(skill, world, max_ticks)
 
 
 def blackboard() -> py_trees.blackboard.Client:

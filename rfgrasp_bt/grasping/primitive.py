@@ -87,7 +87,9 @@ class GraspPrimitive:
         self.yaw = _yaw_near(float(yaw), robot.tool_pose())
         if clearance is not None:
             self.yaw = clearer_half_turn(self.position, self.yaw, clearance, arm)
-        self.approach_height = max(approach_height, (transit_height or -math.inf) - float(self.position[2]))
+        self.approach_height = approach_height
+        if transit_height is not None:
+            self.approach_height = max(approach_height, transit_height - float(self.position[2]))
         self.lift_height = lift_height
         self.held_opening = held_opening
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}

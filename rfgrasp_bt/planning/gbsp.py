@@ -533,11 +533,19 @@ class GBSPPlanner:
             aim = np.mean([np.asarray(r.mean, dtype=float) for r in regions], axis=0)
         else:
             return np.repeat(q0[None], cfg.horizon + 1, axis=0)
-        start = camera_pose(q0, self.base, self.arm)
-        goal = clear_viewpoint(aim, start, boxes, cfg.standoff, cfg.lean, self.base)
-        via = over_the_top(start[:3, 3], goal[:3, 3], aim, boxes) if tag is not None else []
-        seed = straight_line_seed(q0, goal, cfg.horizon, cfg.step_limit, self.base, self.arm, via=via)
+        goal, via = self.seed_viewpoint(camera_pose(q0, self.base, self.arm), aim, boxes)
+        seed = straight_line_seed(
+            q0, goal, cfg.horizon, cfg.step_limit, self.base, self.arm, via=via if tag is not None else ()
+        )
         return np.clip(seed, self.lower, self.upper)
+
+    def seed_viewpoint(
+        self, camera: np.ndarray, aim: np.ndarray, boxes: Sequence[ObstacleBox]
+    ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """The seed's goal: a camera pose that sees ``aim`` past ``boxes``, and the via positions over them
+        from ``camera`` (see :func:`~rfgrasp_bt.planning.seed.clear_viewpoint`, :func:`over_the_top`)."""
+        goal = clear_viewpoint(aim, camera, boxes, self.config.standoff, self.config.lean, self.base)
+        return goal, over_the_top(camera[:3, 3], goal[:3, 3], aim, boxes)
 
     def _cost(self, problem: _Problem, x: np.ndarray, p: np.ndarray) -> float:
         control, uncertainty, _, _ = problem.evaluate(x, p)

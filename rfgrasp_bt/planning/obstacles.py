@@ -102,7 +102,6 @@ def _footprint_yaw(xy: np.ndarray) -> float:
     try:
         hull = xy[ConvexHull(xy).vertices]
     except QhullError:  # collinear: the line's own direction
-        hull = xy
         span = xy[np.argmax(np.linalg.norm(xy - xy[0], axis=1))] - xy[0]
         return float(np.arctan2(span[1], span[0]))
     edges = np.roll(hull, -1, axis=0) - hull

@@ -82,11 +82,11 @@ def sight_is_clear(
     """
     target = np.asarray(target, dtype=float)
     camera = np.asarray(camera, dtype=float)
-    blocking = [box for box in boxes if box.distance(target) > 0.02]
-    length = float(np.linalg.norm(target - camera))
-    samples = np.linspace(0.0, max(length - 0.06, 0.0) / max(length, 1e-9), 24)
+    blocking = _blocking(boxes, target)
     if not _clear(camera, blocking, TOOL_DROP, clearance):
         return False
+    length = float(np.linalg.norm(target - camera))
+    samples = np.linspace(0.0, max(length - 0.06, 0.0) / max(length, 1e-9), 24)
     return not any(box.distance(camera + f * (target - camera)) < 0.0 for box in blocking for f in samples)
 
 
@@ -192,12 +192,17 @@ def over_the_top(
     then down to the goal.
     """
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
-    blocking = [box for box in boxes if box.distance(target) > 0.02]
+    blocking = _blocking(boxes, target)
     if all(_clear(start + f * (goal - start), blocking, drop, margin) for f in np.linspace(0.0, 1.0, 24)):
         return []
     top = max(float(box.center[2] + box.half_extents[2]) for box in blocking)
     height = max(float(start[2]), float(goal[2]), top + drop + margin)
     return [np.array([start[0], start[1], height]), np.array([goal[0], goal[1], height])]
+
+
+def _blocking(boxes: Sequence[ObstacleBox], target: np.ndarray) -> list[ObstacleBox]:
+    """The boxes that can stand between a camera and ``target``: not the ones holding it."""
+    return [box for box in boxes if box.distance(target) > 0.02]
 
 
 def _clear(camera: np.ndarray, boxes: Sequence[ObstacleBox], drop: float, margin: float) -> bool:
