@@ -31,7 +31,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=15)
     args = parser.parse_args()
     n = args.repeats
-    scenario = generate(occlusions=5, distractors=15, seed=0)  # arm + 16 blocks + 5 occluders
+    scenario = generate(occlusions=5, distractors=15, seed=0, start="fixed")  # arm + 16 blocks + 5 occluders
 
     with load_world(scenario, seed=0) as world:
         print(f"camera frame 320x240 (wrist, TinyRenderer): {_median_ms(world.camera.capture, n):.1f} ms")
@@ -65,7 +65,7 @@ def main() -> None:
         print(f"scenario build {name}: {_median_ms(lambda name=name: build(name), max(3, n // 3)):.0f} ms")
     print(
         f"scenario build grid M=5 N=15 (incl. generate): "
-        f"{_median_ms(lambda: build(generate(occlusions=5, distractors=15, seed=1)), max(3, n // 3)):.0f} ms"
+        f"{_median_ms(lambda: build(generate(5, 15, seed=1, start='fixed')), max(3, n // 3)):.0f} ms"
     )
 
 

@@ -121,6 +121,7 @@ def _registry_now() -> _registry.SkillRegistry:
 @click.option("--max-sim-time", type=click.FloatRange(min=0, min_open=True), help="Simulated seconds.")
 @click.option("--max-wall-time", type=click.FloatRange(min=0, min_open=True), help="Wall-clock seconds.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of the summary.")
+@click.option("--debug", is_flag=True, help="Show the traceback of an unexpected error.")
 def run(
     tree: Path,
     scenario: Path | None,
@@ -131,8 +132,14 @@ def run(
     max_sim_time: float | None,
     max_wall_time: float | None,
     as_json: bool,
+    debug: bool,
 ) -> None:
-    """Run TREE on a scenario until SUCCESS, FAILURE or a limit."""
+    """Run TREE on a scenario until SUCCESS, FAILURE or a limit.
+
+    A skill that raises is its node's FAILURE (the tree may recover); an error outside the skills
+    (building the world, say) ends the run with one line on stderr and exit code 1 (``--debug``: the
+    traceback).
+    """
     document = load_tree(tree, _registry_now())
     parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True)
     built = build_tree(document, parameters)
@@ -152,6 +159,13 @@ def run(
     except KeyboardInterrupt:  # while the world was being made: run_tree handles its own
         click.echo(f"{document.name}: INTERRUPTED before the first tick", err=True)
         sys.exit(EXIT_INTERRUPTED)
+    except (InputError, click.ClickException):
+        raise
+    except Exception as exc:  # noqa: BLE001 - one line for the user; --debug shows the traceback
+        if debug:
+            raise
+        click.echo(f"{document.name}: ERROR: {type(exc).__name__}: {exc} (--debug shows the traceback)", err=True)
+        sys.exit(1)
     finally:
         if world is not None:
             world.close()

@@ -26,13 +26,17 @@ with :meth:`Skill.set`.
 Hardware and shared algorithms reach a skill through :class:`SkillContext`, handed to every node by
 ``BehaviourTree.setup(context=...)``; :meth:`Skill.update` must never block: it does a bounded
 amount of work and returns RUNNING while a motion is under way.
+
+An exception raised by a skill's ``initialise`` or ``update`` is that node's FAILURE, never a crashed
+run: the exception becomes the node's feedback message, the ``skill_exceptions`` metric counts it and
+the recording's feedback log shows it, so the tree can react (a ``retry``, a ``fallback``) like to any other failure.
 """
 
 from __future__ import annotations
 
 import inspect
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -171,6 +175,25 @@ class Skill(py_trees.behaviour.Behaviour):
             self._bindings[port_name] = value
 
     # Lifecycle ----------------------------------------------------------------------------------
+
+    def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
+        """py_trees' tick, with an exception in ``initialise``/``update`` turned into FAILURE."""
+        try:
+            yield from super().tick()
+        except Exception as exc:  # noqa: BLE001 - a skill's error is its node's FAILURE, with the reason
+            self._fail_with(exc)
+            yield self
+
+    def _fail_with(self, exc: Exception) -> None:
+        reason = f"raised {type(exc).__name__}: {exc}"
+        try:
+            self.stop(Status.FAILURE)  # terminate(): the skill stops whatever it started
+        except Exception as stop_exc:  # noqa: BLE001 - the first error is the one to report
+            reason += f" (and stopping it raised {type(stop_exc).__name__}: {stop_exc})"
+        self.status = Status.FAILURE
+        self.feedback_message = reason
+        if self.context is not None:
+            self.context.metrics.add("skill_exceptions")
 
     def setup(self, **kwargs: Any) -> None:
         context = kwargs.get("context")

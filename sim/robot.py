@@ -147,6 +147,16 @@ class SimRobot:
             pose, seed, self.base_pose, self.arm.flange_to_tool, self.arm, min_elbow_height=self.MIN_ELBOW_HEIGHT
         )
 
+    def reset_joints(self, q: np.ndarray) -> None:
+        """Put the arm at ``q`` at rest, outside physics: for scene generation and tests, never for skills."""
+        q = np.asarray(q, dtype=float)
+        for j, value in zip(self._arm_joints, q, strict=True):
+            p.resetJointState(self.body_id, j, value, physicsClientId=self._client)
+        self._setpoint = q.copy()
+        self._setpoint_velocity = np.zeros(self.arm.dof)
+        self._path = []
+        self._apply_motors()
+
     def command_joints(self, q_target: np.ndarray) -> None:
         q = np.clip(np.asarray(q_target, dtype=float), self.arm.lower_limits, self.arm.upper_limits)
         self._path = [(q, None)]

@@ -306,6 +306,7 @@ _TOP_KEYS = {
     "piles",
     "bins",
     "set_aside",
+    "generated",
 }
 _OBJECT_KEYS = {"name", "shape", "size", "position", "yaw_deg", "color", "mass", "tag"}
 _TAG_KEYS = {"epc", "attributes", "offset"}
@@ -521,6 +522,8 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> ScenarioSpec:
         c.error(doc, "description", "description must be a string")
         description = ""
 
+    if "generated" in doc and not isinstance(doc["generated"], dict):
+        c.error(doc, "generated", "generated must be a mapping (what the generator recorded; the world ignores it)")
     robot = c.mapping(doc, "robot", "robot", {"start_joints"}) or {}
     start = c.vector(robot, "start_joints", (6,), "robot", DEFAULT_START_JOINTS) or DEFAULT_START_JOINTS
     lo, hi = UR5E.lower_limits, UR5E.upper_limits

@@ -411,6 +411,27 @@ class SimWorld:
                 p.changeVisualShape(self.robot.body_id, link, rgbaColor=rgba, physicsClientId=self.client)
         return CameraFrame(rgb=rgb, depth=depth, intrinsics=K, T_world_camera=T, time=self._time)
 
+    def render_view(self, T_world_camera: np.ndarray, include_robot: bool = True) -> CameraFrame:
+        """What the wrist camera (its intrinsics and depth range) would see from ``T_world_camera``.
+
+        For scene generation and inspection: whether a viewpoint sees the target, without moving the arm.
+        """
+        cam = self.camera
+        hidden = [] if include_robot else self._hide_robot()
+        try:
+            rgb, depth, _ = render(self.client, T_world_camera, cam.intrinsics, cam.width, cam.height, cam.depth_range)
+        finally:
+            for link, rgba in hidden:
+                p.changeVisualShape(self.robot.body_id, link, rgbaColor=rgba, physicsClientId=self.client)
+        return CameraFrame(
+            rgb=rgb,
+            depth=depth,
+            intrinsics=cam.intrinsics,
+            T_world_camera=np.array(T_world_camera, dtype=float),
+            depth_range=cam.depth_range,
+            time=self._time,
+        )
+
     def _hide_robot(self) -> list[tuple[int, list[float]]]:
         """Make every robot link transparent; returns the colours to restore."""
         colours = [

@@ -29,8 +29,11 @@ __all__ = [
 ]
 
 
-def fuse_estimates(estimates: Sequence[TagEstimate]) -> TagEstimate:
-    """Inverse-covariance weighted mean of independent reads of one tag (the information filter)."""
+#: Squared Mahalanobis distance (3 dof, 99.9 %) past which a read disagrees with the others.
+OUTLIER_GATE = 16.27
+
+
+def _information_fusion(estimates: Sequence[TagEstimate]) -> tuple[np.ndarray, np.ndarray]:
     information = np.zeros((3, 3))
     weighted = np.zeros(3)
     for estimate in estimates:
@@ -38,13 +41,45 @@ def fuse_estimates(estimates: Sequence[TagEstimate]) -> TagEstimate:
         information += inv
         weighted += inv @ estimate.position
     covariance = np.linalg.inv(information)
+    return covariance @ weighted, covariance
+
+
+def fuse_estimates(estimates: Sequence[TagEstimate]) -> TagEstimate:
+    """Inverse-covariance weighted mean of reads of one tag, robust to multipath and honest about spread.
+
+    A read whose squared Mahalanobis distance from the fusion of the others exceeds
+    :data:`OUTLIER_GATE` is dropped (worst first, while three or more remain): multipath biases whole
+    reads, and one biased read would drag every later grasp to the same wrong spot. When the kept reads
+    scatter more than their covariances say (a reader whose noise model is optimistic), the covariance
+    is scaled by the mean squared normalised residual per degree of freedom (the variance of unit weight).
+    """
+    kept = list(estimates)
+    position, covariance = _information_fusion(kept)
+    while len(kept) >= 3:
+        informations = [np.linalg.inv(e.covariance + 1e-12 * np.eye(3)) for e in kept]
+        total = sum(informations)
+        weighted = sum(info @ e.position for info, e in zip(informations, kept, strict=True))
+        distances = []
+        for info, estimate in zip(informations, kept, strict=True):
+            others_covariance = np.linalg.inv(total - info)  # the fusion of all the other reads
+            d = estimate.position - others_covariance @ (weighted - info @ estimate.position)
+            distances.append(float(d @ np.linalg.solve(estimate.covariance + others_covariance, d)))
+        worst = int(np.argmax(distances))
+        if distances[worst] <= OUTLIER_GATE:
+            break
+        kept.pop(worst)
+        position, covariance = _information_fusion(kept)
+    if len(kept) >= 3:
+        residuals = [e.position - position for e in kept]
+        unit = sum(float(r @ np.linalg.solve(e.covariance, r)) for r, e in zip(residuals, kept, strict=True))
+        covariance = covariance * max(1.0, unit / (3.0 * (len(kept) - 1)))
     last = estimates[-1]
     return TagEstimate(
         epc=last.epc,
-        position=covariance @ weighted,
+        position=position,
         covariance=covariance,
         time=last.time,
-        antennas_used=max(e.antennas_used for e in estimates),
+        antennas_used=max(e.antennas_used for e in kept),
     )
 
 

@@ -13,12 +13,13 @@
 3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
    ``motion_done`` (RUNNING meanwhile), then observe again.
 
-Two recoveries sit outside the optimiser, each a plain Cartesian motion: a plan that holds still
-lifts the tool (a back-off); a search that stalls (the camera stays within ``_STALL_RADIUS`` over
-``_STALL_REPLANS`` replans, the criterion unmet: the optimiser pinned in a local minimum against a
-box) moves the camera to the RF seed's viewpoint, one that sees the tag past the mapped boxes, over
-the top of them (:func:`~rfgrasp_bt.planning.clear_viewpoint`, :func:`~rfgrasp_bt.planning.over_the_top`),
-and replans from there. Both together are limited to ``_MAX_BACK_OFFS`` per search.
+Two recoveries sit outside the optimiser, each a plain Cartesian motion. A search that stalls (the
+camera stays within ``_STALL_RADIUS`` over ``_STALL_REPLANS`` replans, the criterion unmet: the
+optimiser pinned in a local minimum against a box), or a plan that holds still, moves the camera to a
+view of the tag the arm can reach, over the tops of the mapped boxes
+(:func:`~rfgrasp_bt.planning.ranked_viewpoints`, :func:`~rfgrasp_bt.planning.over_the_top`), at most
+``_MAX_RESEEDS`` times per search, and replans from there. A plan that holds still once those are
+spent (or without RF) lifts the tool (a back-off), at most ``_MAX_BACK_OFFS`` times.
 
 With ``rf_bias: false`` the same skill is the paper's unbiased explorer: uniform beta, no tag, no RF
 seed, and the green-pixel test to stop.
@@ -39,6 +40,8 @@ from rfgrasp_bt.planning import (
     PlannerConfig,
     PlanResult,
     fit_boxes,
+    over_the_top,
+    ranked_viewpoints,
 )
 from rfgrasp_bt.planning.viz import log_executed, log_plan
 from rfgrasp_bt.registry import register_skill
@@ -56,10 +59,17 @@ _MAX_BACK_OFFS = 3
 _WAYPOINT_TICKS = 60
 #: A search has stalled when the camera stayed within this radius (m) over this many replans.
 _STALL_RADIUS = 0.05
-_STALL_REPLANS = 8
+_STALL_REPLANS = 4
+#: Moves to a reachable view of the tag per search (stalls, plans that hold still), and the viewpoints
+#: tried for one (IK only: a few milliseconds each).
+_MAX_RESEEDS = 4
+_RESEED_CANDIDATES = 60
+_RESEED_MIN_TOOL_HEIGHT = 0.08
 #: Ticks one straight leg of the move to the seed's viewpoint may take.
 _ROUTE_LEG_TICKS = 160
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
+#: The run's exploration travel: the metric the evaluation judges the budget by, and the budget's meter.
+EXPLORATION_DISTANCE = "exploration_distance"
 
 
 def shared_map(ctx: SkillContext) -> WorkspaceMap:
@@ -94,7 +104,8 @@ class RFVisualServo(Skill):
     """Explore with the wrist camera until the target's surroundings are seen (eq. (2)).
 
     RUNNING while exploring; SUCCESS when the termination test holds; FAILURE past the exploration
-    budget (tool-tip travel), past ``max_replans``, without a tag estimate when RF is on, or when the
+    budget (tool-tip travel while exploring, over all the run's searches: a retried search does not
+    get a fresh budget), past ``max_replans``, without a tag estimate when RF is on, or when the
     planner still holds still after three back-offs (lifts of the tool). A waypoint the arm cannot
     reach in 3 s (blocked) is dropped and replanned.
     """
@@ -103,7 +114,11 @@ class RFVisualServo(Skill):
     PORTS = {
         "target": InputPort(TagEstimate, None, doc="RF estimate of the target tag, e.g. {target_estimate}"),
         "rf_bias": InputPort(bool, True, doc="RF-biased cost and seed (false: the unbiased colour baseline)"),
-        "budget": InputPort(float, ServoingConfig.exploration_budget, doc="exploration budget: tool travel (m)"),
+        "budget": InputPort(
+            float,
+            ServoingConfig.exploration_budget,
+            doc="exploration budget: tool travel while exploring, summed over every search of the run (m)",
+        ),
         "horizon": InputPort(int, 10, doc="planning horizon T (steps)"),
         "execute_steps": InputPort(int, 3, doc="plan steps executed before the next frame and replan"),
         "max_replans": InputPort(int, 100, doc="give up after this many replans without meeting the criterion"),
@@ -124,6 +139,7 @@ class RFVisualServo(Skill):
         self._steps_done = 0
         self._executed: int | None = None
         self._back_offs = 0
+        self._reseeds = 0
         self._camera_path: list[np.ndarray] = []
         self._planner: GBSPPlanner | None = None
         self._frame: CameraFrame | None = None
@@ -137,15 +153,19 @@ class RFVisualServo(Skill):
         step = float(np.linalg.norm(tip - self._last_tip))
         self._distance += step
         self._last_tip = tip.copy()
-        self.ctx.metrics.add("exploration_distance", step)
+        self.ctx.metrics.add(EXPLORATION_DISTANCE, step)
         rf_bias = bool(self.get("rf_bias"))
         if rf_bias and self._tag is None:
             self.feedback_message = "rf_visual_servo with rf_bias needs a target tag estimate"
             return Status.FAILURE
         budget = float(self.get("budget"))
-        if self._distance > budget:
+        spent = self.ctx.metrics.as_dict()[EXPLORATION_DISTANCE]
+        if spent > budget:
             self.ctx.robot.stop()
-            self.feedback_message = f"exploration budget {budget:.2f} m spent after {self._replans} replans"
+            self.feedback_message = (
+                f"exploration budget {budget:.2f} m spent ({spent:.2f} m over the run, {self._distance:.2f} m "
+                f"in this search, {self._replans} replans)"
+            )
             return Status.FAILURE
         if self._phase == "move":
             return self._move()
@@ -189,26 +209,38 @@ class RFVisualServo(Skill):
         return len(cameras) == _STALL_REPLANS and float(spread) < _STALL_RADIUS
 
     def _reseed(self) -> Status:
-        """The search stalled: take the camera over the boxes to the seed's viewpoint on the tag, then replan."""
-        if self._back_offs >= _MAX_BACK_OFFS:
+        """The search stalled: take the camera over the boxes to a view of the tag the arm can reach, then replan.
+
+        The viewpoints of :func:`~rfgrasp_bt.planning.ranked_viewpoints` are tried in order (clear
+        sight of the tag first, nearest first); the first one whose tool pose has an IK solution is the
+        goal, reached over the tops of the mapped boxes.
+        """
+        if self._reseeds >= _MAX_RESEEDS:
             self._phase = "plan"
             return Status.RUNNING
-        world_map, planner = shared_map(self.ctx), self._planner
+        world_map, planner, robot = shared_map(self.ctx), self._planner, self.ctx.robot
         boxes = fit_boxes(world_map.occupied_points(), world_map.voxel_size)
-        goal, via = planner.seed_viewpoint(self.ctx.robot.camera_pose(), self._tag.position, boxes)
+        camera = robot.camera_pose()
         camera_to_tool = np.linalg.inv(planner.arm.flange_to_camera) @ planner.arm.flange_to_tool
-        self._route = []
-        for corner in [*via, goal[:3, 3]]:
-            pose = goal.copy()
-            pose[:3, 3] = corner
-            self._route.append(pose @ camera_to_tool)
-        self._back_offs += 1
+        self._reseeds += 1
         self._recent_cameras, self._queue, self._executed = [], [], None
         self.ctx.metrics.add("servo_reseeds")
-        where = np.round(goal[:3, 3], 2).tolist()
-        self.feedback_message = f"search stalled: moving the camera to a clear view of the tag at {where}"
-        self._phase = "reseed"
-        return self._next_leg()
+        for goal in ranked_viewpoints(self._tag.position, camera, boxes, base=planner.base)[:_RESEED_CANDIDATES]:
+            tool_goal = goal @ camera_to_tool
+            if tool_goal[2, 3] < _RESEED_MIN_TOOL_HEIGHT or robot.solve_ik(tool_goal) is None:
+                continue
+            self._route = []
+            for corner in [*over_the_top(camera[:3, 3], goal[:3, 3], self._tag.position, boxes), goal[:3, 3]]:
+                pose = goal.copy()
+                pose[:3, 3] = corner
+                self._route.append(pose @ camera_to_tool)
+            where = np.round(goal[:3, 3], 2).tolist()
+            self.feedback_message = f"search stalled: moving the camera to a view of the tag at {where}"
+            self._phase = "reseed"
+            return self._next_leg()
+        self.feedback_message = "search stalled and no view of the tag is reachable: replanning"
+        self._phase = "plan"
+        return Status.RUNNING
 
     def _follow_route(self) -> Status:
         self._move_ticks += 1
@@ -260,6 +292,8 @@ class RFVisualServo(Skill):
         The lift is a plain Cartesian move away from the clutter below, outside the planner's
         constraints; after ``_MAX_BACK_OFFS`` of them the servo gives up.
         """
+        if self._tag is not None and bool(self.get("rf_bias")) and self._reseeds < _MAX_RESEEDS:
+            return self._reseed()
         if self._back_offs >= _MAX_BACK_OFFS:
             self.feedback_message = f"planner holds still after {self._back_offs} back-offs: {result.message}"
             return Status.FAILURE

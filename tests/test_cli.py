@@ -104,6 +104,23 @@ def test_a_missing_world_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, use_f
     assert result.exit_code == 1 and "Error: the simulated world is missing" in result.output
 
 
+def test_an_unexpected_error_is_one_line_and_exit_1_and_debug_shows_the_traceback(
+    monkeypatch: pytest.MonkeyPatch, use_fake_registry
+) -> None:
+    def make_world(scenario, seed, logger):
+        raise ValueError("zero-size array to reduction operation minimum which has no identity")
+
+    monkeypatch.setattr(rfgrasp_bt.runtime, "make_world", make_world)
+    result = invoke("run", RETRIEVE, "--scenario", "s.yaml")
+    assert result.exit_code == 1
+    assert result.output.strip().splitlines() == [
+        "retrieve: ERROR: ValueError: zero-size array to reduction operation minimum which has no identity"
+        " (--debug shows the traceback)"
+    ]
+    debug = CliRunner().invoke(cli.main, ["run", RETRIEVE, "--scenario", "s.yaml", "--debug"])
+    assert isinstance(debug.exception, ValueError)
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

@@ -53,7 +53,10 @@ def test_a_suite_expands_seed_major_with_shared_scenarios(tmp_path: Path) -> Non
     ]
     assert specs[0].label == "baseline" and specs[1].label == "RF-Grasp"
     assert specs[2].parameters == {"grasp_success": 0.9, "delay": 0.0}
-    assert specs[2].scenario == {"generate": {"occlusions": 2, "distractors": 0, "target_occlusion": "full"}}
+    assert specs[2].scenario == {
+        "generate": {"occlusions": 2, "distractors": 0, "target_occlusion": "full", "start": "fixed"}
+    }
+    assert specs[0].scenario["generate"]["start"] == "hidden"
     assert specs[0].scenario["generate"]["target_occlusion"] == "partial"
     assert specs[0].limits == {"max_grasp_attempts": 10, "exploration_budget": 5.0}
     assert specs[2].limits == {"max_grasp_attempts": 10, "exploration_budget": 7.5}

@@ -76,7 +76,8 @@ def test_table_i_layout_with_paper_figures_and_paper_metrics(tmp_path: Path) -> 
     # Grasp efficiency over trials whose exploration succeeded (the failed baseline trial is left out).
     assert "| Baseline | 50% (1/2) | 1 | 68% |" in md
     assert "| RF-Grasp | 75% (3/4) | 3 | 78% |" in md
-    assert "| Baseline | M3N10 | 1 | FAILURE | exploration travelled 5.50 m, over the 5 m budget |" in md
+    assert "| Baseline | M3N10 | 1 | FAILURE | 0 | exploration travelled 5.50 m, over the 5 m budget |" in md
+    assert "| Baseline | 2 | 0 | 0.00 | 0 | 0 | 0 |" in md, "collisions and errors per system"
 
     png = plot_distance(specs, results, tmp_path / "fig" / "distance.png", "t")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -92,3 +92,17 @@ def test_fit_boxes_stays_square_to_a_box_seen_from_one_side_and_above() -> None:
     footprint = 4 * box.half_extents[0] * box.half_extents[1]
     assert footprint == pytest.approx(0.10 * 0.20, rel=0.15)
     assert box.distance(np.array([0.224, 0.159, 0.03])) > 0.03, "the space behind the box stays free"
+
+
+def test_fit_boxes_splits_a_wall_seen_edge_on_whose_voxels_share_the_median() -> None:
+    # Regression: a tall wall (many voxels at one x) joined to a long low rim. Most voxels sit at the
+    # cluster's minimum along its long axis, so a median cut left one side empty and _oriented_box
+    # raised "zero-size array to reduction operation minimum".
+    step = 0.01
+    wall = np.array([(0.1, y, z) for y in np.arange(0.0, 0.2, step) for z in np.arange(0.03, 0.2, step)])
+    rim = np.array([(0.1 + x, 0.0, 0.03) for x in np.arange(step, 0.3, step)])
+    boxes = fit_boxes(np.vstack([wall, rim]), step)
+    assert len(boxes) >= 2
+    points = np.vstack([wall, rim])
+    assert all(min(box.distance(p) for box in boxes) <= 1e-9 for p in points), "every voxel stays inside a box"
+    assert min(box.distance(np.array([0.3, 0.15, 0.05])) for box in boxes) > 0.03, "the L's inside stays free"

@@ -9,6 +9,7 @@ import pytest
 from fake_skills import FakeWorld
 
 from rfgrasp_bt.runtime import RunLimits, WorldUnavailable, make_world, run_tree
+from rfgrasp_bt.skill import Skill, Status
 from rfgrasp_bt.tree import build_tree, load_tree
 
 RETRIEVE = "examples/retrieve.yaml"
@@ -109,26 +110,45 @@ def test_make_world_says_when_the_simulation_is_missing(monkeypatch: pytest.Monk
         make_world("scenario.yaml", seed=0)
 
 
-def test_a_skill_that_raises_still_stops_the_running_nodes(write_tree, registry) -> None:
-    from rfgrasp_bt.skill import Skill, Status
+class Boom(Skill):
+    """Raise on the third tick (a bug in a skill)."""
 
-    class Boom(Skill):
-        """Raise on the third tick (a bug in a skill)."""
+    NAME = "boom"
 
-        NAME = "boom"
+    def initialise(self) -> None:
+        self.count = 0
 
-        def initialise(self) -> None:
-            self.count = 0
+    def update(self) -> Status:
+        self.count += 1
+        if self.count == 3:
+            raise RuntimeError("lost the gripper's serial port")
+        return Status.RUNNING
 
-        def update(self) -> Status:
-            self.count += 1
-            if self.count == 3:
-                raise RuntimeError("boom")
-            return Status.RUNNING
 
+def test_a_skill_that_raises_is_a_failure_with_its_reason_and_the_running_nodes_stop(write_tree, registry) -> None:
     registry.register(Boom)
     text = "tree: t\nroot:\n  parallel:\n    children:\n      - wait_sim: {name: w, seconds: 100.0}\n      - boom: {}\n"
     world = FakeWorld()
-    with pytest.raises(RuntimeError, match="boom"):
-        run_tree(load_tree(write_tree(text), registry), world)
+    result = run_tree(load_tree(write_tree(text), registry), world)
+    assert result.status == "FAILURE" and result.ticks == 3
+    assert result.failure is not None and result.failure.path.endswith("/boom")
+    assert result.failure.message == "raised RuntimeError: lost the gripper's serial port"
+    assert result.metrics["skill_exceptions"] == 1.0
     assert world.records == [("stopped", "w")]
+
+
+def test_a_tree_recovers_from_a_skill_that_raises(write_tree, registry) -> None:
+    registry.register(Boom)
+    text = """tree: t
+root:
+  selector:
+    memory: true
+    children:
+      - boom: {}
+      - record: {value: recovered}
+"""
+    world = FakeWorld()
+    result = run_tree(load_tree(write_tree(text), registry), world)
+    assert result.status == "SUCCESS"
+    assert world.records == [("value", "recovered")]
+    assert result.metrics["skill_exceptions"] == 1.0

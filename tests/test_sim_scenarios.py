@@ -60,23 +60,25 @@ def test_the_same_seed_builds_an_identical_world_and_another_seed_a_different_pi
             w.close()
 
 
-def test_generator_is_deterministic_and_covers_the_paper_grid():
+def test_the_fixed_start_generator_is_deterministic_and_covers_the_paper_grid():
     for m, n in PAPER_GRID:
-        first = generate(occlusions=m, distractors=n, seed=11)
-        assert first == generate(occlusions=m, distractors=n, seed=11)
+        first = generate(occlusions=m, distractors=n, seed=11, start="fixed")
+        assert first == generate(occlusions=m, distractors=n, seed=11, start="fixed")
         assert len(first["occluders"]) == m
         count = len(first["objects"]) - 1 + sum(p["count"] for p in first["piles"])
         assert count == n
-        assert generate(occlusions=m, distractors=n, seed=12) != first
+        assert generate(occlusions=m, distractors=n, seed=12, start="fixed") != first
     with pytest.raises(ValueError, match="target_occlusion"):
-        generate(occlusions=1, distractors=1, target_occlusion="half")
+        generate(occlusions=1, distractors=1, target_occlusion="half", start="fixed")
+    with pytest.raises(ValueError, match="start must be one of hidden, fixed"):
+        generate(occlusions=1, distractors=1, start="random")
 
 
 @pytest.mark.parametrize("occlusion", ["partial", "full"])
-def test_generated_targets_are_occluded_as_asked_and_an_occluder_is_in_view(occlusion):
+def test_fixed_start_targets_are_occluded_as_asked_and_an_occluder_is_in_view(occlusion):
     for m, n in PAPER_GRID[1:]:
         for seed in range(2):
-            scenario = generate(occlusions=m, distractors=n, seed=seed, target_occlusion=occlusion)
+            scenario = generate(occlusions=m, distractors=n, seed=seed, target_occlusion=occlusion, start="fixed")
             with load_world(scenario, seed=seed) as world:
                 world.camera.capture()
                 visible = world.ground_truth.visible_pixels("target")

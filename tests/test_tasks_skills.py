@@ -485,3 +485,18 @@ def test_a_carry_fails_as_soon_as_the_item_slips_out() -> None:
     skill.tick_once()
     assert skill.status == Status.FAILURE
     assert skill.feedback_message.startswith("the held item slipped out of the jaws during '")
+
+
+def test_fusing_reads_drops_a_multipath_read_and_widens_for_scatter() -> None:
+    from rfgrasp_bt.skills.rfid import fuse_estimates
+
+    rng = np.random.default_rng(3)
+    truth = np.array([0.2, 0.1, 0.03])
+    covariance = np.diag([1e-4, 1e-4, 4e-4])
+    reads = [TagEstimate("t", truth + rng.normal(0.0, 0.01, 3) * [1, 1, 2], covariance, 0.0, 6) for _ in range(5)]
+    biased = TagEstimate("t", truth + np.array([0.12, -0.05, 0.0]), covariance, 0.0, 6)
+    fused = fuse_estimates([*reads[:2], biased, *reads[2:]])
+    assert np.linalg.norm(fused.position[:2] - truth[:2]) < 0.015, "the multipath read does not drag the estimate"
+    assert np.allclose(fused.position, fuse_estimates(reads).position)
+    scattered = [TagEstimate("t", truth + [0.03 * k, 0.0, 0.0], covariance, 0.0, 6) for k in (-1, 0, 1)]
+    assert fuse_estimates(scattered).covariance[0, 0] > covariance[0, 0] / 3, "reads that disagree widen the estimate"

@@ -6,6 +6,7 @@ description: >
   and the evaluation judges it from the world.
 scenario: sim/scenarios/single_target.yaml
 parameters:
+  exploration_budget: {type: float, default: 5.0, doc: "exploration travel (m) for the whole task, as in Sec. VI"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: color, doc: "attempt_grasp's policy: color (green-mask DQN)"}
 root:
@@ -16,5 +17,5 @@ root:
       sequence:
         memory: true
         children:
-          - rf_visual_servo: {rf_bias: false}
+          - rf_visual_servo: {rf_bias: false, budget: "{exploration_budget}"}
           - attempt_grasp: {policy: "{grasp_policy}"}

@@ -7,6 +7,7 @@ scenario: sim/scenarios/prioritized_sorting.yaml
 parameters:
   query: {type: dict, default: {category: fragile}, doc: tag attributes that select the items to sort}
   bin: {type: str, default: bin, doc: the place the items go}
+  exploration_budget: {type: float, default: 15.0, doc: "exploration travel (m) for all items together"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts per item before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:
@@ -30,6 +31,6 @@ root:
                       name: retrieve and bin one item
                       memory: true
                       children:
-                        - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
+                        - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}"}}
                         - place_in_bin: {tag: "{target}", place: "{bin}"}
       - tags_in_place: {tags: "{targets}", place: "{bin}"}

@@ -3,6 +3,7 @@ description: Retrieve one RFID-tagged object, wherever it is hidden.
 scenario: sim/scenarios/single_target.yaml
 parameters:
   target: {type: str, default: "E200-0000-0001", doc: EPC of the tag to retrieve}
+  exploration_budget: {type: float, default: 5.0, doc: "exploration travel (m) for the whole task, as in Sec. VI"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:
@@ -10,14 +11,14 @@ root:
     name: retrieve target
     memory: true
     children:
-      - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
       - retry:
           attempts: "{max_grasp_attempts}"
           child:
             sequence:
               memory: true
               children:
-                - rf_visual_servo: {target: "{target_estimate}"}
+                - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}   # fresh reads each attempt
+                - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
                 - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}"}
                 - fallback:
                     name: target, or set it aside

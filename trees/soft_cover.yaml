@@ -1,11 +1,14 @@
 tree: soft_cover
 description: >
   Retrieve a tagged item hidden under a soft cover (the paper's scenario 1): go to the tag, take the
-  cover off and set it aside, then retrieve the item from the clutter that was under it.
+  cover off and set it aside, then retrieve the item from the clutter that was under it. A cover grasp
+  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts.
 scenario: sim/scenarios/soft_cover.yaml
 parameters:
   target: {type: str, default: "E200-0000-0001", doc: EPC of the tag to retrieve}
+  exploration_budget: {type: float, default: 5.0, doc: "exploration travel (m) for the whole task, as in Sec. VI"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
+  max_cover_attempts: {type: int, default: 3, doc: "tries at taking the cover off (a grasp that missed it, or lifted the wrong thing)"}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:
   sequence:
@@ -13,14 +16,18 @@ root:
     memory: true
     children:
       - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
-      - rf_visual_servo: {target: "{target_estimate}"}
-      - fallback:
-          name: uncover and retrieve
-          memory: true
-          children:
-            - sequence:
-                memory: true
-                children:
-                  - remove_cover: {target: "{target_estimate}"}
-                  - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", grasp_policy: "{grasp_policy}"}}
-            - tag_in_gripper: {tag: "{target}"}   # what came up with the cover was the target itself
+      - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
+      - retry:
+          name: until the target is out
+          attempts: "{max_cover_attempts}"
+          child:
+            fallback:
+              name: uncover and retrieve
+              memory: true
+              children:
+                - sequence:
+                    memory: true
+                    children:
+                      - remove_cover: {target: "{target_estimate}"}
+                      - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}"}}
+                - tag_in_gripper: {tag: "{target}"}   # what came up with the cover was the target itself

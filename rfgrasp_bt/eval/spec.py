@@ -79,8 +79,9 @@ class TrialResult:
     ``completed``: the target was grasped (judged from the world's ground truth) before
     ``max_grasp_attempts`` grasp attempts and ``exploration_budget`` metres of exploration travel.
     ``travelled_distance``: the gripper tip's path length until the run ended (the trees end once the
-    target is grasped). ``exploration_succeeded``: exploration ended with the target located within the
-    budget; grasp efficiency is computed over those trials only.
+    target is grasped). ``collisions``: contacts that began between a robot link other than the
+    fingers and anything (a real arm would protective-stop). ``exploration_succeeded``: exploration
+    ended with the target located within the budget; grasp efficiency is computed over those trials only.
     """
 
     trial_id: str
@@ -99,6 +100,12 @@ class TrialResult:
     planning_time: float
     failure: str | None = None
     recording: str | None = None
+    #: Contacts of robot links other than the fingers on objects (boxes, dividers, the table, ...).
+    collisions: int = 0
+    #: Exceptions raised inside skills (each one its node's FAILURE; the tree may have recovered).
+    skill_exceptions: int = 0
+    #: What the scene generator recorded (start-frame green pixels, travel lower bound, start camera, ...).
+    scene: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

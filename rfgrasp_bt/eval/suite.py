@@ -55,7 +55,10 @@ RUN_LIMIT_KEYS = {"max_ticks": int, "max_sim_time": float, "max_wall_time": floa
 _TOP_KEYS = {"suite", "description", "seeds", "limits", "run_limits", "systems", "scenarios"}
 _SYSTEM_KEYS = {"label", "kind", "tree", "parameters", "success"}
 _SCENARIO_KEYS = {"name", "generate", "file", "tree", "systems", "parameters", "success", "limits"}
-_GENERATE_KEYS = {"occlusions": int, "distractors": int, "target_occlusion": str}
+_GENERATE_KEYS = {"occlusions": int, "distractors": int, "target_occlusion": str, "start": str}
+# rfgrasp_bt.sim.scenarios.START_KINDS and .stress.STRESS_KINDS, without importing the simulator
+_START_KINDS = ("hidden", "fixed")
+STRESS_KINDS = ("single_target", "soft_cover", "multi_pile", "prioritized_sorting")
 
 
 @dataclass(frozen=True)
@@ -380,21 +383,33 @@ class _Validator:
         gen = self.mapping(item, "generate", "'generate'")
         if gen is None:
             return None
+        if "stress" in gen:
+            self.unknown_keys(gen, {"stress"}, "generate (a stress scene)")
+            if gen["stress"] not in STRESS_KINDS:
+                self.problem(gen, "stress", f"unknown stress kind {gen['stress']!r} (known: {', '.join(STRESS_KINDS)})")
+                return None
+            return {"generate": {"stress": gen["stress"]}}
         self.unknown_keys(gen, set(_GENERATE_KEYS), "generate")
         out: dict[str, Any] = {}
         for key, kind in _GENERATE_KEYS.items():
             if key not in gen:
-                if key != "target_occlusion":
+                if key not in ("target_occlusion", "start"):
                     self.at(gen, f"'generate' needs '{key}'")
                 continue
             value = gen[key]
             if kind is int and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
                 self.problem(gen, key, f"'{key}' must be a non-negative integer")
-            elif kind is str and value not in ("partial", "full"):
+            elif key == "target_occlusion" and value not in ("partial", "full"):
                 self.problem(gen, key, "'target_occlusion' must be 'partial' or 'full'")
+            elif key == "start" and value not in _START_KINDS:
+                self.problem(gen, key, f"'start' must be one of {', '.join(_START_KINDS)} (got {value!r})")
             else:
                 out[key] = value
         out.setdefault("target_occlusion", "partial")
+        # A fully occluded target is never seen by the colour baseline: only the fixed-start layout has one.
+        out.setdefault("start", "hidden" if out["target_occlusion"] == "partial" else "fixed")
+        if out["start"] == "hidden" and out["target_occlusion"] == "full":
+            self.problem(gen, "target_occlusion", "start: hidden places a partially occluded target; use start: fixed")
         if out["target_occlusion"] == "full" and out.get("occlusions") == 0:
             self.problem(gen, "target_occlusion", "a fully occluded target needs at least one occlusion")
         return {"generate": out}

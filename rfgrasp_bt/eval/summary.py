@@ -134,6 +134,60 @@ def _goal_lines(
     return ["### Against the goal", "", *checks, ""]
 
 
+def _mean_std(values: list[float]) -> str:
+    if not values:
+        return "–"
+    return f"{statistics.fmean(values):.2f} ± {statistics.stdev(values) if len(values) > 1 else 0.0:.2f}"
+
+
+def _exploration_lines(
+    specs: list[TrialSpec], results: dict[str, TrialResult], systems: list[str], labels: dict[str, str]
+) -> list[str]:
+    """Exploration travel per M (all finished trials) beside what the scenes ask: the start frame's green
+    pixels and the straight-line lower bound of the tool's travel (recorded by the generator)."""
+    by_key: dict[str, list[TrialResult]] = {}
+    for spec in specs:
+        if spec.trial_id in results:
+            by_key.setdefault(_m_key(spec), []).append(results[spec.trial_id])
+    if not any(r.scene for group in by_key.values() for r in group):
+        return []
+    header = ["Scenario", "start green px (median)", "travel lower bound (m)"]
+    header += [f"{labels[s]} exploration (m)" for s in systems]
+    rows = []
+    for key, group in by_key.items():
+        first_system = [r for r in group if r.spec["system"] == systems[0]]
+        green = [r.scene["start_green_pixels"] for r in first_system if "start_green_pixels" in r.scene]
+        bound = [r.scene["travel_lower_bound"] for r in first_system if "travel_lower_bound" in r.scene]
+        row = [key, f"{statistics.median(green):.0f}" if green else "–", _mean_std(bound)]
+        row += [_mean_std([r.exploration_distance for r in group if r.spec["system"] == s]) for s in systems]
+        rows.append(row)
+    title = "## Exploration (m, mean ± std over all finished trials) and what the scenes ask"
+    return [title, "", *_table(header, rows), ""]
+
+
+def _safety_lines(results: dict[str, TrialResult], systems: list[str], labels: dict[str, str]) -> list[str]:
+    """Collisions (robot links other than the fingers touching anything) and errors, per system."""
+    rows = []
+    for system in systems:
+        mine = [r for r in results.values() if r.spec["system"] == system]
+        if not mine:
+            continue
+        collisions = sum(r.collisions for r in mine)
+        rows.append(
+            [
+                labels[system],
+                str(len(mine)),
+                str(collisions),
+                f"{collisions / len(mine):.2f}",
+                str(sum(r.collisions > 0 for r in mine)),
+                str(sum(r.skill_exceptions > 0 for r in mine)),
+                str(sum(r.status == "ERROR" for r in mine)),
+            ]
+        )
+    header = ["System", "trials", "collisions", "per trial", "trials with any", "trials with a skill error", "ERROR"]
+    return ["## Collisions and errors", "", *_table(header, rows), ""]
+
+
 def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
@@ -218,15 +272,19 @@ def render_summary(
         rows.append([labels[system], eff, f"{len(mine)}", f"{100 * paper:.0f}%" if paper is not None else "–"])
     lines += _table(["System", "efficiency", "trials", "paper"], rows) + [""]
 
+    lines += _exploration_lines(specs, finished_results, systems, labels)
+    lines += _safety_lines(finished_results, systems, labels)
+
     # Failures ----------------------------------------------------------------------------------------
     failed = [(s, finished_results[s.trial_id]) for s in specs if s.trial_id in finished_results]
     failed = [(s, r) for s, r in failed if not r.completed]
     lines += [f"## Trials not completed ({len(failed)})", ""]
     if failed:
         rows = [
-            [s.label, s.scenario_name, str(s.seed), r.status, (r.failure or "").replace("|", "\\|")] for s, r in failed
+            [s.label, s.scenario_name, str(s.seed), r.status, str(r.collisions), (r.failure or "").replace("|", "\\|")]
+            for s, r in failed
         ]
-        lines += _table(["System", "scenario", "seed", "status", "reason"], rows)
+        lines += _table(["System", "scenario", "seed", "status", "collisions", "reason"], rows)
     else:
         lines.append("None.")
     lines.append("")

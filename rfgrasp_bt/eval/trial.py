@@ -132,6 +132,9 @@ EXPLORATION_DISTANCE = "exploration_distance"
 EXPLORATION_SUCCEEDED = "exploration_succeeded"
 PLANNING_TIME = "planning_time"
 REPLANS = "replans"
+#: ``TaskLimits`` fields handed to a tree as parameters of the same name when it declares them (the trees
+#: count grasp attempts per item, the limits per trial, so ``max_grasp_attempts`` stays the tree's own).
+TREE_LIMITS = ("exploration_budget",)
 
 
 def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recording: str | None) -> TrialResult:
@@ -155,12 +158,18 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         raise ValueError("a tree trial needs a tree")
     document = load_tree(project_path(spec.tree))
     logger = RerunLogger.to_file(record_path) if record_path else NULL_LOGGER
-    world = load_world(_scenario(spec), seed=spec.seed, logger=logger)
+    scenario = _scenario(spec)
+    scene_info = dict(scenario.get("generated", {})) if isinstance(scenario, dict) else {}
+    world = load_world(scenario, seed=spec.seed, logger=logger)
     try:
         targets = list(world.spec.targets)
         parameters = dict(spec.parameters)
         if "target" in document.parameters and "target" not in parameters and targets:
             parameters["target"] = targets[0]
+        # The completion limits reach the tree where it declares them, so the robot stops where the judge does.
+        for key in TREE_LIMITS:
+            if key in document.parameters and key not in parameters and key in spec.limits:
+                parameters[key] = spec.limits[key]
         run = run_tree(document, world, parameters, RunLimits(**spec.run_limits), logger)
         truth = world.ground_truth
         if spec.success == "targets_in_place":
@@ -197,6 +206,9 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         planning_time=float(metrics.get(PLANNING_TIME, 0.0)),
         failure=reason,
         recording=recording,
+        collisions=int(metrics.get("collisions", 0)),
+        skill_exceptions=int(metrics.get("skill_exceptions", 0)),
+        scene=scene_info,
     )
 
 
@@ -205,9 +217,12 @@ def _scenario(spec: TrialSpec) -> Any:
     from .suite import project_path
 
     if "generate" in spec.scenario:
-        from ..sim.scenarios import generate  # type: ignore[import-not-found]
+        from ..sim.scenarios import generate, generate_stress  # type: ignore[import-not-found]
 
-        return generate(**spec.scenario["generate"], seed=spec.seed)
+        options = spec.scenario["generate"]
+        if "stress" in options:
+            return generate_stress(options["stress"], seed=spec.seed)
+        return generate(**options, seed=spec.seed)
     return str(project_path(spec.scenario["file"]))
 
 

@@ -4,7 +4,7 @@ from .belief import CameraModel
 from .gbsp import GBSPPlanner, PlannerConfig, PlanResult
 from .ik import solve_pose_ik
 from .obstacles import ObstacleBox, fit_boxes
-from .seed import clear_viewpoint, look_at_viewpoint, over_the_top, straight_line_seed
+from .seed import clear_viewpoint, look_at_viewpoint, over_the_top, ranked_viewpoints, straight_line_seed
 from .symbolic_kinematics import SymbolicArm
 
 __all__ = [
@@ -17,6 +17,7 @@ __all__ = [
     "solve_pose_ik",
     "clear_viewpoint",
     "look_at_viewpoint",
+    "ranked_viewpoints",
     "over_the_top",
     "straight_line_seed",
     "SymbolicArm",

@@ -75,7 +75,8 @@ def _split_boxes(
     """One box for a compact cluster; a sparse one (say two walls meeting at an angle) is split in two.
 
     Sparse: less than ``_MIN_FILL`` of the box's footprint is covered by the cluster. The split cuts the
-    box's long axis at the median, recursively (``depth`` levels at most).
+    box's long axis at the median (or, where that leaves a side empty, at the middle), recursively
+    (``depth`` levels at most).
     """
     box = _oriented_box(centres, voxel_size, table_height)
     cells = np.unique(np.floor(centres[:, :2] / voxel_size).astype(int), axis=0)
@@ -83,7 +84,15 @@ def _split_boxes(
     if depth == 0 or len(cells) >= _MIN_FILL * footprint or len(centres) < 2 * min_voxels:
         return [box]
     along = np.array([box.local(c)[0] for c in centres])
-    cut = along < np.median(along)
+    # A wall seen edge-on stacks many voxels at one position along the axis, which can then be the
+    # median itself: cut at the middle of the extent instead, and keep the one box if neither cut
+    # leaves two real clusters.
+    for threshold in (np.median(along), 0.5 * (along.min() + along.max())):
+        cut = along < threshold
+        if min(int(cut.sum()), int((~cut).sum())) >= min_voxels:
+            break
+    else:
+        return [box]
     return [
         *_split_boxes(centres[cut], voxel_size, table_height, min_voxels, depth - 1),
         *_split_boxes(centres[~cut], voxel_size, table_height, min_voxels, depth - 1),

@@ -116,6 +116,32 @@ def clear_viewpoint(
     return min(clear, key=lambda pose: float(np.linalg.norm(pose[:3, 3] - current_camera[:3, 3])))
 
 
+def ranked_viewpoints(
+    target: np.ndarray,
+    current_camera: np.ndarray,
+    boxes: Sequence[ObstacleBox],
+    standoffs: Sequence[float] = (0.30, 0.40, 0.24),
+    leans: Sequence[float] = (0.35, 0.0, 0.8),
+    base: np.ndarray | None = None,
+) -> list[np.ndarray]:
+    """Camera poses looking at ``target`` from every standoff, lean and turn: those that see it past the
+    boxes first, then the blocked ones, each group nearest to ``current_camera`` first.
+
+    The caller takes the first one the arm can reach (a single :func:`clear_viewpoint` may have no IK).
+    """
+    poses = [
+        look_at_viewpoint(target, current_camera, standoff, lean, base, turn)
+        for standoff in standoffs
+        for lean in leans
+        for turn in (_LEAN_TURNS if lean > 0 else (0.0,))
+    ]
+    here = np.asarray(current_camera)[:3, 3]
+    return sorted(
+        poses,
+        key=lambda pose: (not sight_is_clear(pose[:3, 3], target, boxes), float(np.linalg.norm(pose[:3, 3] - here))),
+    )
+
+
 def limit_steps(path: np.ndarray, horizon: int, step_limit: float) -> np.ndarray:
     """(horizon + 1, n) waypoints along a dense joint path, at most ``step_limit`` rad apart per joint.
 

@@ -1,7 +1,13 @@
-"""Bundled scenario files (``*.yaml`` in this folder) and the seeded generator of the paper's grid.
+"""Bundled scenario files (``*.yaml`` in this folder) and the seeded generators of the paper's grid.
 
 :func:`generate` builds a scenario dict for M occluders and N distractors, (M, N) in the paper's
-grid (0, 5), (1, 1), (2, 5), (3, 10), (4, 13), (5, 15) (any other pair works too). Occluders are tall
+grid (0, 5), (1, 1), (2, 5), (3, 10), (4, 13), (5, 15) (any other pair works too).
+
+``start="hidden"`` (the default, the ``paper`` suite) follows Sec. VI of the paper: a random start pose
+per seed, the target out of sight from it, see :mod:`.search`.
+
+``start="fixed"`` is the easier, older layout (the ``paper_fixed_start`` suite): every trial starts from
+``DEFAULT_START_JOINTS`` and the scene is built around that view. Occluders are tall
 static boxes or dividers placed inside the wrist camera's view from the start pose, so at least one
 occluded region is visible at the start (for M >= 1). The green, tagged target is placed behind the
 first occluder as seen from the start camera: ``"full"`` keeps it entirely in the occluder's
@@ -22,16 +28,17 @@ from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.kinematics import camera_pose
 
 from ..camera import intrinsics_for
-from ..scenario import DEFAULT_START_JOINTS, DISTRACTOR_COLORS, SHAPES
+from ..scenario import DEFAULT_START_JOINTS, SHAPES
+from .search import NoScene, free_spot, loose_distractors, random_block
 
-__all__ = ["PAPER_GRID", "TARGET_EPC", "generate", "bundled", "SCENARIO_DIR"]
+__all__ = ["PAPER_GRID", "TARGET_EPC", "START_KINDS", "generate", "generate_stress", "bundled", "SCENARIO_DIR"]
 
 SCENARIO_DIR = Path(__file__).parent
 PAPER_GRID: tuple[tuple[int, int], ...] = ((0, 5), (1, 1), (2, 5), (3, 10), (4, 13), (5, 15))
 TARGET_EPC = "E200-0000-0001"
+START_KINDS = ("hidden", "fixed")
 _REACH_X = (-0.30, 0.36)
 _REACH_Y = (-0.50, 0.50)
-_BASE_KEEP_OUT = 0.17  # m around the pedestal
 
 
 def bundled() -> dict[str, Path]:
@@ -88,28 +95,21 @@ def _in_view(point: np.ndarray, T_world_camera: np.ndarray, K: np.ndarray, width
     return 0.08 * width <= u <= 0.92 * width and 0.08 * height <= v <= 0.92 * height
 
 
-def _free(xy: np.ndarray, radius: float, taken: list[tuple[np.ndarray, float]]) -> bool:
-    if np.linalg.norm(xy - np.array(WORKSPACE.robot_base[:2])) < _BASE_KEEP_OUT + radius:
-        return False
-    return all(np.linalg.norm(xy - other) >= radius + r + 0.01 for other, r in taken)
-
-
-def _random_block(rng: np.random.Generator, shape: str) -> list[float]:
-    if shape == "box":
-        return [round(float(v), 3) for v in rng.uniform(0.035, 0.06, 3)]
-    if shape == "cylinder":
-        return [round(float(rng.uniform(0.035, 0.06)), 3), round(float(rng.uniform(0.04, 0.07)), 3)]
-    return [round(float(v), 3) for v in (rng.uniform(0.045, 0.065), rng.uniform(0.04, 0.06), rng.uniform(0.03, 0.045))]
-
-
 def generate(
     occlusions: int = 1,
     distractors: int = 1,
     seed: int = 0,
     target_occlusion: str = "partial",
     max_tries: int = 400,
+    start: str = "hidden",
 ) -> dict[str, Any]:
     """A scenario dict (the YAML schema) for the paper's grid; see the module docstring."""
+    if start not in START_KINDS:
+        raise ValueError(f"start must be one of {', '.join(START_KINDS)}, got {start!r}")
+    if start == "hidden":
+        if target_occlusion != "partial":
+            raise ValueError("start='hidden' places a partially occluded target (the baseline must be able to see it)")
+        return _hidden(occlusions, distractors, seed)
     if target_occlusion not in ("partial", "full"):
         raise ValueError(f"target_occlusion must be 'partial' or 'full', got {target_occlusion!r}")
     if occlusions < 0 or distractors < 0:
@@ -121,13 +121,33 @@ def generate(
     for _ in range(50):
         try:
             return _layout(rng, occlusions, distractors, seed, target_occlusion, max_tries)
-        except _NoRoom:
+        except NoScene:
             continue
     raise RuntimeError(f"no layout found for {occlusions} occluders, {distractors} distractors (seed {seed})")
 
 
-class _NoRoom(Exception):
-    """No free spot is left for the next body; the generator retries with another layout."""
+def _hidden(occlusions: int, distractors: int, seed: int) -> dict[str, Any]:
+    from ..world import load_world
+    from .search import SceneProfile, hidden_target_scene
+
+    if occlusions < 0 or distractors < 0:
+        raise ValueError("occlusions and distractors must be >= 0")
+    rng = np.random.default_rng(np.random.SeedSequence([seed, occlusions, distractors, 2]))
+    scene = hidden_target_scene(rng, SceneProfile(occlusions, distractors), seed, lambda d, s: load_world(d, seed=s))
+    return {
+        "name": f"search_M{occlusions}_N{distractors}_s{seed}",
+        "description": f"Generated (Sec. VI): {occlusions} occluders, {distractors} distractors, target out of "
+        "sight from a random start pose.",
+        **scene,
+    }
+
+
+def generate_stress(kind: str, seed: int = 0) -> dict[str, Any]:
+    """One scene of the ``stress`` suite for a task kind (see :mod:`.stress`)."""
+    from ..world import load_world
+    from .stress import stress_scene
+
+    return stress_scene(kind, seed, lambda d, s: load_world(d, seed=s))
 
 
 def _layout(
@@ -157,7 +177,7 @@ def _layout(
             visible = _in_view(np.array([xy[0], xy[1], height]), T_cam, K, 320, 240) or (
                 i > 0 and attempt > max_tries // 2
             )
-            if _free(xy, radius, taken) and visible:
+            if free_spot(xy, radius, taken) and visible:
                 view_dir = xy - eye[:2]
                 yaw = math.degrees(math.atan2(view_dir[1], view_dir[0]))
                 occluders.append(
@@ -172,10 +192,10 @@ def _layout(
                 taken.append((xy, radius))
                 break
         else:
-            raise _NoRoom
+            raise NoScene("no room left for the next body")
 
     target_shape = str(rng.choice(SHAPES))
-    target_size = _random_block(rng, target_shape)
+    target_size = random_block(rng, target_shape)
     extents = np.array(
         [target_size[0], target_size[0], target_size[1]] if target_shape == "cylinder" else target_size, dtype=float
     )
@@ -207,7 +227,7 @@ def _layout(
         taken.append((xy, radius))
         break
     if target_xy is None:
-        raise _NoRoom
+        raise NoScene("no room left for the next body")
 
     objects: list[dict[str, Any]] = [
         {
@@ -226,27 +246,7 @@ def _layout(
         heaped = min(3, distractors)
         piles.append({"name": "pile_target", "around": "target", "count": heaped, "radius": 0.05})
         loose -= heaped
-    for k in range(loose):
-        for _ in range(max_tries):
-            xy = np.array([rng.uniform(*_REACH_X), rng.uniform(*_REACH_Y)])
-            shape = str(rng.choice(SHAPES))
-            size = _random_block(rng, shape)
-            radius = 0.5 * math.hypot(size[0], size[1] if shape != "cylinder" else size[0])
-            if _free(xy, radius, taken):
-                objects.append(
-                    {
-                        "name": f"distractor_{k}",
-                        "shape": shape,
-                        "size": size,
-                        "position": [round(float(xy[0]), 3), round(float(xy[1]), 3)],
-                        "yaw_deg": round(float(rng.uniform(-180, 180)), 1),
-                        "color": str(rng.choice(DISTRACTOR_COLORS)),
-                    }
-                )
-                taken.append((xy, radius))
-                break
-        else:
-            raise _NoRoom
+    objects += loose_distractors(rng, loose, taken, max_tries)
     return {
         "name": f"grid_M{occlusions}_N{distractors}_{target_occlusion}_s{seed}",
         "description": f"Generated: {occlusions} occluders, {distractors} distractors, {target_occlusion} occlusion.",

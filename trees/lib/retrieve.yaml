@@ -5,6 +5,7 @@ description: >
   aside and the robot looks and tries again, up to max_grasp_attempts times.
 parameters:
   target: {type: str, doc: EPC of the tag to retrieve}
+  exploration_budget: {type: float, default: 5.0, doc: "exploration travel (m) for the whole task, as in Sec. VI"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:
@@ -17,7 +18,7 @@ root:
         memory: true
         children:
           - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
-          - rf_visual_servo: {target: "{target_estimate}"}
+          - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
           - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}"}
           - fallback:
               name: target, or set it aside

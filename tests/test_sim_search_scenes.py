@@ -1,0 +1,69 @@
+"""The paper's search scenes (Sec. VI): a random start that sees occluded regions but not the target.
+
+Every invariant is checked on a fresh world built from the returned dict, by rendering, on seeds
+that the generator's own retry loop never saw.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from rfgrasp_bt.perception import count_green_pixels
+from rfgrasp_bt.sim import load_world
+from rfgrasp_bt.sim.scenarios import PAPER_GRID, generate
+from rfgrasp_bt.sim.scenarios.search import (
+    HIDDEN_GREEN_PIXELS,
+    OCCLUDER_GAP,
+    SEEN_GREEN_PIXELS,
+    best_view_green_pixels,
+)
+
+#: Every cell of the grid on two seeds each, the seeds chosen away from those used while writing the generator.
+CASES = [(m, n, seed) for (m, n), seed in itertools.product(PAPER_GRID, (23, 57))]
+
+
+def _footprint_gap(a: dict, b: dict) -> float:
+    """Distance between two occluders' bounding circles (a lower bound of their footprints' gap)."""
+    ra, rb = (0.5 * math.hypot(o["size"][0], o["size"][1]) for o in (a, b))
+    return float(np.linalg.norm(np.subtract(a["position"], b["position"]))) - ra - rb
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("m", "n", "seed"), CASES)
+def test_the_start_frame_hides_the_target_that_some_reachable_view_shows(m: int, n: int, seed: int) -> None:
+    scene = generate(occlusions=m, distractors=n, seed=seed)
+    assert scene == generate(occlusions=m, distractors=n, seed=seed), "the same arguments give the same scene"
+    assert len(scene["occluders"]) == m
+    assert len(scene["objects"]) - 1 + sum(p["count"] for p in scene["piles"]) == n
+    for a, b in itertools.combinations(scene["occluders"], 2):
+        assert _footprint_gap(a, b) >= OCCLUDER_GAP - 1e-3, "each occluder hides its own region"
+    with load_world(scene, seed=seed) as world:
+        assert world.metrics()["collisions"] == 0
+        frame = world.camera.capture()
+        green = count_green_pixels(frame)
+        assert green < HIDDEN_GREEN_PIXELS
+        assert green == scene["generated"]["start_green_pixels"]
+        if m:
+            occluder_ids = [b.body_id for b in world.bodies.values() if b.kind == "occluder"]
+            assert np.isin(world.camera.last_segmentation, occluder_ids).sum() >= 400, "an occluded region in view"
+        target = world.ground_truth.object_pose("target")[:3, 3]
+        assert best_view_green_pixels(world, target) > SEEN_GREEN_PIXELS
+        tip = world.robot.tool_pose()[:3, 3]
+        assert scene["generated"]["travel_lower_bound"] == pytest.approx(np.linalg.norm(target - tip), abs=0.05)
+
+
+def test_start_poses_differ_between_seeds_and_the_suite_keeps_both_systems_on_one_scene() -> None:
+    from rfgrasp_bt.eval.suite import load_suite
+
+    starts = {tuple(generate(occlusions=1, distractors=1, seed=s)["robot"]["start_joints"]) for s in range(5)}
+    assert len(starts) == 5
+    trials = load_suite("paper").trials(seeds=1)
+    by_scenario: dict[str, list] = {}
+    for spec in trials:
+        by_scenario.setdefault(spec.scenario_name, []).append(spec.scenario)
+    assert all(len(v) == 2 and v[0] == v[1] for v in by_scenario.values())
+    assert all(v[0]["generate"]["start"] == "hidden" for v in by_scenario.values())
