@@ -26,6 +26,8 @@ class Workspace:
     #: Robot base on a pedestal set into the table; the RF reader sits at table level,
     #: 16 cm below the base (Sec. VI).
     robot_base: tuple[float, float, float] = (-0.10, 0.0, 0.16)
+    #: The pedestal: a cylinder from the table top up to the robot base.
+    pedestal_radius: float = 0.08
     #: The UR DH zero pose points the arm along the base's -x; a yaw of pi points it over the table.
     robot_base_yaw: float = math.pi
 

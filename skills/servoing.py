@@ -41,6 +41,7 @@ from rfgrasp_bt.planning import (
     PlanResult,
     fit_boxes,
     over_the_top,
+    pedestal_box,
     ranked_viewpoints,
 )
 from rfgrasp_bt.planning.viz import log_executed, log_plan
@@ -219,7 +220,7 @@ class RFVisualServo(Skill):
             self._phase = "plan"
             return Status.RUNNING
         world_map, planner, robot = shared_map(self.ctx), self._planner, self.ctx.robot
-        boxes = fit_boxes(world_map.occupied_points(), world_map.voxel_size)
+        boxes = [*fit_boxes(world_map.occupied_points(), world_map.voxel_size), pedestal_box()]
         camera = robot.camera_pose()
         camera_to_tool = np.linalg.inv(planner.arm.flange_to_camera) @ planner.arm.flange_to_tool
         self._reseeds += 1
@@ -270,7 +271,7 @@ class RFVisualServo(Skill):
             self._planner.reset()
         tag = self._tag if rf_bias else None
         regions = world_map.occluded_regions(None if tag is None else tag.position)
-        boxes = fit_boxes(world_map.occupied_points(), world_map.voxel_size)
+        boxes = [*fit_boxes(world_map.occupied_points(), world_map.voxel_size), pedestal_box()]
         q = self.ctx.robot.joint_positions()
         result = self._planner.plan(
             q, regions, tag, boxes, rf_bias=rf_bias, elapsed_steps=self._steps_done, executed_steps=self._executed

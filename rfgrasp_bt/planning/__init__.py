@@ -3,7 +3,7 @@
 from .belief import CameraModel
 from .gbsp import GBSPPlanner, PlannerConfig, PlanResult
 from .ik import solve_pose_ik
-from .obstacles import ObstacleBox, fit_boxes
+from .obstacles import ObstacleBox, fit_boxes, pedestal_box
 from .seed import clear_viewpoint, look_at_viewpoint, over_the_top, ranked_viewpoints, straight_line_seed
 from .symbolic_kinematics import SymbolicArm
 
@@ -14,6 +14,7 @@ __all__ = [
     "PlanResult",
     "ObstacleBox",
     "fit_boxes",
+    "pedestal_box",
     "solve_pose_ik",
     "clear_viewpoint",
     "look_at_viewpoint",

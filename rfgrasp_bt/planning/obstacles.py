@@ -15,7 +15,9 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
-__all__ = ["ObstacleBox", "fit_boxes", "boxes_matrix", "BOX_ROWS"]
+from ..config import WORKSPACE, Workspace
+
+__all__ = ["ObstacleBox", "fit_boxes", "pedestal_box", "boxes_matrix", "BOX_ROWS"]
 
 
 @dataclass(frozen=True)
@@ -33,6 +35,13 @@ class ObstacleBox:
     def distance(self, point: np.ndarray) -> float:
         """Signed distance lower bound (L-infinity; negative inside), the planner's collision measure."""
         return float(np.max(np.abs(self.local(point)) - self.half_extents))
+
+
+def pedestal_box(workspace: Workspace = WORKSPACE) -> ObstacleBox:
+    """The robot's own pedestal, which the wrist camera rarely maps (it stands behind the arm)."""
+    x, y, height = workspace.robot_base
+    r = workspace.pedestal_radius
+    return ObstacleBox(center=np.array([x, y, height / 2]), half_extents=np.array([r, r, height / 2]))
 
 
 def fit_boxes(
