@@ -83,7 +83,7 @@ def test_decorator_parameters_follow_remapped_tree_parameters(write_tree, regist
 
 def test_decorator_parameter_remapped_to_a_runtime_value_is_rejected_when_built(write_tree, registry) -> None:
     write_tree(
-        "tree: inner\nparameters:\n  n: {type: int}\nroot:\n"
+        "tree: inner\nparameters:\n  n: {type: any}\nroot:\n"
         "  retry: {attempts: '{n}', child: {flaky: {failures: 0}}}\n",
         "inner.yaml",
     )

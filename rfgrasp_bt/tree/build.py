@@ -26,6 +26,7 @@ from ..errors import InputError, Problem
 from ..skill import REQUIRED, BlackboardRef
 from ..yamlpos import load_text
 from .behaviours import ForEach, SimTimeout
+from .nodes import canonical
 from .spec import NodeSpec, Ref, TreeDocument
 from .typecheck import coerce_literal, literal_problem
 
@@ -194,24 +195,30 @@ class _Builder:
         self.keys.add(key)
         return key
 
+    def problem(self, spec: NodeSpec, message: str) -> None:
+        source = spec.source
+        where = (source.path, source.line, source.col) if source else ("<tree>", 1, 1)
+        self.problems.append(Problem(*where, message))
+
     def fixed(self, value: Any, spec: NodeSpec, scope: _Scope, what: str) -> Any:
-        """A decorator parameter: a literal, or a parameter's value at build time."""
+        """A decorator parameter: a literal, or a parameter's value at build time, range-checked."""
         if not isinstance(value, Ref):
             return value
         key = scope.key(value.key)
         if key not in self.initial:
-            source = spec.source
-            self.problems.append(
-                Problem(
-                    source.path if source else "<tree>",
-                    source.line if source else 1,
-                    source.col if source else 1,
-                    f"'{spec.type_name}.{what}' = '{value}' needs a value when the tree is built, but the caller "
-                    f"remaps it to '{key}', which is only written while the tree runs",
-                )
+            self.problem(
+                spec,
+                f"'{spec.type_name}.{what}' = '{value}' needs a value when the tree is built, but the caller "
+                f"remaps it to '{key}', which is only written while the tree runs",
             )
+            return 1  # a placeholder: build_tree raises with the problems
+        resolved = self.initial[key]
+        node_type = canonical(spec.kind)
+        issue = node_type.params[what].range_problem(f"'{spec.type_name}.{what}'", resolved) if node_type else None
+        if issue is not None:
+            self.problem(spec, f"{issue} (from parameter '{value.key}')")
             return 1
-        return self.initial[key]
+        return resolved
 
     def namespace(self, parent: str, name: str) -> str:
         base = f"{parent}/{re.sub(r'[^A-Za-z0-9_]+', '_', name).strip('_') or 'subtree'}"

@@ -288,7 +288,7 @@ class _Loader:
             return spec
         elif node_type.name == "for_each":
             loop_vars = self.for_each(path, body, spec, scope, loop_vars)
-        self.literal_ranges(path, body, spec)
+        self.literal_ranges(path, body, spec, node_type)
         if children_key == "children":
             children = body.get("children")
             if not isinstance(children, LocatedList) or not children:
@@ -307,16 +307,13 @@ class _Loader:
                     spec.children.append(child)
         return spec
 
-    def literal_ranges(self, path: str, body: LocatedDict, spec: NodeSpec) -> None:
-        attempts = spec.params.get("attempts")
-        if spec.kind == "retry" and isinstance(attempts, int) and attempts < 1:
-            self.problem(self.at(path, body, "attempts"), f"'retry.attempts' must be >= 1, got {attempts}")
-        count = spec.params.get("count")
-        if spec.kind == "repeat" and isinstance(count, int) and (count == 0 or count < -1):
-            self.problem(self.at(path, body, "count"), f"'repeat.count' must be >= 1 or -1 (forever), got {count}")
-        seconds = spec.params.get("seconds")
-        if spec.kind == "timeout" and isinstance(seconds, float) and seconds <= 0:
-            self.problem(self.at(path, body, "seconds"), f"'timeout.seconds' must be > 0, got {seconds}")
+    def literal_ranges(self, path: str, body: LocatedDict, spec: NodeSpec, node_type: NodeType) -> None:
+        for pname, param in node_type.params.items():
+            value = spec.params.get(pname)
+            if pname in body and not isinstance(value, Ref):
+                issue = param.range_problem(f"'{spec.type_name}.{pname}'", value)
+                if issue is not None:
+                    self.problem(self.at(path, body, pname), issue)
 
     def condition(
         self, path: str, body: LocatedDict, spec: NodeSpec, scope: _FileScope, loop_vars: frozenset[str]

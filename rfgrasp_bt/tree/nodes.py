@@ -8,6 +8,7 @@ class underneath; only ``timeout`` is a subclass (it measures simulated time, se
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -23,10 +24,19 @@ class NodeParam:
     doc: str = ""
     #: may be ``"{parameter}"``: resolved from the tree's parameters when the tree is built
     parameter_ref: bool = False
+    #: the valid values, as a rule the user reads (">= 1") and its test
+    rule: str = ""
+    valid: Callable[[Any], bool] | None = None
 
     @property
     def required(self) -> bool:
         return self.default is REQUIRED
+
+    def range_problem(self, what: str, value: Any) -> str | None:
+        """``"'retry.attempts' must be >= 1, got 0"``, or None when ``value`` is in range."""
+        if self.valid is None or self.valid(value):
+            return None
+        return f"{what} must be {self.rule}, got {value!r}"
 
 
 @dataclass(frozen=True)
@@ -47,6 +57,9 @@ class NodeType:
 
 
 _MEMORY = NodeParam(bool, doc="true: resume at the running child; false: re-check from the first child every tick")
+
+
+_SECONDS = NodeParam(float, doc="seconds of simulated (world) time", parameter_ref=True, rule="> 0", valid=lambda v: v > 0)
 
 
 def _decorator(name: str, doc: str, **params: NodeParam) -> NodeType:
@@ -72,17 +85,23 @@ _NODES = [
     _decorator(
         "retry",
         "Re-run the child after a failure, up to `attempts` tries in total.",
-        attempts=NodeParam(int, doc="tries in total (>= 1)", parameter_ref=True),
+        attempts=NodeParam(int, doc="tries in total (>= 1)", parameter_ref=True, rule=">= 1", valid=lambda v: v >= 1),
     ),
     _decorator(
         "repeat",
         "Re-run the child after each success, `count` successes in total (-1: forever); fails when it fails.",
-        count=NodeParam(int, doc="successes in total, -1 for forever", parameter_ref=True),
+        count=NodeParam(
+            int,
+            doc="successes in total, -1 for forever",
+            parameter_ref=True,
+            rule=">= 1 or -1 (forever)",
+            valid=lambda v: v >= 1 or v == -1,
+        ),
     ),
     _decorator(
         "timeout",
         "Fail (and stop the child) when it runs longer than `seconds` of simulated time.",
-        seconds=NodeParam(float, doc="seconds of simulated (world) time", parameter_ref=True),
+        seconds=_SECONDS,
     ),
     _decorator("inverter", "Swap the child's SUCCESS and FAILURE."),
     _decorator("until_success", "Re-run the child until it succeeds (failure becomes RUNNING)."),

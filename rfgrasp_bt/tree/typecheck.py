@@ -118,23 +118,51 @@ def coerce_literal(value: Any, t: Any) -> Any:
 def compatible(provided: Any, expected: Any) -> bool:
     """Whether a value declared as ``provided`` may feed a port of type ``expected``.
 
-    Conservative: only two plain classes that cannot be related are incompatible; ``Any``,
-    generics and unions are accepted (they are checked when the skill runs, if at all).
+    Conservative: only types that cannot hold a common value are incompatible. ``Any`` matches
+    everything; a union matches when one member does; containers must agree on the container
+    (``list`` / ``tuple`` / ``numpy.ndarray`` are all sequences) and, where both say, on the items.
     """
     if provided is Any or expected is Any or provided is object or expected is object:
         return True
-    plain = (isinstance(provided, type) and typing.get_origin(provided) is None) and (
-        isinstance(expected, type) and typing.get_origin(expected) is None
-    )
-    if not plain:
+    for side, other, flip in ((provided, expected, False), (expected, provided, True)):
+        if typing.get_origin(side) in (typing.Union, types.UnionType):
+            members = typing.get_args(side)
+            return any(compatible(other, m) if flip else compatible(m, other) for m in members)
+    provided_class, provided_args = _shape(provided)
+    expected_class, expected_args = _shape(expected)
+    if provided_class is None or expected_class is None:
+        return True  # a typing construct this check does not model
+    if provided_class in _SEQUENCES and expected_class in _SEQUENCES:
+        if not (provided_args and expected_args) or np.ndarray in (provided_class, expected_class):
+            return True
+        return compatible(provided_args[0], expected_args[0])
+    if provided_class is dict and expected_class is dict:
+        if len(provided_args) != 2 or len(expected_args) != 2:
+            return True
+        return all(compatible(p, e) for p, e in zip(provided_args, expected_args, strict=True))
+    if expected_class is float and provided_class is int:
         return True
-    if expected is float and provided is int:
-        return True
-    if expected is np.ndarray and provided is list:
-        return True
-    if provided is bool or expected is bool:
-        return provided is expected
-    return issubclass(provided, expected) or issubclass(expected, provided)
+    if provided_class is bool or expected_class is bool:
+        return provided_class is expected_class
+    return issubclass(provided_class, expected_class) or issubclass(expected_class, provided_class)
+
+
+_SEQUENCES = (list, tuple, np.ndarray)
+
+
+def _shape(t: Any) -> tuple[type | None, tuple[Any, ...]]:
+    """The class a type annotation stands for and its item types (``list[float]`` -> list, (float,))."""
+    origin = typing.get_origin(t)
+    args = typing.get_args(t)
+    if origin is typing.Literal:
+        kinds = {type(a) for a in args}
+        return (kinds.pop() if len(kinds) == 1 else None), ()
+    if origin is tuple and args and args[-1] is Ellipsis:
+        args = args[:1]
+    elif origin is tuple and args:
+        args = (typing.Union[args],) if len(set(args)) > 1 else args[:1]  # noqa: UP007 - built at run time
+    cls = origin if origin is not None else t
+    return (cls if isinstance(cls, type) else None), args
 
 
 def _numeric_nested(value: Any) -> bool:
