@@ -59,7 +59,9 @@ class NodeType:
 _MEMORY = NodeParam(bool, doc="true: resume at the running child; false: re-check from the first child every tick")
 
 
-_SECONDS = NodeParam(float, doc="seconds of simulated (world) time", parameter_ref=True, rule="> 0", valid=lambda v: v > 0)
+_SECONDS = NodeParam(
+    float, doc="seconds of simulated (world) time", parameter_ref=True, rule="> 0", valid=lambda v: v > 0
+)
 
 
 def _decorator(name: str, doc: str, **params: NodeParam) -> NodeType:
