@@ -23,23 +23,22 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rfgrasp_bt.config import GraspingConfig
 from rfgrasp_bt.errors import InputError
-from rfgrasp_bt.grasping.observation import AttentionCrop, color_attention, rf_attention
-from rfgrasp_bt.grasping.policy import POLICIES, GraspDecision, GraspPolicy, TriedGrasp, load_policy
 from rfgrasp_bt.grasping.primitive import GraspPrimitive, top_down_pose
-from rfgrasp_bt.grasping.rerun_log import log_decision
-from rfgrasp_bt.grasping.verification import fuse_estimates, moved_with_tool
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import GRIPPER, UR5E, GripperGeometry
-from rfgrasp_bt.perception.heightmap import HeightMaps
-from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, Status
+
+if TYPE_CHECKING:  # torch, scipy and rerun are imported when a grasp is attempted, not when registered
+    from rfgrasp_bt.grasping.observation import AttentionCrop
+    from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp
+    from rfgrasp_bt.perception.heightmap import HeightMaps
 
 __all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT", "tried_grasps_key", "palm_clears"]
 
@@ -108,9 +107,16 @@ class AttemptGrasp(Skill):
         self._epc: str | None = None
 
     def _policy(self, kind: str, model: str) -> GraspPolicy:
+        from rfgrasp_bt.grasping.policy import load_policy
+
         return self.ctx.resource(f"grasp/policy/{kind}/{model}", lambda: load_policy(kind, model or None))
 
     def _start(self) -> Status:
+        from rfgrasp_bt.grasping.observation import color_attention, rf_attention
+        from rfgrasp_bt.grasping.policy import POLICIES
+        from rfgrasp_bt.grasping.rerun_log import log_decision
+        from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
         kind = str(self.get("policy"))
         if kind not in POLICIES:
             self.feedback_message = f"unknown policy {kind!r}; choose one of {', '.join(POLICIES)}"
@@ -198,6 +204,8 @@ class AttemptGrasp(Skill):
             self.ctx.metrics.add("grasp_successes")
             self.feedback_message = f"lifted something (jaw opening {outcome.opening * 1000:.0f} mm)"
             return Status.SUCCESS
+        from rfgrasp_bt.grasping.policy import TriedGrasp
+
         self.ctx.resource(tried_grasps_key(self._epc), list).append(
             TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation)
         )
@@ -248,6 +256,8 @@ class VerifyRFIDMoved(Skill):
         if len(self._reads) < int(self.get("reads")):
             self.feedback_message = f"reading {epc} ({len(self._reads)}/{self.get('reads')})"
             return Status.RUNNING
+        from rfgrasp_bt.grasping.verification import fuse_estimates, moved_with_tool
+
         test = moved_with_tool(
             fuse_estimates(report.reads_before_lift),
             fuse_estimates(self._reads),

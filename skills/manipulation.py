@@ -12,22 +12,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
-from scipy.spatial import cKDTree
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.grasping.primitive import OPEN as GRIPPER_OPEN
 from rfgrasp_bt.grasping.primitive import top_down_pose
 from rfgrasp_bt.interfaces import CameraFrame, Place, Robot, TagEstimate
-from rfgrasp_bt.perception.heightmap import HeightMaps, world_image
-from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 
 from .rfid import TagReadings, tag_follows_tool
+
+if TYPE_CHECKING:  # scipy and rerun are imported when a skill runs, not when it is registered
+    from rfgrasp_bt.perception.heightmap import HeightMaps
 
 __all__ = [
     "CARRY_HEIGHT",
@@ -296,6 +295,8 @@ class TopSurfaceGrasp:
 
 
 def _world_points(frame: CameraFrame) -> np.ndarray:
+    from rfgrasp_bt.perception.heightmap import world_image
+
     points, valid = world_image(frame)
     return points[valid].astype(np.float64)
 
@@ -305,6 +306,10 @@ def _highest_patch(points: np.ndarray, top_z: float) -> np.ndarray:
 
     Of the patches (points linked within 1 cm in xy) that reach the top height, the largest.
     """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
     pairs = cKDTree(points[:, :2]).query_pairs(r=0.01, output_type="ndarray")
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points)))
     _, labels = connected_components(graph, directed=False)
@@ -349,6 +354,8 @@ def choose_set_aside_spot(ctx: SkillContext, place: str, target: np.ndarray | No
     places = ctx.world.places()
     count = int(ctx.metrics.values.get("items_set_aside", 0))
     if place == "nearby" and target is not None:
+        from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
         workspace_map = ctx.resource("workspace_map", WorkspaceMap)
         workspace_map.integrate(ctx.camera.capture())
         spot = free_spot_near(workspace_map.heightmaps(), target, places, ctx.robot.tool_pose()[:2, 3])

@@ -12,7 +12,6 @@ from numbers import Real
 from typing import Any
 
 import numpy as np
-import rerun as rr
 
 from rfgrasp_bt.interfaces import RFIDReader, TagEstimate, TagInfo
 from rfgrasp_bt.registry import register_skill
@@ -143,6 +142,8 @@ class LocateRFID(Skill):
             return Status.FAILURE
         self.set("estimate", fused)
         if self.ctx.logger.enabled:
+            import rerun as rr
+
             self.ctx.logger.log(
                 f"rfid/located/{readings.epc}",
                 rr.Ellipsoids3D(centers=[fused.position], half_sizes=[2.0 * fused.std], colors=[(230, 60, 60)]),

@@ -26,24 +26,20 @@ seed, and the green-pixel test to stop.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
-from rfgrasp_bt.perception import WorkspaceMap, count_green_pixels
-from rfgrasp_bt.planning import (
-    CameraModel,
-    GBSPPlanner,
-    PlannerConfig,
-    PlanResult,
-    fit_boxes,
-)
-from rfgrasp_bt.planning.viz import log_executed, log_plan
+from rfgrasp_bt.perception.color import count_green_pixels
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 from rfgrasp_bt.skills.rfid import fuse_estimates
+
+if TYPE_CHECKING:  # casadi, scipy and rerun are imported when a search runs, not when it is registered
+    from rfgrasp_bt.perception import WorkspaceMap
+    from rfgrasp_bt.planning import CameraModel, GBSPPlanner, PlanResult
 
 __all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
 
@@ -64,6 +60,8 @@ _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
 
 def shared_map(ctx: SkillContext) -> WorkspaceMap:
     """The run's one workspace map (shared with grasping)."""
+    from rfgrasp_bt.perception import WorkspaceMap
+
     return ctx.resource("workspace_map", WorkspaceMap)
 
 
@@ -83,6 +81,8 @@ def termination_met(
 
 def _planner(camera: CameraModel, horizon: int) -> GBSPPlanner:
     """Planners are shared per process: their casadi problems are built once (seconds per shape)."""
+    from rfgrasp_bt.planning import GBSPPlanner, PlannerConfig
+
     key = (camera, horizon)
     if key not in _planners:
         _planners[key] = GBSPPlanner(PlannerConfig(horizon=horizon), camera)
@@ -163,6 +163,8 @@ class RFVisualServo(Skill):
         world_map = shared_map(self.ctx)
         world_map.integrate(frame)
         self._camera_path.append(frame.T_world_camera[:3, 3].copy())
+        from rfgrasp_bt.planning.viz import log_executed
+
         log_executed(self.ctx.logger, self._camera_path)
         if rf_bias:
             estimate = self.ctx.rfid.locate(self._tag.epc)
@@ -193,6 +195,8 @@ class RFVisualServo(Skill):
         if self._back_offs >= _MAX_BACK_OFFS:
             self._phase = "plan"
             return Status.RUNNING
+        from rfgrasp_bt.planning import fit_boxes
+
         world_map, planner = shared_map(self.ctx), self._planner
         boxes = fit_boxes(world_map.occupied_points(), world_map.voxel_size)
         goal, via = planner.seed_viewpoint(self.ctx.robot.camera_pose(), self._tag.position, boxes)
@@ -230,6 +234,8 @@ class RFVisualServo(Skill):
         return Status.RUNNING
 
     def _plan(self, rf_bias: bool) -> Status:
+        from rfgrasp_bt.planning import CameraModel, fit_boxes
+
         world_map = shared_map(self.ctx)
         if self._planner is None:
             frame = self._frame
@@ -296,6 +302,8 @@ class RFVisualServo(Skill):
         metrics.add("planning_time", result.solve_time)
         if result.used_fallback:
             metrics.add("planner_fallbacks")
+        from rfgrasp_bt.planning.viz import log_plan
+
         log_plan(self.ctx.logger, result, self._planner.camera, self._planner.base, self._planner.arm)
         self.feedback_message = (
             f"replanned over {regions} regions, {boxes} boxes in {result.solve_time * 1e3:.0f} ms: {result.message}"

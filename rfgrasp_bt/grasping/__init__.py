@@ -10,13 +10,20 @@
   :mod:`.evaluation`: held-out grasp success.
 """
 
-from .checkpoint import CheckpointError, load_checkpoint, load_network, save_checkpoint
-from .network import GraspQNetwork, NetworkConfig
-from .observation import AttentionCrop, color_attention, rf_attention
-from .policy import POLICIES, GraspDecision, GraspPolicy, load_policy, shipped_model_path
-from .primitive import GraspOutcome, GraspPrimitive
-from .rewards import grasp_reward
-from .verification import fuse_estimates, moved_with_tool
+from rfgrasp_bt.lazy import lazy_exports
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "checkpoint": ["CheckpointError", "load_checkpoint", "load_network", "save_checkpoint"],
+        "network": ["GraspQNetwork", "NetworkConfig"],
+        "observation": ["AttentionCrop", "color_attention", "rf_attention"],
+        "policy": ["POLICIES", "GraspDecision", "GraspPolicy", "load_policy", "shipped_model_path"],
+        "primitive": ["GraspOutcome", "GraspPrimitive"],
+        "rewards": ["grasp_reward"],
+        "verification": ["fuse_estimates", "moved_with_tool"],
+    },
+)
 
 __all__ = [
     "POLICIES",

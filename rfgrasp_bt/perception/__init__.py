@@ -4,15 +4,22 @@ Entry point: :class:`WorkspaceMap`. Heightmap helpers for grasping: :func:`rf_cr
 the baseline's colour attention: :func:`green_mask`, :func:`sees_green_target`.
 """
 
-from rfgrasp_bt.perception.color import count_green_pixels, green_mask, sees_green_target
-from rfgrasp_bt.perception.heightmap import HeightMaps, rf_crop, rf_kernel
-from rfgrasp_bt.perception.regions import OccludedRegion
-from rfgrasp_bt.perception.workspace_map import (
-    CRITERION_BOTH,
-    CRITERION_TRACE,
-    CRITERION_VISIBILITY,
-    TerminationResult,
-    WorkspaceMap,
+from rfgrasp_bt.lazy import lazy_exports
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "color": ["count_green_pixels", "green_mask", "sees_green_target"],
+        "heightmap": ["HeightMaps", "rf_crop", "rf_kernel"],
+        "regions": ["OccludedRegion"],
+        "workspace_map": [
+            "CRITERION_BOTH",
+            "CRITERION_TRACE",
+            "CRITERION_VISIBILITY",
+            "TerminationResult",
+            "WorkspaceMap",
+        ],
+    },
 )
 
 __all__ = [

@@ -1,11 +1,18 @@
 """RF-visual servoing planner: Gaussian belief-space trajectory optimisation (paper Sec. IV)."""
 
-from .belief import CameraModel
-from .gbsp import GBSPPlanner, PlannerConfig, PlanResult
-from .ik import solve_pose_ik
-from .obstacles import ObstacleBox, fit_boxes
-from .seed import clear_viewpoint, look_at_viewpoint, over_the_top, straight_line_seed
-from .symbolic_kinematics import SymbolicArm
+from rfgrasp_bt.lazy import lazy_exports
+
+__getattr__, __dir__ = lazy_exports(
+    __name__,
+    {
+        "belief": ["CameraModel"],
+        "gbsp": ["GBSPPlanner", "PlannerConfig", "PlanResult"],
+        "ik": ["solve_pose_ik"],
+        "obstacles": ["ObstacleBox", "fit_boxes"],
+        "seed": ["clear_viewpoint", "look_at_viewpoint", "over_the_top", "straight_line_seed"],
+        "symbolic_kinematics": ["SymbolicArm"],
+    },
+)
 
 __all__ = [
     "CameraModel",

@@ -8,15 +8,19 @@ no-op, so callers never test for it; when disabled, expensive payloads can be sk
 
 Time: two timelines, ``tick`` (sequence) and ``sim_time`` (duration, seconds), set by the runtime
 once per tick through :meth:`RerunLogger.set_time`.
+
+``rerun`` is imported only when a recording is made (it costs about a second at start-up, and
+``rfgrasp validate`` never records).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import rerun as rr
-import rerun.blueprint as rrb
+if TYPE_CHECKING:
+    import rerun as rr
+    import rerun.blueprint as rrb
 
 __all__ = ["RerunLogger", "NULL_LOGGER"]
 
@@ -42,21 +46,21 @@ class RerunLogger:
         """Record to an ``.rrd`` file (parent folders are created)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        rec = rr.RecordingStream(APP_ID)
+        rec = _recording_stream()
         rec.save(str(path), default_blueprint=blueprint)
         return cls(rec)
 
     @classmethod
     def spawn(cls, blueprint: rrb.Blueprint | None = None) -> RerunLogger:
         """Open (or connect to) a rerun viewer."""
-        rec = rr.RecordingStream(APP_ID)
+        rec = _recording_stream()
         rec.spawn(default_blueprint=blueprint)
         return cls(rec)
 
     @classmethod
     def in_memory(cls) -> tuple[RerunLogger, Any]:
         """A logger plus its memory sink (``sink.drain_as_bytes()``), for tests."""
-        rec = rr.RecordingStream(APP_ID)
+        rec = _recording_stream()
         sink = rec.memory_recording()
         return cls(rec), sink
 
@@ -100,6 +104,12 @@ class RerunLogger:
             self._rec.flush()
             self._rec.disconnect()
             self._rec = None
+
+
+def _recording_stream() -> rr.RecordingStream:
+    import rerun as rr
+
+    return rr.RecordingStream(APP_ID)
 
 
 NULL_LOGGER = RerunLogger.disabled()
