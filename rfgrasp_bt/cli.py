@@ -8,29 +8,33 @@ lazily, so a missing or broken module only breaks its own command.
 
 from __future__ import annotations
 
-import importlib
-import inspect
-import json
 import sys
-from pathlib import Path
-from typing import Any
-
-import click
-
-from . import registry as _registry
-from . import runtime
-from .errors import EXIT_BAD_INPUT, InputError, Problem
-from .registry import RegistryError
-from .runtime import RunLimits, WorldUnavailable, run_tree
-from .schema import tree_schema
-from .tree import build_tree, load_tree, parse_assignments, resolve_parameters, validate_tree
-from .tree.render import render_document
-from .tree.typecheck import describe_type
-from .viz.logger import RerunLogger
-
-__all__ = ["main"]
 
 EXIT_INTERRUPTED = 130
+
+try:  # Ctrl-C while the command is still importing is an interruption too, not a traceback
+    import importlib
+    import inspect
+    import json
+    from pathlib import Path
+    from typing import Any
+
+    import click
+
+    from . import registry as _registry
+    from . import runtime
+    from .errors import EXIT_BAD_INPUT, InputError, Problem
+    from .registry import RegistryError
+    from .runtime import RunLimits, WorldUnavailable, run_tree
+    from .schema import tree_schema
+    from .tree import build_tree, load_tree, parse_assignments, resolve_parameters, validate_tree
+    from .tree.render import render_document
+    from .tree.typecheck import describe_type
+    from .viz.logger import RerunLogger
+except KeyboardInterrupt:
+    sys.exit(EXIT_INTERRUPTED)
+
+__all__ = ["main"]
 
 #: command name -> "module:attribute" of a click command, imported on first use
 LAZY_COMMANDS = {
@@ -77,9 +81,18 @@ class _Group(click.Group):
         with formatter.section("Commands"):
             formatter.write_dl(rows)
 
+    def make_context(self, *args: Any, **kwargs: Any) -> click.Context:
+        try:
+            return super().make_context(*args, **kwargs)
+        except KeyboardInterrupt:
+            sys.exit(EXIT_INTERRUPTED)
+
     def invoke(self, ctx: click.Context) -> Any:
         try:
             return super().invoke(ctx)
+        except KeyboardInterrupt:  # while loading skills or trees; run_tree reports its own
+            click.echo("interrupted", err=True)
+            ctx.exit(EXIT_INTERRUPTED)
         except InputError as exc:
             for problem in exc.problems:
                 click.echo(str(problem), err=True)
@@ -139,6 +152,11 @@ def run(
     scenario_path = scenario or document.scenario_path()
     if scenario_path is None:
         raise InputError(Problem(str(tree), 1, 1, "the tree names no default 'scenario:': give --scenario FILE"))
+    if scenario is None and not scenario_path.exists():
+        where = document.scenario_source
+        folders = ", ".join(str(folder) for folder in document.scenario_folders())
+        message = f"scenario '{document.scenario}' not found; looked in {folders}"
+        raise InputError(Problem(str(tree), where.line if where else 1, where.col if where else 1, message))
     from .viz.tree_view import default_blueprint
 
     logger = RerunLogger.from_option(rerun_target, default_blueprint())

@@ -219,7 +219,15 @@ def node_path(node: py_trees.behaviour.Behaviour) -> str:
 
 
 def _report(node: py_trees.behaviour.Behaviour) -> NodeReport:
-    return NodeReport(node_path(node), type(node).__name__, node.feedback_message)
+    """The node, its feedback, and the item each enclosing ``for_each`` was on."""
+    items, ancestor = [], node.parent
+    while ancestor is not None:
+        describe = getattr(ancestor, "describe_item", None)
+        if callable(describe):
+            items.append(f"{ancestor.name}: {describe()}")
+        ancestor = ancestor.parent
+    message = node.feedback_message + "".join(f" [{item}]" for item in reversed(items))
+    return NodeReport(node_path(node), type(node).__name__, message.strip())
 
 
 def _depth(node: py_trees.behaviour.Behaviour) -> int:

@@ -54,7 +54,22 @@ class SimTimeout(py_trees.decorators.Timeout):
 
 
 class ForEach(py_trees.decorators.ForEach):
-    """:class:`py_trees.decorators.ForEach` that does not tick its child for an empty list."""
+    """:class:`py_trees.decorators.ForEach` that does not tick its child for an empty list.
+
+    It also counts its items, so a failure report can say which item the child failed on.
+    """
+
+    def initialise(self) -> None:
+        self.item_index, self.item = 0, None
+        super().initialise()
+
+    def _advance(self) -> None:
+        super()._advance()
+        self.item_index, self.item = self.item_index + 1, self._current_item
+
+    def describe_item(self) -> str:
+        """``item 2 ('E200-0002')``: the item the child is (or was last) on, 1-based."""
+        return f"item {self.item_index} ({self.item!r})"
 
     def tick(self) -> Iterator[py_trees.behaviour.Behaviour]:
         if self.status != Status.RUNNING:

@@ -100,7 +100,10 @@ class _Loader:
     def unknown_keys(self, path: str, mapping: LocatedDict, allowed: list[str], what: str) -> None:
         for key in mapping:
             if key not in allowed:
-                self.problem(self.at_key(path, mapping, key), f"{what} has no '{key}'{_suggest(str(key), allowed)}")
+                hint = _suggest(str(key), allowed)
+                if mapping[key] is None and not hint:
+                    hint = '; inside {...} a comma ends a value: quote a value that holds one (doc: "a, b in order")'
+                self.problem(self.at_key(path, mapping, key), f"{what} has no '{key}'{hint}")
 
     # Files --------------------------------------------------------------------------------------
 
@@ -162,7 +165,8 @@ class _Loader:
         if root is None:
             return None
         written = {key for key in scope.writes if key in parameters}
-        return TreeDocument(path, name, description, scenario, parameters, root, written)
+        scenario_source = self.at(shown, data, "scenario") if scenario is not None else None
+        return TreeDocument(path, name, description, scenario, parameters, root, written, scenario_source)
 
     def parameters(self, path: str, data: LocatedDict) -> dict[str, ParameterSpec]:
         raw = data.get("parameters")
@@ -321,7 +325,10 @@ class _Loader:
         key_value = body.get("key")
         ref = parse_ref(key_value)
         if "key" in body and ref is None:
-            self.problem(self.at(path, body, "key"), f"'condition.key' must be a {{key}}, got {key_value!r}")
+            self.problem(
+                self.at(path, body, "key"),
+                f"'condition.key' must be a {{key}}, got {key_value!r}{_quote_hint(key_value)}",
+            )
         elif ref is not None:
             scope.reads.append(_Read(ref, self.at(path, body, "key"), Any, loop_vars, "'condition.key'"))
         spec.params["key"] = ref
@@ -346,7 +353,10 @@ class _Loader:
             scope.reads.append(_Read(ref, self.at(path, body, "items"), list, loop_vars, "'for_each.items'"))
             spec.params["items"] = ref
         elif "items" in body and not isinstance(items, list):
-            self.problem(self.at(path, body, "items"), f"'for_each.items' must be a {{key}} or a list, got {items!r}")
+            self.problem(
+                self.at(path, body, "items"),
+                f"'for_each.items' must be a {{key}} or a list, got {items!r}{_quote_hint(items)}",
+            )
         elif isinstance(items, list) and any(item is None for item in items):
             self.problem(self.at(path, body, "items"), "'for_each.items' cannot hold null items")
         variable = body.get("as")
@@ -407,7 +417,7 @@ class _Loader:
                 continue
             issue = "not a valid {key}" if looks_like_ref(value) else literal_problem(value, parameter.type)
             if issue is not None:
-                self.problem(source, f"subtree parameter '{pname}': {issue}")
+                self.problem(source, f"subtree parameter '{pname}': {issue}{_quote_hint(value)}")
                 continue
             spec.params["with"][pname] = coerce_literal(value, parameter.type)
         for pname, parameter in child.parameters.items():
@@ -447,7 +457,10 @@ class _Loader:
             ref = parse_ref(raw)
             if port.direction == "output":
                 if ref is None:
-                    self.problem(source, f"'{type_name}.{pname}' is an output port: bind it to a {{key}}, got {raw!r}")
+                    self.problem(
+                        source,
+                        f"'{type_name}.{pname}' is an output port: bind it to a {{key}}, got {raw!r}{_quote_hint(raw)}",
+                    )
                     continue
                 scope.writes.setdefault(ref.key, (port.type, source))
                 params[pname] = ref
@@ -457,7 +470,7 @@ class _Loader:
             else:
                 issue = "not a valid {key}" if looks_like_ref(raw) else literal_problem(raw, port.type)
                 if issue is not None:
-                    self.problem(source, f"'{type_name}.{pname}': {issue}")
+                    self.problem(source, f"'{type_name}.{pname}': {issue}{_quote_hint(raw)}")
                     continue
                 params[pname] = coerce_literal(raw, port.type)
         return NodeSpec(type_name, "skill", name, params, source=type_source, skill=cls)
@@ -506,6 +519,14 @@ class _Loader:
                     f"parameter '{key}' is {parameter.type_name} but {read.what} "
                     f"expects {describe_type(read.expected)}",
                 )
+
+
+def _quote_hint(value: Any) -> str:
+    """For ``{key}`` written without quotes, which YAML reads as the mapping ``{key: null}``."""
+    if isinstance(value, dict) and len(value) == 1 and next(iter(value.values())) is None:
+        key = next(iter(value))
+        return f'; unquoted, {{{key}}} is a YAML mapping: write "{{{key}}}" in quotes'
+    return ""
 
 
 def _suggest(name: str, choices: list[str]) -> str:

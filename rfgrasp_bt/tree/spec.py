@@ -96,6 +96,12 @@ class TreeDocument:
     root: NodeSpec
     #: parameters that nodes inside this file write (so a subtree's caller knows its outputs)
     written_parameters: set[str] = field(default_factory=set)
+    #: where ``scenario:`` is written
+    scenario_source: Source | None = None
+
+    def scenario_folders(self) -> list[Path]:
+        """Where a relative ``scenario:`` is looked up, in order."""
+        return [self.path.parent, *self.path.parent.resolve().parents, Path.cwd()]
 
     def scenario_path(self) -> Path | None:
         """The default scenario, found next to the tree file or in a folder above it, else as written."""
@@ -104,7 +110,7 @@ class TreeDocument:
         written = Path(self.scenario)
         if written.is_absolute():
             return written
-        for folder in [self.path.parent, *self.path.parent.resolve().parents, Path.cwd()]:
+        for folder in self.scenario_folders():
             candidate = folder / written
             if candidate.exists():
                 return candidate
