@@ -21,7 +21,7 @@ from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.registry import SkillRegistry
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
-from rfgrasp_bt.tree import load_tree, validate_tree
+from rfgrasp_bt.tree import validate_tree
 from rfgrasp_bt.yamlpos import MAX_EXPANDED_NODES, MAX_FILE_BYTES, load, load_text
 
 ROOT = Path(__file__).resolve().parents[1]
