@@ -7,6 +7,7 @@ never prints, and returns a :class:`RunResult` whatever happens, Ctrl-C included
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -63,6 +64,8 @@ class RunResult:
     #: on LIMIT: which limit
     limit: str | None = None
     parameters: dict[str, Any] = field(default_factory=dict)
+    #: the final values of the tree's ``outputs:`` (those written)
+    outputs: dict[str, Any] = field(default_factory=dict)
 
     @property
     def succeeded(self) -> bool:
@@ -71,7 +74,8 @@ class RunResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (parameters are shown with ``repr`` when JSON cannot hold them)."""
         data = asdict(self)
-        data["parameters"] = {k: v if _json_plain(v) else repr(v) for k, v in self.parameters.items()}
+        for section in ("parameters", "outputs"):
+            data[section] = {k: v if _json_plain(v) else repr(v) for k, v in getattr(self, section).items()}
         return data
 
     def summary(self) -> str:
@@ -156,6 +160,11 @@ def run_tree(
         stopped_at=stopped_at,
         limit=limit,
         parameters=dict(built.parameters),
+        outputs={
+            name: copy.deepcopy(py_trees.blackboard.Blackboard.get(f"/{name}"))
+            for name in built.document.outputs
+            if py_trees.blackboard.Blackboard.exists(f"/{name}")
+        },
     )
 
 

@@ -80,8 +80,10 @@ def _builtin_body(node: NodeType) -> dict[str, Any]:
             schema = _REF if pname == "key" else ({"const": True} if pname == "exists" else {})
         elif node.name == "for_each" and pname == "items":
             schema = {"anyOf": [_REF, {"type": "array"}]}
+        elif param.writes_entry:
+            schema = _REF
         else:
-            schema = _value(param.type, ref_allowed=param.parameter_ref)
+            schema = _value(param.type, ref_allowed=param.parameter_ref or param.reads_entry)
         properties[pname] = {**schema, "description": param.doc}
         if param.required:
             required.append(pname)
@@ -150,6 +152,14 @@ def tree_schema(registry: SkillRegistry) -> dict[str, Any]:
             "description": {"type": "string"},
             "scenario": {"type": "string", "description": "default scenario file"},
             "parameters": {"type": "object", "additionalProperties": parameter},
+            "outputs": {
+                "type": "object",
+                "additionalProperties": {
+                    "type": "object",
+                    "properties": {"type": {"enum": list(PARAMETER_TYPES)}, "doc": {"type": "string"}},
+                    "additionalProperties": False,
+                },
+            },
             "root": _NODE,
         },
         "required": ["tree", "root"],

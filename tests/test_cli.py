@@ -140,7 +140,7 @@ def test_usage_errors_exit_2(use_fake_registry) -> None:
 
 def test_validate_reports_each_file(use_fake_registry, tmp_path: Path) -> None:
     good = invoke("validate", *(str(p) for p in sorted(EXAMPLES.glob("*.yaml"))))
-    assert good.exit_code == 0 and good.output.count(": ok") == 4
+    assert good.exit_code == 0 and good.output.count(": ok") == len(list(EXAMPLES.glob("*.yaml")))
     bad = tmp_path / "bad.yaml"
     bad.write_text("tree: bad\nroot:\n  nope: {}\n")
     result = invoke("validate", RETRIEVE, str(bad), "--json")

@@ -25,7 +25,8 @@ from py_trees.common import OneShotPolicy, ParallelPolicy
 from ..errors import InputError, Problem
 from ..skill import REQUIRED, BlackboardRef
 from ..yamlpos import load_text
-from .behaviours import ForEach, SimTimeout
+from .behaviours import CompareEntries, CopyEntry, ForEach, SimSleep, SimTimeout
+from .composites import IfThenElse, Switch, ThresholdParallel
 from .nodes import canonical
 from .spec import NodeSpec, Ref, TreeDocument
 from .typecheck import coerce_literal, literal_problem
@@ -53,6 +54,9 @@ _OPERATORS: dict[str, Callable[[Any, Any], bool]] = {
     "greater": operator.gt,
     "greater_equal": operator.ge,
 }
+
+_SYMBOLS = {"equals": "==", "not_equals": "!=", "less": "<", "less_equal": "<=", "greater": ">", "greater_equal": ">="}
+_LEAVES = ("always_success", "always_failure", "sleep", "set_blackboard")
 
 _TRUE = {"true", "yes", "on", "1"}
 _FALSE = {"false", "no", "off", "0"}
@@ -239,10 +243,15 @@ class _Builder:
             return spec.skill(name=spec.name, bindings=bindings)
         if kind == "subtree":
             return self.subtree(spec, scope)
+        if kind in _LEAVES:
+            return self.leaf(spec, scope)
         if kind == "condition":
             key = self.absolute(p["key"], scope)
             if p["operator"] == "exists":
                 return py_trees.behaviours.CheckBlackboardVariableExists(name=spec.name, variable_name=key)
+            if isinstance(p["value"], Ref):
+                other, symbol = self.absolute(p["value"], scope), _SYMBOLS[p["operator"]]
+                return CompareEntries(spec.name, key, other, _OPERATORS[p["operator"]], symbol)
             check = py_trees.common.ComparisonExpression(key, p["value"], _OPERATORS[p["operator"]])
             return py_trees.behaviours.CheckBlackboardVariableValue(name=spec.name, check=check)
         if kind == "for_each":
@@ -252,6 +261,15 @@ class _Builder:
             return py_trees.composites.Sequence(name=spec.name, memory=p["memory"], children=children)
         if kind == "selector":
             return py_trees.composites.Selector(name=spec.name, memory=p["memory"], children=children)
+        if kind in ("if_then_else", "while_do_else"):
+            return IfThenElse(spec.name, children, reactive=kind == "while_do_else")
+        if kind == "switch":
+            return Switch(spec.name, self.absolute(p["key"], scope), p["cases"], children)
+        if kind == "parallel" and (p["success_threshold"] is not None or p["failure_threshold"] is not None):
+            success = self.fixed(p["success_threshold"], spec, scope, "success_threshold")
+            failure = self.fixed(p["failure_threshold"], spec, scope, "failure_threshold")
+            success, failure = (-1 if success is None else success), (1 if failure is None else failure)
+            return ThresholdParallel(spec.name, children, success_threshold=success, failure_threshold=failure)
         if kind == "parallel":
             policy: ParallelPolicy.Base = (
                 ParallelPolicy.SuccessOnAll(synchronise=p["synchronise"])
@@ -269,12 +287,33 @@ class _Builder:
         if kind == "timeout":
             seconds = float(self.fixed(p["seconds"], spec, scope, "seconds"))
             return SimTimeout(name=spec.name, child=child, duration=seconds)
+        if kind == "wall_timeout":
+            seconds = float(self.fixed(p["seconds"], spec, scope, "seconds"))
+            return py_trees.decorators.Timeout(name=spec.name, child=child, duration=seconds)
+        if kind == "delay":
+            seconds = float(self.fixed(p["seconds"], spec, scope, "seconds"))
+            wait = SimSleep(name=f"wait {seconds:g} s", seconds=seconds)
+            return py_trees.composites.Sequence(name=spec.name, memory=True, children=[wait, child])
         if kind == "one_shot":
             policy_value = (
                 OneShotPolicy.ON_SUCCESSFUL_COMPLETION if p["policy"] == "on_success" else OneShotPolicy.ON_COMPLETION
             )
             return py_trees.decorators.OneShot(name=spec.name, child=child, policy=policy_value)
         return _STATUS_DECORATORS[kind](name=spec.name, child=child)
+
+    def leaf(self, spec: NodeSpec, scope: _Scope) -> py_trees.behaviour.Behaviour:
+        kind, p = spec.kind, spec.params
+        if kind == "always_success":
+            return py_trees.behaviours.Success(name=spec.name)
+        if kind == "always_failure":
+            return py_trees.behaviours.Failure(name=spec.name)
+        if kind == "sleep":
+            return SimSleep(name=spec.name, seconds=float(self.fixed(p["seconds"], spec, scope, "seconds")))
+        key = self.absolute(p["key"], scope)
+        if isinstance(p["value"], Ref):
+            return CopyEntry(spec.name, key, self.absolute(p["value"], scope))
+        value = copy.deepcopy(p["value"])
+        return py_trees.behaviours.SetBlackboardVariable(spec.name, key, lambda: copy.deepcopy(value), overwrite=True)
 
     def subtree(self, spec: NodeSpec, scope: _Scope) -> py_trees.behaviour.Behaviour:
         document = spec.subtree
@@ -283,6 +322,9 @@ class _Builder:
         remapped: dict[str, str] = {}
         bindings: dict[str, Any] = spec.params["with"]
         child_scope = _Scope(namespace, remapped)
+        for name in document.outputs:
+            if name in bindings:
+                remapped[name] = self.absolute(bindings[name], scope)
         for name, parameter in document.parameters.items():
             if name in bindings and isinstance(bindings[name], Ref):
                 remapped[name] = self.absolute(bindings[name], scope)

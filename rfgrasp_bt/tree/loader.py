@@ -20,13 +20,13 @@ from .. import registry as _registry
 from ..errors import InputError, Problem
 from ..skill import REQUIRED, Skill
 from ..yamlpos import LocatedDict, LocatedList, load, location_of
-from .nodes import ALIASES, BUILTIN_NODES, CONDITION_OPERATORS, NodeType, canonical
+from .nodes import ALIASES, BUILTIN_NODES, CONDITION_OPERATORS, SPECIAL_PARAMS, NodeType, canonical
 from .spec import NodeSpec, ParameterSpec, Ref, Source, TreeDocument, looks_like_ref, parse_ref
 from .typecheck import PARAMETER_TYPES, coerce_literal, compatible, describe_type, literal_problem
 
 __all__ = ["load_tree", "validate_tree"]
 
-_TOP_LEVEL = ("tree", "description", "scenario", "parameters", "root")
+_TOP_LEVEL = ("tree", "description", "scenario", "parameters", "outputs", "root")
 _PARAMETER_KEYS = ("type", "default", "doc")
 
 
@@ -156,24 +156,34 @@ class _Loader:
             self.problem(self.at(shown, data, "scenario"), "'scenario:' must be a path (a string)")
             scenario = None
         parameters = self.parameters(shown, data)
-        scope = _FileScope(shown, parameters)
+        outputs = self.parameters(shown, data, "outputs")
+        for oname in set(outputs) & set(parameters):
+            self.problem(self.at_key(shown, data["outputs"], oname), f"'{oname}' is both a parameter and an output")
+        scope = _FileScope(shown, {**parameters, **outputs})
         if "root" not in data:
             self.problem(top, "the tree file has no 'root:' node")
             return None
         root = self.node(shown, path, data, "root", scope, frozenset())
         self.check_references(scope)
+        for oname, output in outputs.items():
+            if oname not in scope.writes and output.source is not None:
+                self.problem(output.source, f"output '{oname}' is declared but no node of the tree writes it")
         if root is None:
             return None
         written = {key for key in scope.writes if key in parameters}
         scenario_source = self.at(shown, data, "scenario") if scenario is not None else None
-        return TreeDocument(path, name, description, scenario, parameters, root, written, scenario_source)
+        document = TreeDocument(path, name, description, scenario, parameters, root, written, scenario_source)
+        document.outputs = outputs
+        return document
 
-    def parameters(self, path: str, data: LocatedDict) -> dict[str, ParameterSpec]:
-        raw = data.get("parameters")
+    def parameters(self, path: str, data: LocatedDict, section: str = "parameters") -> dict[str, ParameterSpec]:
+        """The ``parameters:`` (or ``outputs:``, which take no default) of a file."""
+        raw = data.get(section)
         if raw is None:
             return {}
+        keys = list(_PARAMETER_KEYS) if section == "parameters" else ["type", "doc"]
         if not isinstance(raw, LocatedDict):
-            self.problem(self.at(path, data, "parameters"), "'parameters:' must map names to {type, default, doc}")
+            self.problem(self.at(path, data, section), f"'{section}:' must map names to {{{', '.join(keys)}}}")
             return {}
         result: dict[str, ParameterSpec] = {}
         for pname, body in raw.items():
@@ -184,7 +194,9 @@ class _Loader:
             if not isinstance(body, LocatedDict):
                 self.problem(self.at(path, raw, pname), f"parameter '{pname}' must be a mapping {{type, default, doc}}")
                 continue
-            self.unknown_keys(path, body, list(_PARAMETER_KEYS), f"parameter '{pname}'")
+            self.unknown_keys(
+                path, body, keys, f"parameter '{pname}'" if section == "parameters" else f"output '{pname}'"
+            )
             type_name = body.get("type", "any")
             if type_name not in PARAMETER_TYPES:
                 hint = _suggest(str(type_name), list(PARAMETER_TYPES))
@@ -271,10 +283,22 @@ class _Loader:
                 continue
             raw = body[pname]
             source = self.at(path, body, pname)
-            if node_type.kind in ("leaf", "subtree", "for_each"):
+            if node_type.name in SPECIAL_PARAMS:
                 params[pname] = raw  # checked by the kind-specific code below
                 continue
             ref = parse_ref(raw)
+            if param.writes_entry:
+                if ref is None:
+                    message = f"'{written_type}.{pname}' is written: bind it to a {{key}}, got {raw!r}"
+                    self.problem(source, message + _quote_hint(raw))
+                    continue
+                scope.writes.setdefault(ref.key, (Any, source))
+                params[pname] = ref
+                continue
+            if ref is not None and param.reads_entry:
+                scope.reads.append(_Read(ref, source, param.type, loop_vars, f"'{written_type}.{pname}'"))
+                params[pname] = ref
+                continue
             if ref is not None and param.parameter_ref:
                 scope.parameter_reads.append(_Read(ref, source, param.type, loop_vars, f"'{written_type}.{pname}'"))
                 params[pname] = ref
@@ -302,6 +326,8 @@ class _Loader:
                     child = self.node(path, file, children, index, scope, loop_vars)
                     if child is not None:
                         spec.children.append(child)
+            if node_type.arity is not None and not node_type.arity[1](len(spec.children), spec.params):
+                self.problem(type_source, f"'{written_type}' takes {node_type.arity[0]}, got {len(spec.children)}")
         elif children_key == "child":
             if "child" not in body:
                 self.problem(type_source, f"'{written_type}' needs 'child:', one node")
@@ -335,14 +361,16 @@ class _Loader:
         operators = [op for op in CONDITION_OPERATORS if op in body]
         if len(operators) > 1:
             self.problem(spec.source or Source(path, 1, 1), f"'condition' takes one comparison, got {operators}")
-        for op in operators:
-            if parse_ref(body[op]) is not None:
-                self.problem(self.at(path, body, op), f"'condition.{op}' compares with a literal, not a {{key}}")
         if "exists" in body and body["exists"] is not True:
             self.problem(self.at(path, body, "exists"), "'condition.exists' can only be true")
         spec.params = {"key": ref, "operator": operators[0] if operators else "exists"}
         if operators and operators[0] != "exists":
-            spec.params["value"] = body[operators[0]]
+            operand = body[operators[0]]
+            operand_ref = parse_ref(operand)
+            if operand_ref is not None:
+                source = self.at(path, body, operators[0])
+                scope.reads.append(_Read(operand_ref, source, Any, loop_vars, f"'condition.{operators[0]}'"))
+            spec.params["value"] = operand_ref if operand_ref is not None else operand
 
     def for_each(
         self, path: str, body: LocatedDict, spec: NodeSpec, scope: _FileScope, loop_vars: frozenset[str]
@@ -397,9 +425,18 @@ class _Loader:
         spec.params = {"file": target, "with": {}}
         for pname, value in bindings.items():
             source = self.at(path, bindings, pname)
+            if pname in child.outputs:
+                output_ref = parse_ref(value)
+                if output_ref is None:
+                    message = f"subtree output '{pname}' is written: bind it to a {{key}}, got {value!r}"
+                    self.problem(source, message + _quote_hint(value))
+                    continue
+                scope.writes.setdefault(output_ref.key, (child.outputs[pname].type, source))
+                spec.params["with"][pname] = output_ref
+                continue
             parameter = child.parameters.get(pname)
             if parameter is None:
-                names = list(child.parameters)
+                names = [*child.parameters, *child.outputs]
                 self.problem(
                     self.at_key(path, bindings, pname),
                     f"subtree '{child.name}' has no parameter '{pname}'{_suggest(str(pname), names)}"

@@ -24,6 +24,11 @@ def render_document(document: TreeDocument, parameters: dict[str, Any] | None = 
                 value = " (required)" if spec.required else f" = {spec.default!r}"
             doc = f"  # {spec.doc}" if spec.doc else ""
             lines.append(f"  {name}: {spec.type_name}{value}{doc}")
+    if document.outputs:
+        lines.append("outputs:")
+        for name, spec in document.outputs.items():
+            doc = f"  # {spec.doc}" if spec.doc else ""
+            lines.append(f"  {name}: {spec.type_name}{doc}")
     lines.append("root:")
     _render(document.root, "  ", "  ", lines)
     return "\n".join(lines)
@@ -51,8 +56,8 @@ def _describe(node: NodeSpec) -> str:
     if node.kind == "condition":
         key = params.get("key")
         op = params.get("operator")
-        return f"{label} {_value(key)} {op}" + (f" {params['value']!r}" if "value" in params else "")
-    text = " ".join(f"{k}={_value(v)}" for k, v in params.items())
+        return f"{label} {_value(key)} {op}" + (f" {_value(params['value'])}" if "value" in params else "")
+    text = " ".join(f"{k}={_value(v)}" for k, v in params.items() if v is not None)
     return f"{label} {text}".rstrip()
 
 

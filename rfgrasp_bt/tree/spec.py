@@ -98,6 +98,8 @@ class TreeDocument:
     written_parameters: set[str] = field(default_factory=set)
     #: where ``scenario:`` is written
     scenario_source: Source | None = None
+    #: what the tree writes for its caller (``outputs:``): a subtree's caller binds them to its {key}s
+    outputs: dict[str, ParameterSpec] = field(default_factory=dict)
 
     def scenario_folders(self) -> list[Path]:
         """Where a relative ``scenario:`` is looked up, in order."""

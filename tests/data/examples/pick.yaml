@@ -3,7 +3,8 @@ description: Locate one tag and pick it, with retries; report the estimate it pi
 parameters:
   target: {type: str, doc: EPC of the tag to pick}
   attempts: {type: int, default: 2, doc: grasp tries in total}
-  picked: {type: any, doc: "output: the estimate the item was picked at"}
+outputs:
+  picked: {type: str, doc: the estimate the item was picked at}
 root:
   sequence:
     name: pick one
