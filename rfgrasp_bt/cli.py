@@ -41,12 +41,18 @@ LAZY_COMMANDS = {
     "show-scenario": "rfgrasp_bt.sim.cli:show_scenario",
     "train-grasp": "rfgrasp_bt.grasping.cli:train_grasp",
     "bench": "rfgrasp_bt.eval.cli:bench",
+    "export-xml": "rfgrasp_bt.tree.xml_cli:export_xml_command",
+    "import-xml": "rfgrasp_bt.tree.xml_cli:import_xml_command",
+    "nodes-model": "rfgrasp_bt.tree.xml_cli:nodes_model_command",
 }
 #: what ``rfgrasp --help`` says about them, so listing commands imports none of them
 LAZY_HELP = {
     "show-scenario": "Render a scenario file (picture or rerun recording).",
     "train-grasp": "Train the grasping DQN (RF attention or the colour baseline).",
     "bench": "Run an evaluation suite: trees x scenarios x seeds.",
+    "export-xml": "Write a tree as BehaviorTree.CPP v4 XML (Groot2).",
+    "import-xml": "Turn BehaviorTree.CPP v4 XML into tree files.",
+    "nodes-model": "Write the TreeNodesModel of every skill (Groot2's palette).",
 }
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "LocatedList",
     "load",
     "load_text",
+    "read_text",
     "location_of",
 ]
 
@@ -183,6 +184,11 @@ def load_text(text: str, path: str = "<string>") -> Any:
 
 def load(path: str | Path) -> Any:
     """Read and parse a YAML file; a missing file is an :class:`InputError` too."""
+    return load_text(read_text(path), str(path))
+
+
+def read_text(path: str | Path) -> str:
+    """A UTF-8 file of at most :data:`MAX_FILE_BYTES`; anything else is an :class:`InputError` at its position."""
     path = Path(path)
     try:
         with path.open("rb") as stream:
@@ -198,7 +204,7 @@ def load(path: str | Path) -> Any:
         col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
         message = f"not UTF-8 text: byte 0x{data[exc.start]:02x} cannot be decoded (save the file as UTF-8)"
         raise InputError(Problem(str(path), line, col, message)) from None
-    return load_text(text, str(path))
+    return text
 
 
 def location_of(container: Any, key: Any) -> Location:
