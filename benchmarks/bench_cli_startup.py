@@ -7,15 +7,19 @@ Each figure is the wall time of a new Python process running the console script'
 start-up. ``import numpy`` alone (the floor: the port types need it) and ``import torch`` alone
 are printed for comparison: before the heavy libraries were imported lazily, every command paid for
 torch. The last line lists which heavy libraries each command
-imported (none is expected for ``validate`` and ``show``).
+imported (none is expected for ``validate`` and ``show``). ``validate`` of an alias bomb (a 0.5 KiB
+tree whose aliases expand to 9**9 nodes, refused with exit 2) shows that refusing it costs no more
+than validating a normal tree.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -40,8 +44,13 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
     entry = ENTRY.format(heavy=HEAVY)
+    bomb = Path(tempfile.mkdtemp()) / "bomb.yaml"
+    lines = ["tree: bomb", "x0: &a0 [{fail_with: {}}]"]
+    lines += [f"x{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    bomb.write_text("\n".join([*lines, "root: {sequence: {memory: true, children: *a9}}", ""]))
     cases = {
         "rfgrasp validate": (entry, ["validate", str(TREE)]),
+        "rfgrasp validate alias bomb": (entry, ["validate", str(bomb)]),
         "rfgrasp show": (entry, ["show", str(TREE)]),
         "rfgrasp --help": (entry, ["--help"]),
         "python -c 'import numpy'": ("import numpy", []),
@@ -53,7 +62,8 @@ def main() -> None:
         runs = [_time(code, argv) for _ in range(args.repeats)]
         medians[name] = statistics.median(t for t, _ in runs)
         imported[name] = runs[-1][1]
-    print(f"start-up, median of {args.repeats} fresh processes ({TREE.relative_to(ROOT)}):")
+    load = os.getloadavg()[0]
+    print(f"start-up, median of {args.repeats} fresh processes ({TREE.relative_to(ROOT)}; load average {load:.1f}):")
     for name, value in medians.items():
         print(f"  {name:28s} {value:6.3f} s")
     ratio = medians["python -c 'import torch'"] / medians["rfgrasp validate"]
