@@ -117,6 +117,12 @@ def test_parallel_thresholds(run_text, thresholds: str, status: str, ticks: int)
     assert (result.status, result.ticks) == (status, ticks)
 
 
+def test_parallel_thresholds_beyond_the_children_are_reported(write_tree, registry) -> None:
+    text = tree("parallel:\n  success_threshold: 3\n  children: [always_success: {}, always_success: {}]")
+    messages = [p.message for p in validate_tree(write_tree(text), registry)]
+    assert messages == ["'parallel' takes at least as many children as its thresholds, got 2"]
+
+
 def test_conditions_compare_with_another_entry(run_text) -> None:
     text = tree(
         seq("condition: {key: '{a}', less: '{b}'}", "record: {value: ok}"),

@@ -102,6 +102,12 @@ _NODES = [
             ),
             "failure_threshold": _threshold("fail once this many children have failed (-1: all; default 1)"),
         },
+        arity=(
+            "at least as many children as its thresholds",
+            lambda n, params: all(
+                not isinstance(params.get(t), int) or params[t] <= n for t in ("success_threshold", "failure_threshold")
+            ),
+        ),
     ),
     NodeType(
         "if_then_else",
