@@ -246,12 +246,15 @@ def test_a_failure_inside_for_each_names_the_item(run_text) -> None:
 
 
 def _interrupt_after(delay: float, tree: Path) -> int:
+    """SIGINT ``delay`` s after the interpreter has started running project code (it prints 'ready')."""
+    code = "import rfgrasp_bt\nprint('ready', flush=True)\nfrom rfgrasp_bt.cli import main\nmain()"
     process = subprocess.Popen(
-        [sys.executable, "-c", "from rfgrasp_bt.cli import main; main()", "validate", str(tree)],
-        stdout=subprocess.DEVNULL,
+        [sys.executable, "-c", code, "validate", str(tree)],
+        stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         cwd=ROOT,
     )
+    assert process.stdout is not None and process.stdout.readline() == b"ready\n"
     time.sleep(delay)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
@@ -264,11 +267,12 @@ def _interrupt_after(delay: float, tree: Path) -> int:
 def test_ctrl_c_during_start_up_exits_130(tmp_path: Path) -> None:
     """Interrupted while importing, loading skills or reading the tree: always 130, never click's 'Aborted!'.
 
-    Before Python runs ``rfgrasp_bt.cli`` (the interpreter's own start-up, about 0.1 s) nothing of
-    ours can catch the signal, so the delays start after that.
+    Before ``rfgrasp_bt.cli`` starts running (the interpreter's own start-up, site, and the import
+    system locating the module: about 0.1 s) nothing of ours can catch the signal, so the delays
+    count from the first line of project code, plus 0.1 s.
     """
     tree = tmp_path / "slow.yaml"  # a tree big enough that loading it takes a while
     children = "".join(f"      - record: {{value: {i}}}\n" for i in range(3000))
     tree.write_text(f"tree: slow\nroot:\n  sequence:\n    memory: true\n    children:\n{children}")
-    codes = {_interrupt_after(delay, tree) for delay in (0.3, 0.5, 0.8, 1.2)}
+    codes = {_interrupt_after(delay, tree) for delay in (0.1, 0.3, 0.6, 1.0)}
     assert codes == {130}
