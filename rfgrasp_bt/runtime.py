@@ -7,6 +7,7 @@ never prints, and returns a :class:`RunResult` whatever happens, Ctrl-C included
 
 from __future__ import annotations
 
+import copy
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
@@ -63,6 +64,8 @@ class RunResult:
     #: on LIMIT: which limit
     limit: str | None = None
     parameters: dict[str, Any] = field(default_factory=dict)
+    #: the final values of the tree's ``outputs:`` (those written)
+    outputs: dict[str, Any] = field(default_factory=dict)
 
     @property
     def succeeded(self) -> bool:
@@ -71,7 +74,8 @@ class RunResult:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (parameters are shown with ``repr`` when JSON cannot hold them)."""
         data = asdict(self)
-        data["parameters"] = {k: v if _json_plain(v) else repr(v) for k, v in self.parameters.items()}
+        for section in ("parameters", "outputs"):
+            data[section] = {k: v if _json_plain(v) else repr(v) for k, v in getattr(self, section).items()}
         return data
 
     def summary(self) -> str:
@@ -156,6 +160,11 @@ def run_tree(
         stopped_at=stopped_at,
         limit=limit,
         parameters=dict(built.parameters),
+        outputs={
+            name: copy.deepcopy(py_trees.blackboard.Blackboard.get(f"/{name}"))
+            for name in built.document.outputs
+            if py_trees.blackboard.Blackboard.exists(f"/{name}")
+        },
     )
 
 
@@ -219,7 +228,15 @@ def node_path(node: py_trees.behaviour.Behaviour) -> str:
 
 
 def _report(node: py_trees.behaviour.Behaviour) -> NodeReport:
-    return NodeReport(node_path(node), type(node).__name__, node.feedback_message)
+    """The node, its feedback, and the item each enclosing ``for_each`` was on."""
+    items, ancestor = [], node.parent
+    while ancestor is not None:
+        describe = getattr(ancestor, "describe_item", None)
+        if callable(describe):
+            items.append(f"{ancestor.name}: {describe()}")
+        ancestor = ancestor.parent
+    message = node.feedback_message + "".join(f" [{item}]" for item in reversed(items))
+    return NodeReport(node_path(node), type(node).__name__, message.strip())
 
 
 def _depth(node: py_trees.behaviour.Behaviour) -> int:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -67,3 +68,36 @@ def test_start_poses_differ_between_seeds_and_the_suite_keeps_both_systems_on_on
         by_scenario.setdefault(spec.scenario_name, []).append(spec.scenario)
     assert all(len(v) == 2 and v[0] == v[1] for v in by_scenario.values())
     assert all(v[0]["generate"]["start"] == "hidden" for v in by_scenario.values())
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["single_target", "soft_cover", "multi_pile", "prioritized_sorting"])
+def test_stress_scenes_load_settled_with_their_targets_and_rf_faults(kind: str) -> None:
+    from rfgrasp_bt.sim.scenarios import generate_stress
+
+    for seed in (31, 77):
+        scene = generate_stress(kind, seed)
+        assert scene == generate_stress(kind, seed)
+        assert scene["generated"]["stress_kind"] == kind
+        with load_world(scene, seed=seed) as world:
+            assert world.metrics()["collisions"] == 0, "the start pose touches nothing"
+            assert world.rfid.model.outlier_rate == scene["rf"]["outlier_rate"]
+            for epc in scene["targets"]:
+                assert world.ground_truth.tag_position(epc)[2] < 0.15, "targets rest on the table or in a box"
+            if kind == "soft_cover":
+                assert scene["covers"], "the target lies under a cover"
+            if kind == "prioritized_sorting":
+                assert "bin" in world.places() and len(scene["targets"]) >= 2
+
+
+def test_the_stress_suite_has_200_trials_over_the_four_trees() -> None:
+    from rfgrasp_bt.eval.suite import load_suite
+
+    trials = load_suite("stress").trials()
+    assert len(trials) == 200
+    assert {Path(t.tree).name for t in trials} == {
+        "single_target.yaml",
+        "soft_cover.yaml",
+        "multi_pile.yaml",
+        "prioritized_sorting.yaml",
+    }

@@ -20,13 +20,13 @@ from .. import registry as _registry
 from ..errors import InputError, Problem
 from ..skill import REQUIRED, Skill
 from ..yamlpos import LocatedDict, LocatedList, load, location_of
-from .nodes import ALIASES, BUILTIN_NODES, CONDITION_OPERATORS, NodeType, canonical
+from .nodes import ALIASES, BUILTIN_NODES, CONDITION_OPERATORS, SPECIAL_PARAMS, NodeType, canonical
 from .spec import NodeSpec, ParameterSpec, Ref, Source, TreeDocument, looks_like_ref, parse_ref
 from .typecheck import PARAMETER_TYPES, coerce_literal, compatible, describe_type, literal_problem
 
 __all__ = ["load_tree", "validate_tree"]
 
-_TOP_LEVEL = ("tree", "description", "scenario", "parameters", "root")
+_TOP_LEVEL = ("tree", "description", "scenario", "parameters", "outputs", "root")
 _PARAMETER_KEYS = ("type", "default", "doc")
 
 
@@ -100,7 +100,10 @@ class _Loader:
     def unknown_keys(self, path: str, mapping: LocatedDict, allowed: list[str], what: str) -> None:
         for key in mapping:
             if key not in allowed:
-                self.problem(self.at_key(path, mapping, key), f"{what} has no '{key}'{_suggest(str(key), allowed)}")
+                hint = _suggest(str(key), allowed)
+                if mapping[key] is None and not hint:
+                    hint = '; inside {...} a comma ends a value: quote a value that holds one (doc: "a, b in order")'
+                self.problem(self.at_key(path, mapping, key), f"{what} has no '{key}'{hint}")
 
     # Files --------------------------------------------------------------------------------------
 
@@ -153,23 +156,34 @@ class _Loader:
             self.problem(self.at(shown, data, "scenario"), "'scenario:' must be a path (a string)")
             scenario = None
         parameters = self.parameters(shown, data)
-        scope = _FileScope(shown, parameters)
+        outputs = self.parameters(shown, data, "outputs")
+        for oname in set(outputs) & set(parameters):
+            self.problem(self.at_key(shown, data["outputs"], oname), f"'{oname}' is both a parameter and an output")
+        scope = _FileScope(shown, {**parameters, **outputs})
         if "root" not in data:
             self.problem(top, "the tree file has no 'root:' node")
             return None
         root = self.node(shown, path, data, "root", scope, frozenset())
         self.check_references(scope)
+        for oname, output in outputs.items():
+            if oname not in scope.writes and output.source is not None:
+                self.problem(output.source, f"output '{oname}' is declared but no node of the tree writes it")
         if root is None:
             return None
         written = {key for key in scope.writes if key in parameters}
-        return TreeDocument(path, name, description, scenario, parameters, root, written)
+        scenario_source = self.at(shown, data, "scenario") if scenario is not None else None
+        document = TreeDocument(path, name, description, scenario, parameters, root, written, scenario_source)
+        document.outputs = outputs
+        return document
 
-    def parameters(self, path: str, data: LocatedDict) -> dict[str, ParameterSpec]:
-        raw = data.get("parameters")
+    def parameters(self, path: str, data: LocatedDict, section: str = "parameters") -> dict[str, ParameterSpec]:
+        """The ``parameters:`` (or ``outputs:``, which take no default) of a file."""
+        raw = data.get(section)
         if raw is None:
             return {}
+        keys = list(_PARAMETER_KEYS) if section == "parameters" else ["type", "doc"]
         if not isinstance(raw, LocatedDict):
-            self.problem(self.at(path, data, "parameters"), "'parameters:' must map names to {type, default, doc}")
+            self.problem(self.at(path, data, section), f"'{section}:' must map names to {{{', '.join(keys)}}}")
             return {}
         result: dict[str, ParameterSpec] = {}
         for pname, body in raw.items():
@@ -180,7 +194,9 @@ class _Loader:
             if not isinstance(body, LocatedDict):
                 self.problem(self.at(path, raw, pname), f"parameter '{pname}' must be a mapping {{type, default, doc}}")
                 continue
-            self.unknown_keys(path, body, list(_PARAMETER_KEYS), f"parameter '{pname}'")
+            self.unknown_keys(
+                path, body, keys, f"parameter '{pname}'" if section == "parameters" else f"output '{pname}'"
+            )
             type_name = body.get("type", "any")
             if type_name not in PARAMETER_TYPES:
                 hint = _suggest(str(type_name), list(PARAMETER_TYPES))
@@ -267,10 +283,22 @@ class _Loader:
                 continue
             raw = body[pname]
             source = self.at(path, body, pname)
-            if node_type.kind in ("leaf", "subtree", "for_each"):
+            if node_type.name in SPECIAL_PARAMS:
                 params[pname] = raw  # checked by the kind-specific code below
                 continue
             ref = parse_ref(raw)
+            if param.writes_entry:
+                if ref is None:
+                    message = f"'{written_type}.{pname}' is written: bind it to a {{key}}, got {raw!r}"
+                    self.problem(source, message + _quote_hint(raw))
+                    continue
+                scope.writes.setdefault(ref.key, (Any, source))
+                params[pname] = ref
+                continue
+            if ref is not None and param.reads_entry:
+                scope.reads.append(_Read(ref, source, param.type, loop_vars, f"'{written_type}.{pname}'"))
+                params[pname] = ref
+                continue
             if ref is not None and param.parameter_ref:
                 scope.parameter_reads.append(_Read(ref, source, param.type, loop_vars, f"'{written_type}.{pname}'"))
                 params[pname] = ref
@@ -288,7 +316,7 @@ class _Loader:
             return spec
         elif node_type.name == "for_each":
             loop_vars = self.for_each(path, body, spec, scope, loop_vars)
-        self.literal_ranges(path, body, spec)
+        self.literal_ranges(path, body, spec, node_type)
         if children_key == "children":
             children = body.get("children")
             if not isinstance(children, LocatedList) or not children:
@@ -298,6 +326,8 @@ class _Loader:
                     child = self.node(path, file, children, index, scope, loop_vars)
                     if child is not None:
                         spec.children.append(child)
+            if node_type.arity is not None and not node_type.arity[1](len(spec.children), spec.params):
+                self.problem(type_source, f"'{written_type}' takes {node_type.arity[0]}, got {len(spec.children)}")
         elif children_key == "child":
             if "child" not in body:
                 self.problem(type_source, f"'{written_type}' needs 'child:', one node")
@@ -307,16 +337,13 @@ class _Loader:
                     spec.children.append(child)
         return spec
 
-    def literal_ranges(self, path: str, body: LocatedDict, spec: NodeSpec) -> None:
-        attempts = spec.params.get("attempts")
-        if spec.kind == "retry" and isinstance(attempts, int) and attempts < 1:
-            self.problem(self.at(path, body, "attempts"), f"'retry.attempts' must be >= 1, got {attempts}")
-        count = spec.params.get("count")
-        if spec.kind == "repeat" and isinstance(count, int) and (count == 0 or count < -1):
-            self.problem(self.at(path, body, "count"), f"'repeat.count' must be >= 1 or -1 (forever), got {count}")
-        seconds = spec.params.get("seconds")
-        if spec.kind == "timeout" and isinstance(seconds, float) and seconds <= 0:
-            self.problem(self.at(path, body, "seconds"), f"'timeout.seconds' must be > 0, got {seconds}")
+    def literal_ranges(self, path: str, body: LocatedDict, spec: NodeSpec, node_type: NodeType) -> None:
+        for pname, param in node_type.params.items():
+            value = spec.params.get(pname)
+            if pname in body and not isinstance(value, Ref):
+                issue = param.range_problem(f"'{spec.type_name}.{pname}'", value)
+                if issue is not None:
+                    self.problem(self.at(path, body, pname), issue)
 
     def condition(
         self, path: str, body: LocatedDict, spec: NodeSpec, scope: _FileScope, loop_vars: frozenset[str]
@@ -324,21 +351,26 @@ class _Loader:
         key_value = body.get("key")
         ref = parse_ref(key_value)
         if "key" in body and ref is None:
-            self.problem(self.at(path, body, "key"), f"'condition.key' must be a {{key}}, got {key_value!r}")
+            self.problem(
+                self.at(path, body, "key"),
+                f"'condition.key' must be a {{key}}, got {key_value!r}{_quote_hint(key_value)}",
+            )
         elif ref is not None:
             scope.reads.append(_Read(ref, self.at(path, body, "key"), Any, loop_vars, "'condition.key'"))
         spec.params["key"] = ref
         operators = [op for op in CONDITION_OPERATORS if op in body]
         if len(operators) > 1:
             self.problem(spec.source or Source(path, 1, 1), f"'condition' takes one comparison, got {operators}")
-        for op in operators:
-            if parse_ref(body[op]) is not None:
-                self.problem(self.at(path, body, op), f"'condition.{op}' compares with a literal, not a {{key}}")
         if "exists" in body and body["exists"] is not True:
             self.problem(self.at(path, body, "exists"), "'condition.exists' can only be true")
         spec.params = {"key": ref, "operator": operators[0] if operators else "exists"}
         if operators and operators[0] != "exists":
-            spec.params["value"] = body[operators[0]]
+            operand = body[operators[0]]
+            operand_ref = parse_ref(operand)
+            if operand_ref is not None:
+                source = self.at(path, body, operators[0])
+                scope.reads.append(_Read(operand_ref, source, Any, loop_vars, f"'condition.{operators[0]}'"))
+            spec.params["value"] = operand_ref if operand_ref is not None else operand
 
     def for_each(
         self, path: str, body: LocatedDict, spec: NodeSpec, scope: _FileScope, loop_vars: frozenset[str]
@@ -349,7 +381,10 @@ class _Loader:
             scope.reads.append(_Read(ref, self.at(path, body, "items"), list, loop_vars, "'for_each.items'"))
             spec.params["items"] = ref
         elif "items" in body and not isinstance(items, list):
-            self.problem(self.at(path, body, "items"), f"'for_each.items' must be a {{key}} or a list, got {items!r}")
+            self.problem(
+                self.at(path, body, "items"),
+                f"'for_each.items' must be a {{key}} or a list, got {items!r}{_quote_hint(items)}",
+            )
         elif isinstance(items, list) and any(item is None for item in items):
             self.problem(self.at(path, body, "items"), "'for_each.items' cannot hold null items")
         variable = body.get("as")
@@ -390,9 +425,18 @@ class _Loader:
         spec.params = {"file": target, "with": {}}
         for pname, value in bindings.items():
             source = self.at(path, bindings, pname)
+            if pname in child.outputs:
+                output_ref = parse_ref(value)
+                if output_ref is None:
+                    message = f"subtree output '{pname}' is written: bind it to a {{key}}, got {value!r}"
+                    self.problem(source, message + _quote_hint(value))
+                    continue
+                scope.writes.setdefault(output_ref.key, (child.outputs[pname].type, source))
+                spec.params["with"][pname] = output_ref
+                continue
             parameter = child.parameters.get(pname)
             if parameter is None:
-                names = list(child.parameters)
+                names = [*child.parameters, *child.outputs]
                 self.problem(
                     self.at_key(path, bindings, pname),
                     f"subtree '{child.name}' has no parameter '{pname}'{_suggest(str(pname), names)}"
@@ -410,7 +454,7 @@ class _Loader:
                 continue
             issue = "not a valid {key}" if looks_like_ref(value) else literal_problem(value, parameter.type)
             if issue is not None:
-                self.problem(source, f"subtree parameter '{pname}': {issue}")
+                self.problem(source, f"subtree parameter '{pname}': {issue}{_quote_hint(value)}")
                 continue
             spec.params["with"][pname] = coerce_literal(value, parameter.type)
         for pname, parameter in child.parameters.items():
@@ -450,7 +494,10 @@ class _Loader:
             ref = parse_ref(raw)
             if port.direction == "output":
                 if ref is None:
-                    self.problem(source, f"'{type_name}.{pname}' is an output port: bind it to a {{key}}, got {raw!r}")
+                    self.problem(
+                        source,
+                        f"'{type_name}.{pname}' is an output port: bind it to a {{key}}, got {raw!r}{_quote_hint(raw)}",
+                    )
                     continue
                 scope.writes.setdefault(ref.key, (port.type, source))
                 params[pname] = ref
@@ -460,7 +507,7 @@ class _Loader:
             else:
                 issue = "not a valid {key}" if looks_like_ref(raw) else literal_problem(raw, port.type)
                 if issue is not None:
-                    self.problem(source, f"'{type_name}.{pname}': {issue}")
+                    self.problem(source, f"'{type_name}.{pname}': {issue}{_quote_hint(raw)}")
                     continue
                 params[pname] = coerce_literal(raw, port.type)
         return NodeSpec(type_name, "skill", name, params, source=type_source, skill=cls)
@@ -509,6 +556,14 @@ class _Loader:
                     f"parameter '{key}' is {parameter.type_name} but {read.what} "
                     f"expects {describe_type(read.expected)}",
                 )
+
+
+def _quote_hint(value: Any) -> str:
+    """For ``{key}`` written without quotes, which YAML reads as the mapping ``{key: null}``."""
+    if isinstance(value, dict) and len(value) == 1 and next(iter(value.values())) is None:
+        key = next(iter(value))
+        return f'; unquoted, {{{key}}} is a YAML mapping: write "{{{key}}}" in quotes'
+    return ""
 
 
 def _suggest(name: str, choices: list[str]) -> str:
