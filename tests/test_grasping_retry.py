@@ -194,6 +194,43 @@ def test_without_obstacles_the_grasp_approaches_at_its_usual_height() -> None:
     assert approach[2] == pytest.approx(0.02 + 0.12)
 
 
+class _NoStraightDescent(_RecordingRobot):
+    """A wrist near its limit: no straight line down to the grasp, but the grasp pose itself has IK."""
+
+    def __init__(self, start: np.ndarray, joint_step: float) -> None:
+        super().__init__(start)
+        self.joint_step = joint_step
+        self.joints = np.zeros(6)
+        self.joint_commands: list[np.ndarray] = []
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        if linear and pose[2, 3] < 0.05:
+            return False
+        return super().command_tool_pose(pose, linear)
+
+    def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray:
+        return self.joints + self.joint_step
+
+    def joint_positions(self) -> np.ndarray:
+        return self.joints
+
+    def command_joints(self, q: np.ndarray) -> None:
+        self.joint_commands.append(np.array(q))
+
+
+def test_a_descent_with_no_straight_line_takes_a_short_joint_move_but_never_a_sweep() -> None:
+    grasp = np.array([0.2, 0.0, 0.02])
+    short = _NoStraightDescent(np.array([0.05, 0.0, 0.45]), joint_step=0.2)
+    _run_to_the_end(GraspPrimitive(short, grasp, 0.0, 0.05))  # type: ignore[arg-type]
+    assert len(short.joint_commands) == 1, "the descent went in joint space"
+    sweep = _NoStraightDescent(np.array([0.05, 0.0, 0.45]), joint_step=1.5)
+    primitive = GraspPrimitive(sweep, grasp, 0.0, 0.05)  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    assert primitive.outcome is not None and not primitive.outcome.holding
+    assert primitive.outcome.reason == "no IK solution for the descend pose" and not sweep.joint_commands
+
+
 def _maps_with_wall() -> HeightMaps:
     """The scene of ``_scene_maps`` plus a 22 cm wall 6 cm from the box centre in +y (outside the RF crop)."""
     maps = _scene_maps()

@@ -34,6 +34,8 @@ __all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose", "clearer_half_turn
 
 OPEN = 0.085
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
+#: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``).
+MAX_DESCEND_JOINT_STEP = 0.6
 PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
 
 
@@ -134,12 +136,24 @@ class GraspPrimitive:
             above = self._pose(self.approach_height)
             return self.robot.command_tool_pose(above, linear=True) or self.robot.command_tool_pose(above, linear=False)
         elif self.phase == "descend":
-            return self.robot.command_tool_pose(self._pose(0.0), linear=True)
+            return self._descend()
         elif self.phase == "close":
             self.robot.command_gripper(0.0)
         elif self.phase == "lift":
             self._lift_start = self.robot.tool_pose()[:3, 3].copy()
             return self.robot.command_tool_pose(self._pose(self.lift_height), linear=True)
+        return True
+
+    def _descend(self) -> bool:
+        """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
+        joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
+        target = self._pose(0.0)
+        if self.robot.command_tool_pose(target, linear=True):
+            return True
+        q = self.robot.solve_ik(target)
+        if q is None or float(np.max(np.abs(q - self.robot.joint_positions()))) > MAX_DESCEND_JOINT_STEP:
+            return False
+        self.robot.command_joints(q)
         return True
 
     def tick(self) -> bool:
