@@ -24,8 +24,8 @@ from fake_skills import FakeWorld, fake_registry  # noqa: E402
 
 from rfgrasp_bt.runtime import RunLimits, run_tree  # noqa: E402
 from rfgrasp_bt.tree import build_tree, load_tree  # noqa: E402
+from rfgrasp_bt.viz.blueprint import default_blueprint  # noqa: E402
 from rfgrasp_bt.viz.logger import RerunLogger  # noqa: E402
-from rfgrasp_bt.viz.tree_view import default_blueprint  # noqa: E402
 
 TREE = ROOT / "tests" / "data" / "examples" / "sort_all.yaml"
 

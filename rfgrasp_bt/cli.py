@@ -116,7 +116,13 @@ def _registry_now() -> _registry.SkillRegistry:
 @click.option("--scenario", type=click.Path(path_type=Path, dir_okay=False), help="World (default: the tree's).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Scenario and sensor-noise seed.")
 @click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Override a tree parameter.")
-@click.option("--rerun", "rerun_target", metavar="FILE.rrd|spawn", help="Record to a file, or open the viewer.")
+@click.option(
+    "--rerun",
+    "rerun_target",
+    metavar="FILE.rrd|spawn|connect|URL",
+    help="Record to a file, start a viewer, or stream to a running one (connect, or rerun+http://HOST:PORT/proxy).",
+)
+@click.option("--trace", is_flag=True, help="Print the tree with its statuses whenever a status changes.")
 @click.option("--max-ticks", type=click.IntRange(min=1), default=RunLimits.max_ticks, show_default=True)
 @click.option("--max-sim-time", type=click.FloatRange(min=0, min_open=True), help="Simulated seconds.")
 @click.option("--max-wall-time", type=click.FloatRange(min=0, min_open=True), help="Wall-clock seconds.")
@@ -127,6 +133,7 @@ def run(
     seed: int,
     assignments: tuple[str, ...],
     rerun_target: str | None,
+    trace: bool,
     max_ticks: int,
     max_sim_time: float | None,
     max_wall_time: float | None,
@@ -139,14 +146,19 @@ def run(
     scenario_path = scenario or document.scenario_path()
     if scenario_path is None:
         raise InputError(Problem(str(tree), 1, 1, "the tree names no default 'scenario:': give --scenario FILE"))
-    from .viz.tree_view import default_blueprint
+    from .viz.blueprint import default_blueprint
+    from .viz.trace import StatusTrace
 
-    logger = RerunLogger.from_option(rerun_target, default_blueprint())
+    try:
+        logger = RerunLogger.from_option(rerun_target, default_blueprint())
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="'--rerun'") from None
     world = None
     try:
         world = runtime.make_world(scenario_path, seed, logger)
         limits = RunLimits(max_ticks=max_ticks, max_sim_time=max_sim_time, max_wall_time=max_wall_time)
-        result = run_tree(built, world, limits=limits, logger=logger)
+        on_tick = StatusTrace(click.get_text_stream("stdout")) if trace else None
+        result = run_tree(built, world, limits=limits, logger=logger, on_tick=on_tick)
     except WorldUnavailable as exc:
         raise click.ClickException(str(exc)) from None
     except KeyboardInterrupt:  # while the world was being made: run_tree handles its own
@@ -161,7 +173,7 @@ def run(
         click.echo(json.dumps(data, sort_keys=True))
     else:
         click.echo(result.summary())
-        if rerun_target and rerun_target != "spawn":
+        if rerun_target and not RerunLogger.is_live(rerun_target):
             click.echo(f"  recording: {rerun_target}")
     codes = {"SUCCESS": 0, "INTERRUPTED": EXIT_INTERRUPTED}
     sys.exit(codes.get(result.status, 1))

@@ -23,6 +23,8 @@ __all__ = [
     "link_frames",
     "tool_pose",
     "camera_pose",
+    "LinkCylinder",
+    "link_cylinders",
 ]
 
 
@@ -160,3 +162,56 @@ def tool_pose(q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5
 def camera_pose(q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E) -> np.ndarray:
     """World pose of the wrist camera's optical frame."""
     return forward_kinematics(q, base, arm) @ arm.flange_to_camera
+
+
+@dataclass(frozen=True)
+class LinkCylinder:
+    """One cylinder of an arm link's simplified shape, between two points of the link's own frame."""
+
+    start: tuple[float, float, float]
+    end: tuple[float, float, float]
+    radius: float
+    housing: bool  # the joint housing (drawn in the arm's accent colour) rather than a tube
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(np.subtract(self.end, self.start)))
+
+    def pose(self) -> np.ndarray:
+        """The cylinder's frame in the link frame: z along its axis, origin at its centre."""
+        start, end = np.array(self.start, dtype=float), np.array(self.end, dtype=float)
+        z = (end - start) / self.length
+        helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        x = np.cross(helper, z)
+        x /= np.linalg.norm(x)
+        T = np.eye(4)
+        T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+        T[:3, 3] = (start + end) / 2
+        return T
+
+
+_ARM_LINK_RADII = (0.06, 0.055, 0.045, 0.04, 0.04, 0.035)
+#: the base plate, in DH frame 0
+BASE_CYLINDER = LinkCylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.06), 0.075, housing=False)
+
+
+def link_cylinders(arm: ArmModel = UR5E) -> list[list[LinkCylinder]]:
+    """The shape of each arm link (the URDF's and the viewer's): a housing round the joint, tubes along d and a.
+
+    Link ``i``'s frame is DH frame ``i`` turned by ``q_i`` about its z axis (the URDF's revolute joint);
+    the tubes follow the DH offsets to the next frame. A collision proxy, not the real castings.
+    """
+    shapes = []
+    for i, joint in enumerate(arm.joints):
+        radius = _ARM_LINK_RADII[i]
+        housing_half = radius * 1.1
+        # The shoulder housing sits on the base instead of reaching down into the pedestal.
+        housing_low = 0.065 if i == 0 else -housing_half
+        link = [LinkCylinder((0.0, 0.0, housing_low), (0.0, 0.0, housing_half), radius, housing=True)]
+        corner = (0.0, 0.0, joint.d)
+        if abs(joint.d) > 1e-6:
+            link.append(LinkCylinder((0.0, 0.0, max(housing_low, 0.0)), corner, radius * 0.85, housing=False))
+        if abs(joint.a) > 1e-6:
+            link.append(LinkCylinder(corner, (joint.a, 0.0, joint.d), radius * 0.85, housing=False))
+        shapes.append(link)
+    return shapes

@@ -8,7 +8,7 @@ never prints, and returns a :class:`RunResult` whatever happens, Ctrl-C included
 from __future__ import annotations
 
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -23,7 +23,7 @@ from .tree import BuiltTree, TreeDocument, build_tree, load_tree
 from .viz.logger import NULL_LOGGER, RerunLogger
 
 if TYPE_CHECKING:
-    from .viz.tree_view import TreeView
+    from .viz.run_view import RunView
 
 __all__ = ["RunLimits", "NodeReport", "RunResult", "run_tree", "make_world", "WorldUnavailable", "node_path"]
 
@@ -113,6 +113,7 @@ def run_tree(
     limits: RunLimits = RunLimits(),  # noqa: B008 - frozen, shared default is safe
     logger: RerunLogger = NULL_LOGGER,
     registry: SkillRegistry | None = None,
+    on_tick: Callable[[py_trees.behaviour.Behaviour, int], None] | None = None,
 ) -> RunResult:
     """Tick ``tree`` against ``world`` until SUCCESS, FAILURE, a limit, or Ctrl-C.
 
@@ -120,7 +121,8 @@ def run_tree(
     tree's defaults (typed values). Bad files raise :class:`~rfgrasp_bt.errors.InputError` before
     anything runs. Each tick: ``tree.tick()``, then ``world.step()``, then the logger's time moves
     to the new tick and simulated time. py_trees' blackboard is process-global: run one tree at a
-    time per process (the evaluation harness uses processes for parallel trials).
+    time per process (the evaluation harness uses processes for parallel trials). ``on_tick(root,
+    tick)`` is called after every tick (``rfgrasp run --trace`` prints the tree with it).
     """
     built = _built(tree, parameters, registry)
     context = SkillContext(world=world, logger=logger)
@@ -128,11 +130,14 @@ def run_tree(
     snapshot = py_trees.visitors.SnapshotVisitor()
     built.tree.visitors.append(snapshot)
     logger.set_time(0, world.sim_time)
-    view = _tree_view(built, logger)
+    view = _run_view(built, logger, context)
     start = time.perf_counter()
     try:
         built.tree.setup(context=context)
-        status, limit, ticks = _tick_until_done(built, world, limits, logger, view, start)
+        status, limit, ticks = _tick_until_done(built, world, limits, logger, view, start, on_tick)
+        if view is not None:  # the last tick's statuses at a time of their own: the timeline shows them
+            logger.set_time(ticks, world.sim_time)
+            view.log_final()
         stopped_at = _running_tip(built) if status in ("LIMIT", "INTERRUPTED") else None
         failure = _deepest_failure(built, snapshot) if status == "FAILURE" else None
     finally:  # also when a skill raises: stop what is running, and leave the blackboard as it was
@@ -160,7 +165,13 @@ def run_tree(
 
 
 def _tick_until_done(
-    built: BuiltTree, world: World, limits: RunLimits, logger: RerunLogger, view: TreeView | None, start: float
+    built: BuiltTree,
+    world: World,
+    limits: RunLimits,
+    logger: RerunLogger,
+    view: RunView | None,
+    start: float,
+    on_tick: Callable[[py_trees.behaviour.Behaviour, int], None] | None,
 ) -> tuple[str, str | None, int]:
     """Tick, step, repeat: (status, limit reason, ticks)."""
     ticks = 0
@@ -170,6 +181,8 @@ def _tick_until_done(
             ticks += 1
             if view is not None:
                 view.log_tick()
+            if on_tick is not None:
+                on_tick(built.root, ticks)
             if built.root.status in (Status.SUCCESS, Status.FAILURE):
                 return built.root.status.value, None, ticks
             world.step()
@@ -190,12 +203,12 @@ def _built(
     return build_tree(document, parameters)
 
 
-def _tree_view(built: BuiltTree, logger: RerunLogger) -> TreeView | None:
+def _run_view(built: BuiltTree, logger: RerunLogger, context: SkillContext) -> RunView | None:
     if not logger.enabled:
         return None
-    from .viz.tree_view import TreeView  # imports this module: deferred
+    from .viz.run_view import RunView  # imports this module: deferred
 
-    return TreeView(built.root, logger, blackboard=built.initial_blackboard)
+    return RunView(built.root, logger, context, blackboard=built.initial_blackboard)
 
 
 def _limit_reached(limits: RunLimits, ticks: int, sim_time: float, wall_time: float) -> str | None:

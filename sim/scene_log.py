@@ -1,10 +1,12 @@
 """Logging the simulated scene to rerun under ``world/...`` through the shared ``RerunLogger``.
 
 Static geometry (table, pedestal, occluders, bins, antennas) is logged once; every moving thing
-(blocks, cover plates, robot links) logs its shape once in its own frame and then a
-``Transform3D`` per tick when it moved. Camera frames log the frustum (``Pinhole`` +
-``Transform3D``) with RGB and depth images; tag estimates log an ellipsoid of two standard
-deviations. Nothing is computed when the logger is disabled.
+(blocks, cover plates) logs its shape once in its own frame and then a ``Transform3D`` per tick
+when it moved; the arm is :class:`rfgrasp_bt.viz.scene3d.ArmView` (drawn from the kinematics the
+URDF is generated from) and the tool path a growing line strip. Camera frames log the frustum
+(``Pinhole`` + ``Transform3D``) with RGB and depth images, and the depth as a point cloud clipped to
+the workspace (``perception/cloud``); tag estimates log an ellipsoid of two standard deviations.
+Nothing is computed when the logger is disabled.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.viz.logger import RerunLogger
+from rfgrasp_bt.viz.scene3d import ArmView, PathStrip, transform, workspace_cloud
 
 from .bodies import Geometry
 
@@ -31,12 +34,6 @@ _GROUPS = {"object": "objects", "cover": "covers", "occluder": "occluders", "bin
 
 def _color(rgb: tuple[float, float, float]) -> list[int]:
     return [int(255 * c) for c in rgb]
-
-
-def _transform(T: np.ndarray) -> rr.Transform3D:
-    return rr.Transform3D(
-        translation=T[:3, 3], quaternion=rr.Quaternion(xyzw=Rotation.from_matrix(T[:3, :3]).as_quat())
-    )
 
 
 def _shape(geometry: Geometry, color: list[int]) -> list[object]:
@@ -74,6 +71,8 @@ class SceneLogger:
         self._log = logger
         self._w = world
         self._last: dict[str, np.ndarray] = {}
+        self._arm = ArmView(logger, world.robot.base_pose, world.robot.arm, world.robot.gripper)
+        self._tcp_path = PathStrip(logger, "world/tcp_path", (255, 200, 0))
 
     @property
     def enabled(self) -> bool:
@@ -101,16 +100,16 @@ class SceneLogger:
                 T = np.eye(4)
                 T[:3, :3] = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
                 T[:3, 3] = pos
-                self._log.log(entity, _transform(T), static=True)
-        r = w.robot
-        for link_name, link in r.link_index.items():
-            for k, geometry in enumerate(_robot_link_shapes(w, link)):
-                for archetype in _shape(geometry, [90, 120, 170]):
-                    self._log.log(f"world/robot/{link_name}/shape_{k}", archetype, static=True)
+                self._log.log(entity, transform(T), static=True)
+        self._arm.log_static()
         self._log.log(
             "world/rf/antennas",
             rr.Points3D(
-                w.rfid.antennas, radii=0.02, colors=[[230, 60, 200]], labels=["antenna"] * len(w.rfid.antennas)
+                w.rfid.antennas,
+                radii=0.02,
+                colors=[[230, 60, 200]],
+                labels=["antenna"] * len(w.rfid.antennas),
+                show_labels=False,
             ),
             static=True,
         )
@@ -129,26 +128,20 @@ class SceneLogger:
             else:
                 self._log_moved(entity, w.ground_truth.object_pose(name))
         r = w.robot
-        for link_name, link in r.link_index.items():
-            st = p.getLinkState(r.body_id, link, computeForwardKinematics=True, physicsClientId=w.client)
-            T = np.eye(4)
-            # Collision shapes are given relative to the link's inertial frame, so log that frame.
-            T[:3, :3] = np.array(p.getMatrixFromQuaternion(st[1])).reshape(3, 3)
-            T[:3, 3] = st[0]
-            self._log_moved(f"world/robot/{link_name}", T)
-        self._log.log("world/tcp_path", rr.Points3D([r.tool_pose()[:3, 3]], radii=0.003, colors=[[255, 200, 0]]))
+        self._arm.log(r.joint_positions(), r.gripper_opening())
+        self._tcp_path.add(r.tool_pose()[:3, 3])
 
     def _log_moved(self, entity: str, T: np.ndarray) -> None:
         last = self._last.get(entity)
         if last is not None and np.abs(last - T).max() < 1e-4:
             return
         self._last[entity] = T
-        self._log.log(entity, _transform(T))
+        self._log.log(entity, transform(T))
 
     def log_frame(self, frame: CameraFrame) -> None:
         if not self.enabled:
             return
-        self._log.log("world/camera", _transform(frame.T_world_camera))
+        self._log.log("world/camera", transform(frame.T_world_camera))
         self._log.log(
             "world/camera",
             rr.Pinhole(
@@ -157,6 +150,8 @@ class SceneLogger:
         )
         self._log.log("world/camera/rgb", rr.Image(frame.rgb))
         self._log.log("world/camera/depth", rr.DepthImage(frame.depth, meter=1.0))
+        points, colors = workspace_cloud(frame)
+        self._log.log("perception/cloud", rr.Points3D(points, colors=colors, radii=0.002))
 
     def log_tag(self, estimate: TagEstimate) -> None:
         if not self.enabled:
@@ -175,18 +170,3 @@ class SceneLogger:
                 labels=[estimate.epc],
             ),
         )
-
-
-def _robot_link_shapes(world: SimWorld, link: int) -> list[Geometry]:
-    """The robot link's collision primitives, in the link's inertial frame (pybullet's shape data)."""
-    shapes = []
-    for s in p.getCollisionShapeData(world.robot.body_id, link, physicsClientId=world.client):
-        kind, dims, pos, orn = s[2], s[3], s[5], s[6]
-        T = np.eye(4)
-        T[:3, :3] = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        T[:3, 3] = pos
-        if kind == p.GEOM_BOX:
-            shapes.append(Geometry("box", T, (dims[0] / 2, dims[1] / 2, dims[2] / 2)))
-        elif kind == p.GEOM_CYLINDER:
-            shapes.append(Geometry("cylinder", T, (dims[1], dims[1], dims[0] / 2), dims[1]))
-    return shapes

@@ -5,8 +5,9 @@ simulated arm cannot drift from the FK the planner and the IK use. Standard DH `
 Rx(alpha)`` maps onto URDF as: a revolute joint about z (the ``Rz(q)`` part) followed by a fixed joint
 carrying ``Tz(d) Tx(a) Rx(alpha)``. The fixed child links ``dh_frame_<i>`` therefore sit exactly at
 ``kinematics.link_frames(q)[i]``; ``dh_frame_6`` is the flange. Link geometry is simplified to
-cylinders along the DH offsets (a collision proxy, not the real castings). The gripper's two fingers
-are independent prismatic joints (pybullet ignores ``<mimic>``); the sim drives both.
+cylinders along the DH offsets (``kinematics.link_cylinders``, which the rerun view draws too). The
+gripper's two fingers are independent prismatic joints (pybullet ignores ``<mimic>``); the sim drives
+both.
 """
 
 from __future__ import annotations
@@ -16,7 +17,15 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from rfgrasp_bt.kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
+from rfgrasp_bt.kinematics import (
+    BASE_CYLINDER,
+    GRIPPER,
+    UR5E,
+    ArmModel,
+    GripperGeometry,
+    LinkCylinder,
+    link_cylinders,
+)
 
 __all__ = ["ARM_JOINT_NAMES", "FINGER_JOINT_NAMES", "GripperGeometry", "GRIPPER", "robot_urdf"]
 
@@ -30,7 +39,6 @@ ARM_JOINT_NAMES = (
 )
 _ARM_LINK_NAMES = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
 _ARM_LINK_MASSES = (3.761, 8.058, 2.846, 1.37, 1.3, 0.365)  # UR5e data (kg)
-_ARM_LINK_RADII = (0.06, 0.055, 0.045, 0.04, 0.04, 0.035)
 FINGER_JOINT_NAMES = ("left_finger_joint", "right_finger_joint")
 
 
@@ -68,17 +76,9 @@ def _shape(kind: str, geometry: str, origin: str, rgba: str) -> str:
     return visual + f"<collision>{origin}<geometry>{geometry}</geometry></collision>"
 
 
-def _cylinder_between(p0: np.ndarray, p1: np.ndarray, radius: float, rgba: str) -> str:
-    axis = p1 - p0
-    length = float(np.linalg.norm(axis))
-    z = axis / length
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = (p0 + p1) / 2
-    return _shape("link", f'<cylinder radius="{radius}" length="{length:.6g}"/>', _origin(T), rgba)
+def _cylinder(cylinder: LinkCylinder, rgba: str) -> str:
+    geometry = f'<cylinder radius="{cylinder.radius}" length="{cylinder.length:.6g}"/>'
+    return _shape("link", geometry, _origin(cylinder.pose()), rgba)
 
 
 def _link(name: str, body: str = "", mass: float = 0.001, center: tuple[float, float, float] = (0, 0, 0)) -> str:
@@ -93,22 +93,13 @@ def robot_urdf(arm: ArmModel = UR5E, gripper: GripperGeometry = GRIPPER) -> str:
     """The URDF document (base link = DH frame 0)."""
     grey, blue, dark = "0.7 0.7 0.72 1", "0.35 0.55 0.8 1", "0.15 0.15 0.15 1"
     parts = ['<?xml version="1.0"?>', f'<robot name="{arm.name}_2f85">']
-    parts.append(_link("base_link", _cylinder_between(np.zeros(3), np.array([0, 0, 0.06]), 0.075, grey), 4.0))
+    parts.append(_link("base_link", _cylinder(BASE_CYLINDER, grey), 4.0))
     parent = "base_link"
-    for i, joint in enumerate(arm.joints):
+    for i, (joint, cylinders) in enumerate(zip(arm.joints, link_cylinders(arm), strict=True)):
         link = _ARM_LINK_NAMES[i]
-        radius = _ARM_LINK_RADII[i]
-        body = ""
+        body = "".join(_cylinder(c, blue if c.housing else grey) for c in cylinders)
         corner = np.array([0.0, 0.0, joint.d])
         end = np.array([joint.a, 0.0, joint.d])
-        housing_half = radius * 1.1
-        # The shoulder housing sits on the base instead of reaching down into the pedestal.
-        housing_low = 0.065 if i == 0 else -housing_half
-        body += _cylinder_between(np.array([0, 0, housing_low]), np.array([0, 0, housing_half]), radius, blue)
-        if abs(joint.d) > 1e-6:
-            body += _cylinder_between(np.array([0, 0, max(housing_low, 0.0)]), corner, radius * 0.85, grey)
-        if abs(joint.a) > 1e-6:
-            body += _cylinder_between(corner, end, radius * 0.85, grey)
         center = tuple(float(c) for c in (corner + end) / 2)
         parts.append(_link(link, body, _ARM_LINK_MASSES[i], center))
         parts.append(

@@ -11,9 +11,9 @@ import pytest
 from fake_skills import FakeWorld
 
 from rfgrasp_bt.runtime import run_tree
-from rfgrasp_bt.tree import build_tree, load_tree
+from rfgrasp_bt.tree import load_tree
+from rfgrasp_bt.viz.blueprint import default_blueprint
 from rfgrasp_bt.viz.logger import RerunLogger
-from rfgrasp_bt.viz.tree_view import default_blueprint, tidy_layout
 
 RERUN = Path(sys.executable).with_name("rerun")
 
@@ -44,9 +44,11 @@ def test_rerun_verifies_the_recording(recording: Path) -> None:
 def test_the_recording_holds_the_graph_statuses_and_logs(recording: Path) -> None:
     listing = rrd("print", "-v", str(recording))
     for column in (
-        "/tree/graph@GraphNodes:positions",
-        "/tree/graph@GraphNodes:colors",
-        "/tree/graph@GraphEdges:edges",
+        "/tree/graph/nodes@GraphNodes:positions",
+        "/tree/graph/nodes@GraphNodes:colors",
+        "/tree/graph/nodes@GraphEdges:edges",
+        "/tree/graph/labels@GraphNodes:labels",
+        "/tree/status/00_sequence@StateConfiguration:colors",
         "/tree/status/00_sequence@StateChange:state",
         "/tree/status/05_locate_tag@StateChange:state",
         "/tree/feedback@TextLog:text",
@@ -62,18 +64,6 @@ def test_blackboard_writes_and_statuses_are_on_the_tick_timeline(recording: Path
     assert "/target = 't1'  (for_each)" in table
     assert "index_name: tick" in table and "index_name: sim_time" in table
     assert "[SUCCESS]" in table and "[RUNNING]" in table
-
-
-def test_tidy_layout_is_top_down_with_parents_over_their_children(data_dir, registry) -> None:
-    root = build_tree(load_tree(data_dir / "examples" / "retrieve.yaml", registry)).root
-    positions = tidy_layout(root)
-    leaves = [node for node in root.iterate() if not node.children]
-    assert len({positions[leaf.id][0] for leaf in leaves}) == len(leaves)
-    for node in root.iterate():
-        if node.children:
-            xs = [positions[child.id][0] for child in node.children]
-            assert positions[node.id][0] == pytest.approx((xs[0] + xs[-1]) / 2)
-            assert all(positions[child.id][1] > positions[node.id][1] for child in node.children)
 
 
 def test_the_view_turns_the_activity_stream_off_again(data_dir, registry) -> None:

@@ -233,22 +233,11 @@ class WorkspaceMap:
         )
 
         regions = self.occluded_regions(tag_position)  # drawn as 1-sigma ellipsoids
-        centers, half_sizes, quaternions, colors, labels = [], [], [], [], []
-        for region in regions:
-            eigenvalues, eigenvectors = np.linalg.eigh(region.covariance)
-            if np.linalg.det(eigenvectors) < 0:
-                eigenvectors[:, 0] *= -1
-            centers.append(region.mean)
-            half_sizes.append(np.sqrt(np.maximum(eigenvalues, 0.0)))
-            quaternions.append(rr.Quaternion(xyzw=Rotation.from_matrix(eigenvectors).as_quat()))
-            colors.append(_TARGET_COLOR if region.is_target else _REGION_COLOR)
-            labels.append(f"{'target ' if region.is_target else ''}tr={region.trace:.4f}")
-        logger.log(
-            "perception/regions",
-            rr.Ellipsoids3D(
-                centers=centers, half_sizes=half_sizes, quaternions=quaternions, colors=colors, labels=labels
-            ),
-        )
+        for entity, group in (
+            ("perception/regions", [r for r in regions if not r.is_target]),
+            ("perception/target_region", [r for r in regions if r.is_target]),
+        ):
+            logger.log(entity, _ellipsoids(group))
         if tag_position is not None:
             config = config or ServoingConfig()
             result = self.termination(tag_position, config)
@@ -267,6 +256,26 @@ class WorkspaceMap:
         maps = self.heightmaps()
         logger.log("perception/heightmap/color", rr.Image(maps.color))
         logger.log("perception/heightmap/height", rr.DepthImage(maps.height, meter=1.0))
+
+
+def _ellipsoids(regions: list[OccludedRegion]) -> rr.Ellipsoids3D:
+    """Regions as 1-sigma ellipsoids; the target's labelled with its trace (the others' labels would pile up)."""
+    centers, half_sizes, quaternions = [], [], []
+    for region in regions:
+        eigenvalues, eigenvectors = np.linalg.eigh(region.covariance)
+        if np.linalg.det(eigenvectors) < 0:
+            eigenvectors[:, 0] *= -1
+        centers.append(region.mean)
+        half_sizes.append(np.sqrt(np.maximum(eigenvalues, 0.0)))
+        quaternions.append(rr.Quaternion(xyzw=Rotation.from_matrix(eigenvectors).as_quat()))
+    target = bool(regions) and regions[0].is_target
+    return rr.Ellipsoids3D(
+        centers=centers,
+        half_sizes=half_sizes,
+        quaternions=quaternions,
+        colors=[_TARGET_COLOR if target else _REGION_COLOR] * len(regions),
+        labels=[f"target region, trace {r.trace:.4f} m²" for r in regions] if target else None,
+    )
 
 
 def _check_frame(frame: CameraFrame) -> None:

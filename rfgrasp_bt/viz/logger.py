@@ -18,9 +18,12 @@ from typing import Any
 import rerun as rr
 import rerun.blueprint as rrb
 
-__all__ = ["RerunLogger", "NULL_LOGGER"]
+__all__ = ["RerunLogger", "NULL_LOGGER", "DEFAULT_VIEWER_URL", "VIEWER_SCHEMES"]
 
 APP_ID = "rfgrasp_bt"
+#: URL schemes of a running viewer's gRPC endpoint (rerun 0.41's ``connect_grpc``)
+VIEWER_SCHEMES = ("rerun://", "rerun+http://", "rerun+https://")
+DEFAULT_VIEWER_URL = "rerun+http://127.0.0.1:9876/proxy"
 
 
 class RerunLogger:
@@ -28,8 +31,7 @@ class RerunLogger:
 
     def __init__(self, recording: rr.RecordingStream | None = None) -> None:
         self._rec = recording
-        self.tick = 0
-        self.sim_time = 0.0
+        self.set_time(0, 0.0)  # what a world logs while it is built lands on tick 0, not on log_time only
 
     # Construction -------------------------------------------------------------------------------
 
@@ -54,6 +56,13 @@ class RerunLogger:
         return cls(rec)
 
     @classmethod
+    def connect(cls, url: str = DEFAULT_VIEWER_URL, blueprint: rrb.Blueprint | None = None) -> RerunLogger:
+        """Stream to a viewer that is already running (``rerun`` listens on port 9876 by default)."""
+        rec = rr.RecordingStream(APP_ID)
+        rec.connect_grpc(url, default_blueprint=blueprint)
+        return cls(rec)
+
+    @classmethod
     def in_memory(cls) -> tuple[RerunLogger, Any]:
         """A logger plus its memory sink (``sink.drain_as_bytes()``), for tests."""
         rec = rr.RecordingStream(APP_ID)
@@ -62,12 +71,29 @@ class RerunLogger:
 
     @classmethod
     def from_option(cls, option: str | None, blueprint: rrb.Blueprint | None = None) -> RerunLogger:
-        """The CLI's ``--rerun`` value: None (off), ``spawn``, or a file path."""
+        """The CLI's ``--rerun`` value: None (off), ``spawn``, ``connect``, a viewer URL, or a file path.
+
+        ``spawn`` starts a viewer (or uses the one on port 9876); ``connect`` streams to a running
+        viewer at :data:`DEFAULT_VIEWER_URL`; ``rerun+http://host:port/proxy`` to that one. Any other
+        ``scheme://`` raises ValueError naming the valid forms.
+        """
         if not option:
             return cls.disabled()
         if option == "spawn":
             return cls.spawn(blueprint)
+        if option == "connect":
+            return cls.connect(DEFAULT_VIEWER_URL, blueprint)
+        if option.startswith(VIEWER_SCHEMES):
+            return cls.connect(option, blueprint)
+        if "://" in option:
+            urls = ", ".join(f"{scheme}HOST:PORT/proxy" for scheme in VIEWER_SCHEMES)
+            raise ValueError(f"'{option}' is not a rerun viewer URL: use {urls}, 'connect', 'spawn' or a FILE.rrd")
         return cls.to_file(option, blueprint)
+
+    @staticmethod
+    def is_live(option: str | None) -> bool:
+        """Whether a ``--rerun`` value streams to a viewer rather than writing a file."""
+        return bool(option) and (option in ("spawn", "connect") or "://" in option)
 
     # Use ----------------------------------------------------------------------------------------
 
