@@ -157,7 +157,7 @@ def run(
     try:
         world = runtime.make_world(scenario_path, seed, logger)
         limits = RunLimits(max_ticks=max_ticks, max_sim_time=max_sim_time, max_wall_time=max_wall_time)
-        on_tick = StatusTrace(click.get_text_stream("stdout")) if trace else None
+        on_tick = StatusTrace(sys.stdout) if trace else None
         result = run_tree(built, world, limits=limits, logger=logger, on_tick=on_tick)
     except WorldUnavailable as exc:
         raise click.ClickException(str(exc)) from None

@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
+import py_trees
 import pytest
+import rerun as rr
 from click.testing import CliRunner
 from fake_skills import FakeWorld
 
 import rfgrasp_bt.cli as cli
 import rfgrasp_bt.runtime
 from rfgrasp_bt.runtime import WorldUnavailable
+from rfgrasp_bt.viz.logger import DEFAULT_VIEWER_URL
+from rfgrasp_bt.viz.trace import StatusTrace
 
 EXAMPLES = Path(__file__).parent / "data" / "examples"
 RETRIEVE = str(EXAMPLES / "retrieve.yaml")
@@ -198,3 +203,41 @@ def test_a_broken_lazy_command_only_breaks_itself(monkeypatch: pytest.MonkeyPatc
     assert result.exit_code == 1
     assert "'rfgrasp broken' is unavailable: no_such_module_here:command cannot be loaded" in result.output
     assert invoke("validate", RETRIEVE).exit_code == 0
+
+
+def test_trace_prints_the_tree_with_statuses_whenever_a_status_changes(worlds) -> None:
+    result = invoke("run", RETRIEVE, "--scenario", "s.yaml", "--trace")
+    assert result.exit_code == 0, result.output
+    snapshots = result.output.split("--- tick ")[1:]
+    ticks = int(result.output.split("  ticks ")[1].split(",")[0])
+    assert 2 <= len(snapshots) <= ticks
+    assert snapshots[0].startswith("1\n") and snapshots[-1].startswith(f"{ticks}\n")
+    assert "[✓]" in snapshots[-1].splitlines()[1], "the root's final status: SUCCESS"
+
+
+def test_the_trace_prints_only_when_a_status_changed() -> None:
+    stream = io.StringIO()
+    trace = StatusTrace(stream)
+    root = py_trees.composites.Sequence("root", memory=True, children=[py_trees.behaviours.Running("wait")])
+    for tick in (1, 2, 3):
+        root.tick_once()
+        trace(root, tick)
+    assert stream.getvalue().count("--- tick ") == 1
+
+
+@pytest.mark.parametrize("target", ["http://127.0.0.1:9876", "grpc://127.0.0.1:9876/proxy"])
+def test_a_viewer_url_of_another_scheme_is_bad_input(worlds, target: str) -> None:
+    result = invoke("run", RETRIEVE, "--scenario", "s.yaml", "--rerun", target)
+    assert result.exit_code == 2
+    assert "rerun+http://HOST:PORT/proxy" in result.output and "connect" in result.output
+    assert "Traceback" not in result.output
+
+
+def test_rerun_connect_streams_to_a_running_viewer(worlds, monkeypatch: pytest.MonkeyPatch) -> None:
+    urls: list[str | None] = []
+    monkeypatch.setattr(rr.RecordingStream, "connect_grpc", lambda self, url=None, **_: urls.append(url))
+    assert invoke("run", RETRIEVE, "--scenario", "s.yaml", "--rerun", "connect").exit_code == 0
+    url = "rerun+http://10.0.0.5:9000/proxy"
+    result = invoke("run", RETRIEVE, "--scenario", "s.yaml", "--rerun", url)
+    assert result.exit_code == 0 and "recording:" not in result.output
+    assert urls == [DEFAULT_VIEWER_URL, url]

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import rerun.blueprint as rrb
 
+from .tree_view import panel_bounds
+
 __all__ = ["default_blueprint", "TIME_SERIES"]
 
 #: (view name, entities): one plot per kind of quantity, so no axis mixes metres with seconds
@@ -45,6 +47,7 @@ def default_blueprint() -> rrb.Blueprint:
             "- perception/heightmap/**",
             "- perception/unknown",  # every unobserved voxel: a haze over the whole table
             "+ plan/**",
+            "- plan/frustum",  # a view pyramid per planned step: a thicket; one click shows it
             "+ rfid/**",
         ],
         name="workspace (3D)",
@@ -59,14 +62,24 @@ def default_blueprint() -> rrb.Blueprint:
         rrb.Spatial2DView(origin="grasp/heightmap", name="grasp: height map and crop"),
     )
     plots = [
-        rrb.TimeSeriesView(origin="/", contents=[f"+ {path}" for path in paths], name=name)
+        rrb.TimeSeriesView(
+            origin="/",
+            contents=[f"+ {path}" for path in paths],
+            name=name,
+            axis_x=rrb.TimeAxis(link="LinkToGlobal"),  # one time range for every plot
+        )
         for name, paths in TIME_SERIES
     ]
+    bounds = panel_bounds()
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(workspace, rrb.Horizontal(camera, grasp), row_shares=[3, 2]),
             rrb.Vertical(
-                rrb.GraphView(origin="tree/graph", name="behaviour tree"),
+                rrb.GraphView(
+                    origin="tree/graph",
+                    name="behaviour tree",
+                    visual_bounds=rrb.VisualBounds2D(x_range=bounds[0], y_range=bounds[1]),
+                ),
                 rrb.StateTimelineView(
                     origin="tree/status",
                     name="node status",
@@ -77,7 +90,7 @@ def default_blueprint() -> rrb.Blueprint:
                         )
                     ),
                 ),
-                row_shares=[3, 2],
+                row_shares=[5, 3],
             ),
             rrb.Vertical(
                 *plots,

@@ -32,7 +32,7 @@ from py_trees.common import Status
 from ..runtime import node_path
 from .logger import RerunLogger
 
-__all__ = ["TreeView", "STATUS_COLORS", "MAX_ROWS", "outline_layout", "collapsed_subtrees"]
+__all__ = ["TreeView", "STATUS_COLORS", "MAX_ROWS", "outline_layout", "collapsed_subtrees", "panel_bounds"]
 
 STATUS_COLORS: dict[Status, tuple[int, int, int]] = {
     Status.INVALID: (110, 110, 118),
@@ -44,11 +44,11 @@ STATUS_COLORS: dict[Status, tuple[int, int, int]] = {
 _ROW = 26.0  # scene units per row: the graph view draws labels at ~12 units, so ~2 rows of text height
 _INDENT = 30.0
 _NODE_RADIUS = 8.0
-_CHAR_WIDTH = 7.0  # the viewer's label font, measured on its screenshots
+_CHAR_WIDTH = 7.8  # the viewer's label font, measured on its screenshots
 _LABEL_COLOR = (225, 225, 225)
 _LEGEND_SPACING = 100.0
 #: rows the tree panel shows legibly at 1600 x 1000; larger trees fold finished subtrees
-MAX_ROWS = 24
+MAX_ROWS = 20
 _MAX_VALUE_TEXT = 160
 _LOGGED_ACTIVITY = {t.value for t in (ActivityType.INITIALISED, ActivityType.WRITE, ActivityType.UNSET)}
 
@@ -56,6 +56,11 @@ _LOGGED_ACTIVITY = {t.value for t in (ActivityType.INITIALISED, ActivityType.WRI
 def outline_layout(nodes: list[py_trees.behaviour.Behaviour]) -> list[tuple[float, float]]:
     """Positions of ``nodes`` (depth-first order): one row each, x indented by depth (like a file tree)."""
     return [(_depth(node) * _INDENT, row * _ROW) for row, node in enumerate(nodes)]
+
+
+def panel_bounds() -> tuple[tuple[float, float], tuple[float, float]]:
+    """(x range, y range) the tree panel shows: the legend and :data:`MAX_ROWS` rows, labels of ~45 characters."""
+    return (-2 * _NODE_RADIUS, 6 * _INDENT + 45 * _CHAR_WIDTH), (-2.5 * _ROW, (MAX_ROWS - 0.5) * _ROW)
 
 
 def label_position(x: float, y: float, label: str) -> tuple[float, float]:
