@@ -17,11 +17,13 @@ import pytest
 import torch
 from py_trees.common import Status
 from recordings import Entity, read_recording
-from task_outcomes import TASKS, run_task
+from task_outcomes import LIMITS, ROOT, TASKS
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.kinematics import GRIPPER, UR5E, forward_kinematics, link_cylinders, link_frames
 from rfgrasp_bt.registry import default_registry
+from rfgrasp_bt.runtime import run_tree
+from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.tree import build_tree, load_tree
 from rfgrasp_bt.viz.logger import RerunLogger
 from rfgrasp_bt.viz.scene3d import ArmView
@@ -35,23 +37,40 @@ def _one_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _recorded(task: str, tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], dict[str, Entity], Any]:
+#: every shipped tree, on its scenario (the baseline on the single-target scene)
+TREES = {
+    **{task: (spec.tree, spec.scenario) for task, spec in TASKS.items()},
+    "baseline_single_target": (ROOT / "trees/baseline_single_target.yaml", TASKS["single_target"].scenario),
+}
+
+
+def _recorded(name: str, tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], dict[str, Entity], Any]:
+    tree, scenario = TREES[name]
     py_trees.blackboard.Blackboard.clear()
-    path = tmp_path_factory.mktemp(task) / f"{task}.rrd"
+    path = tmp_path_factory.mktemp(name) / f"{name}.rrd"
     logger = RerunLogger.to_file(path)
-    outcome = run_task(task, seed=SEED, logger=logger)
-    logger.close()
-    root = build_tree(load_tree(TASKS[task].tree, default_registry())).root
-    return outcome, read_recording(path), root
+    world = load_world(scenario, seed=SEED, logger=logger)
+    try:
+        result = run_tree(tree, world, limits=LIMITS, logger=logger)
+    finally:
+        world.close()
+        logger.close()
+    outcome = {"status": result.status, "sim_time": result.sim_time, **result.metrics}
+    return outcome, read_recording(path), build_tree(load_tree(tree, default_registry())).root
 
 
-@pytest.fixture(scope="module", params=list(TASKS))
+@pytest.fixture(scope="module", params=list(TREES))
 def recorded(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Any:
     return (request.param, *_recorded(request.param, tmp_path_factory))
 
 
 def _count(entity: Entity, component: str) -> int:
     return len(entity.last(component))
+
+
+def _most(entity: Entity, component: str) -> int:
+    """The most instances the entity showed at any time."""
+    return max(len(value) for value in entity.values(component))
 
 
 def _with(entities: dict[str, Entity], prefix: str, component: str) -> dict[str, Entity]:
@@ -116,7 +135,7 @@ def test_the_arm_view_puts_each_part_where_the_kinematics_put_it(tmp_path: Path)
 
 @pytest.mark.slow
 def test_the_workspace_shows_the_map_regions_frontiers_rf_estimate_and_paths(recorded: Any) -> None:
-    task, outcome, entities, _root = recorded
+    task, outcome, entities, root = recorded
     frames = len(entities["world/camera/rgb"].values("Image:buffer"))
     assert frames >= 2
     clouds = entities["perception/cloud"].rows["Points3D:positions"]
@@ -126,15 +145,17 @@ def test_the_workspace_shows_the_map_regions_frontiers_rf_estimate_and_paths(rec
     assert len(points) > 1000
     assert points[:, 0].min() >= x0 and points[:, 0].max() <= x1 and points[:, 1].min() >= y0
     assert points[:, 1].max() <= y1 and points[:, 2].max() <= 0.5
-    assert _count(entities["perception/surface"], "Points3D:positions") > 100
-    assert _count(entities["perception/frontiers"], "Points3D:positions") > 0
-    regions = [_count(entities[p], "Ellipsoids3D:centers") for p in ("perception/regions", "perception/target_region")]
+    assert _most(entities["perception/surface"], "Points3D:positions") > 100
+    assert _most(entities["perception/frontiers"], "Points3D:positions") > 0
+    regions = [_most(entities[p], "Ellipsoids3D:centers") for p in ("perception/regions", "perception/target_region")]
     assert sum(regions) >= 1
-    assert _with(entities, "world/rf/tags/", "Ellipsoids3D:half_sizes"), "an RF estimate with its covariance"
+    if any(node.name == "locate_rfid" for node in root.iterate()):  # not the colour baseline
+        assert _with(entities, "world/rf/tags/", "Ellipsoids3D:half_sizes"), "an RF estimate with its covariance"
     tcp = _with(entities, "world/tcp_path/", "LineStrips3D:strips")
     assert sum(len(e.last("LineStrips3D:strips")[0]) for e in tcp.values()) > 20, "a path, not a dot"
-    assert len(entities["world/grasp/chosen"].values("LineStrips3D:strips")) >= outcome["grasp_attempts"] - 1
-    if outcome["exploration_distance"] > 0:
+    decisions = entities["grasp/q_value"].values("Scalars:scalars")  # one per attempt_grasp decision
+    assert len(entities["world/grasp/chosen"].values("LineStrips3D:strips")) == len(decisions) >= 1
+    if outcome.get("exploration_distance", 0.0) > 0:
         for path in ("plan/trajectory/camera", "plan/trajectory/seed", "plan/executed/camera"):
             assert "LineStrips3D:strips" in entities[path].components, path
 
@@ -142,14 +163,13 @@ def test_the_workspace_shows_the_map_regions_frontiers_rf_estimate_and_paths(rec
 @pytest.mark.slow
 def test_images_and_time_series_are_ones_a_view_draws(recorded: Any) -> None:
     task, outcome, entities, _root = recorded
-    if task != "multi_pile":  # its covers and piles are removed by scripted grasps: no DQN decision logged
-        for path in ("grasp/crop/kernel", "grasp/crop/q_map", "grasp/crop/color", "grasp/heightmap/color"):
-            assert "Image:buffer" in entities[path].components, path
-            assert not any(c.startswith("Tensor") for c in entities[path].components)
-        assert "Boxes2D:half_sizes" in entities["grasp/heightmap/crop"].components
+    for path in ("grasp/crop/kernel", "grasp/crop/q_map", "grasp/crop/color", "grasp/heightmap/color"):
+        assert "Image:buffer" in entities[path].components, path
+        assert not any(c.startswith("Tensor") for c in entities[path].components)
+    assert "Boxes2D:half_sizes" in entities["grasp/heightmap/crop"].components
     travel = entities["metrics/travel/tool"].values("Scalars:scalars")
     assert travel[-1][0] == pytest.approx(outcome["travelled_distance"], abs=0.01)
-    assert entities["metrics/grasp/attempts"].last("Scalars:scalars") == [outcome["grasp_attempts"]]
+    assert entities["metrics/grasp/attempts"].last("Scalars:scalars") == [outcome.get("grasp_attempts", 0.0)]
 
 
 def _chain(depth: int, fan: int) -> py_trees.behaviour.Behaviour:

@@ -215,8 +215,14 @@ class WorkspaceMap:
         tag_position: np.ndarray | None = None,
         config: ServoingConfig | None = None,
         max_unknown_points: int = 10000,
+        unknown: bool = True,
+        heightmaps: bool = True,
     ) -> None:
-        """Log the map under ``perception/...`` (no-op when the logger is disabled)."""
+        """Log the map under ``perception/...`` (no-op when the logger is disabled).
+
+        ``unknown`` and ``heightmaps`` can be left out (the run view does: its layout shows neither,
+        and they are the bulk of a map update).
+        """
         if not logger.enabled:
             return
         occupied = self.occupied_points()
@@ -226,8 +232,9 @@ class WorkspaceMap:
         )
         occluded = _subsample(self.grid.centre_of(np.argwhere(self.grid.occluded)), max_unknown_points)
         logger.log("perception/occluded", rr.Points3D(occluded, colors=(150, 150, 150, 90), radii=self.voxel_size / 4))
-        unknown = _subsample(self.grid.centre_of(np.argwhere(self.grid.unknown)), max_unknown_points)
-        logger.log("perception/unknown", rr.Points3D(unknown, colors=(120, 120, 160, 25), radii=self.voxel_size / 6))
+        if unknown:
+            unseen = _subsample(self.grid.centre_of(np.argwhere(self.grid.unknown)), max_unknown_points)
+            logger.log("perception/unknown", rr.Points3D(unseen, colors=(120, 120, 160, 25), radii=self.voxel_size / 6))
         logger.log(
             "perception/frontiers", rr.Points3D(self.frontiers(), colors=(240, 200, 40), radii=self.voxel_size / 3)
         )
@@ -253,9 +260,10 @@ class WorkspaceMap:
             if np.isfinite(result.trace):
                 logger.log("perception/target_trace", rr.Scalars(result.trace))
             logger.log("perception/visible_fraction", rr.Scalars(result.visible_fraction))
-        maps = self.heightmaps()
-        logger.log("perception/heightmap/color", rr.Image(maps.color))
-        logger.log("perception/heightmap/height", rr.DepthImage(maps.height, meter=1.0))
+        if heightmaps:
+            maps = self.heightmaps()
+            logger.log("perception/heightmap/color", rr.Image(maps.color))
+            logger.log("perception/heightmap/height", rr.DepthImage(maps.height, meter=1.0))
 
 
 def _ellipsoids(regions: list[OccludedRegion]) -> rr.Ellipsoids3D:

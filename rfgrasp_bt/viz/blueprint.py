@@ -45,7 +45,7 @@ def default_blueprint() -> rrb.Blueprint:
             "- world/camera/depth",  # the clipped cloud perception/cloud stands for it in 3D
             "+ perception/**",
             "- perception/heightmap/**",
-            "- perception/unknown",  # every unobserved voxel: a haze over the whole table
+            "- perception/unknown",  # every unobserved voxel (when logged): a haze over the whole table
             "+ plan/**",
             "- plan/frustum",  # a view pyramid per planned step: a thicket; one click shows it
             "+ rfid/**",

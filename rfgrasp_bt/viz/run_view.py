@@ -30,7 +30,7 @@ METRIC_SERIES = {
     "grasp_successes": "metrics/grasp/successes",
 }
 _HOLD_TICKS = 10
-_MAP_POINTS = 4000  # occluded and unknown voxels drawn per map update, subsampled
+_MAP_POINTS = 4000  # occluded voxels drawn per map update, subsampled
 
 
 class RunView:
@@ -71,7 +71,9 @@ class RunView:
         world_map = self.context.resources.get("workspace_map")
         if world_map is not None and world_map.frames != self._map_frames:
             self._map_frames = world_map.frames
-            world_map.log(self.logger, self.tag_position, max_unknown_points=_MAP_POINTS)
+            world_map.log(
+                self.logger, self.tag_position, max_unknown_points=_MAP_POINTS, unknown=False, heightmaps=False
+            )
         self._log_metrics()
 
     def _log_metrics(self) -> None:
