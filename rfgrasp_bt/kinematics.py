@@ -25,6 +25,8 @@ __all__ = [
     "camera_pose",
     "LinkCylinder",
     "link_cylinders",
+    "CAMERA_BODY_SIZE",
+    "CAMERA_BODY_BEHIND",
 ]
 
 
@@ -191,6 +193,9 @@ class LinkCylinder:
 
 
 _ARM_LINK_RADII = (0.06, 0.055, 0.045, 0.04, 0.04, 0.035)
+#: the wrist camera's D415-sized housing (m) and how far its centre sits behind the optical frame
+CAMERA_BODY_SIZE = (0.099, 0.023, 0.02)
+CAMERA_BODY_BEHIND = 0.0125
 #: the base plate, in DH frame 0
 BASE_CYLINDER = LinkCylinder((0.0, 0.0, 0.0), (0.0, 0.0, 0.06), 0.075, housing=False)
 

@@ -19,6 +19,8 @@ import numpy as np
 
 from rfgrasp_bt.kinematics import (
     BASE_CYLINDER,
+    CAMERA_BODY_BEHIND,
+    CAMERA_BODY_SIZE,
     GRIPPER,
     UR5E,
     ArmModel,
@@ -142,9 +144,9 @@ def robot_urdf(arm: ArmModel = UR5E, gripper: GripperGeometry = GRIPPER) -> str:
     parts.append(_fixed("tcp_fixed", "flange", "tcp", arm.flange_to_tool))
     # D415-sized housing just behind the optical frame, so it never appears in its own image.
     housing = np.eye(4)
-    housing[2, 3] = -0.0125
-    camera_body = _shape("camera", '<box size="0.099 0.023 0.02"/>', _origin(housing), dark)
-    parts.append(_link("camera_optical", camera_body, 0.07, (0.0, 0.0, -0.0125)))
+    housing[2, 3] = -CAMERA_BODY_BEHIND
+    camera_body = _shape("camera", f'<box size="{_xyz(CAMERA_BODY_SIZE)}"/>', _origin(housing), dark)
+    parts.append(_link("camera_optical", camera_body, 0.07, (0.0, 0.0, -CAMERA_BODY_BEHIND)))
     parts.append(_fixed("camera_fixed", "flange", "camera_optical", arm.flange_to_camera))
     parts.append("</robot>")
     return "\n".join(parts)

@@ -2,9 +2,9 @@
 
 The arm is drawn from the same description the simulator's URDF is generated from
 (``kinematics.link_cylinders``, ``GripperGeometry``): the parts' sizes once, then per tick the poses
-forward kinematics gives for the joint angles. A path
-that grows every tick is logged in pieces of at most ``PathStrip.piece`` points (the last piece is
-re-logged as it grows), so the recording grows linearly with the path, not quadratically.
+forward kinematics gives for the joint angles. A path that grows every tick is logged in pieces of
+at most ``PathStrip.piece`` points (the last piece is re-logged as it grows), so the recording grows
+linearly with the path, not quadratically.
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ import numpy as np
 import rerun as rr
 from scipy.spatial.transform import Rotation
 
+from .. import kinematics
 from ..config import WORKSPACE, Workspace
 from ..interfaces import CameraFrame
-from ..kinematics import BASE_CYLINDER, GRIPPER, UR5E, ArmModel, GripperGeometry, LinkCylinder, link_cylinders
+from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry, LinkCylinder
 from .logger import RerunLogger
 
 __all__ = ["ArmView", "PathStrip", "workspace_cloud", "transform"]
@@ -26,7 +27,6 @@ _TUBE = (175, 178, 185)
 _HOUSING = (70, 120, 200)
 _GRIPPER = (45, 45, 50)
 _FINGER = (150, 150, 155)
-_CAMERA_BODY = (0.099, 0.023, 0.02)  # the URDF's D415-sized housing behind the optical frame
 
 
 def transform(T: np.ndarray) -> rr.Transform3D:
@@ -66,8 +66,10 @@ class ArmView:
         self.arm = arm
         self.gripper = gripper
         #: (link index: -1 for the base, 0.. for DH frames turned by q; cylinder; pose in that frame)
-        self._cylinders: list[tuple[int, LinkCylinder, np.ndarray]] = [(-1, BASE_CYLINDER, BASE_CYLINDER.pose())]
-        for i, cylinders in enumerate(link_cylinders(arm)):
+        self._cylinders: list[tuple[int, LinkCylinder, np.ndarray]] = [
+            (-1, kinematics.BASE_CYLINDER, kinematics.BASE_CYLINDER.pose())
+        ]
+        for i, cylinders in enumerate(kinematics.link_cylinders(arm)):
             self._cylinders += [(i, c, c.pose()) for c in cylinders]
         self._last: tuple[np.ndarray, float] | None = None
 
@@ -88,7 +90,8 @@ class ArmView:
             "world/arm/gripper",
             rr.Boxes3D.from_fields(
                 half_sizes=[
-                    np.multiply(size, 0.5) for size in (g.palm_size, g.finger_size, g.finger_size, _CAMERA_BODY)
+                    np.multiply(size, 0.5)
+                    for size in (g.palm_size, g.finger_size, g.finger_size, kinematics.CAMERA_BODY_SIZE)
                 ],
                 colors=[_GRIPPER, _FINGER, _FINGER, _GRIPPER],
                 fill_mode="solid",
@@ -102,12 +105,9 @@ class ArmView:
         if self._last is not None and np.abs(q - self._last[0]).max() < 1e-4 and abs(opening - self._last[1]) < 5e-4:
             return
         self._last = (q.copy(), float(opening))
-        frames = [self.base]
-        T = self.base
-        for theta, joint in zip(q, self.arm.joints, strict=True):
-            frames.append(T @ _rz(theta))
-            T = T @ _rz(theta) @ _dh_offset(joint.d, joint.a, joint.alpha)
-        flange = T
+        dh = kinematics.link_frames(q, self.base, self.arm)
+        frames = [self.base] + [dh[i] @ _rz(theta) for i, theta in enumerate(q)]  # link i: DH frame i turned by q_i
+        flange = dh[-1]
         poses = [frames[link + 1] @ local for link, _, local in self._cylinders]
         self.logger.log("world/arm/links", rr.Cylinders3D.from_fields(**_poses(poses)))
         g = self.gripper
@@ -115,7 +115,7 @@ class ArmView:
         parts = [_translated(0.0, 0.0, g.palm_size[2] / 2)]
         for sign in (1.0, -1.0):
             parts.append(_translated(sign * (opening / 2 + fx / 2), 0.0, g.finger_base_z + fz / 2))
-        parts.append(self.arm.flange_to_camera @ _translated(0.0, 0.0, -0.0125))
+        parts.append(self.arm.flange_to_camera @ _translated(0.0, 0.0, -kinematics.CAMERA_BODY_BEHIND))
         self.logger.log("world/arm/gripper", rr.Boxes3D.from_fields(**_poses([flange @ part for part in parts])))
 
 
@@ -123,12 +123,6 @@ def _translated(x: float, y: float, z: float) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = (x, y, z)
     return T
-
-
-def _dh_offset(d: float, a: float, alpha: float) -> np.ndarray:
-    """``Tz(d) Tx(a) Rx(alpha)``: the fixed part of a DH link transform."""
-    c, s = np.cos(alpha), np.sin(alpha)
-    return np.array([[1, 0, 0, a], [0, c, -s, 0], [0, s, c, d], [0, 0, 0, 1.0]])
 
 
 class PathStrip:
