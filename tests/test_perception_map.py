@@ -252,11 +252,12 @@ def test_log_writes_every_layer_with_the_target_highlighted() -> None:
         "perception/unknown",
         "perception/frontiers",
         "perception/regions",
+        "perception/target_region",
         "perception/vicinity",
         "perception/heightmap/color",
         "perception/heightmap/height",
     }
     assert expected <= set(logger.logged)
-    ellipsoids = logger.logged["perception/regions"][0]
-    assert "target" in repr(ellipsoids)
+    ellipsoids = logger.logged["perception/target_region"][0]
+    assert "target region, trace" in repr(ellipsoids)
     assert "visible" in repr(logger.logged["perception/vicinity"][0])
