@@ -215,8 +215,14 @@ class WorkspaceMap:
         tag_position: np.ndarray | None = None,
         config: ServoingConfig | None = None,
         max_unknown_points: int = 10000,
+        unknown: bool = True,
+        heightmaps: bool = True,
     ) -> None:
-        """Log the map under ``perception/...`` (no-op when the logger is disabled)."""
+        """Log the map under ``perception/...`` (no-op when the logger is disabled).
+
+        ``unknown`` and ``heightmaps`` can be left out (the run view does: its layout shows neither,
+        and they are the bulk of a map update).
+        """
         if not logger.enabled:
             return
         occupied = self.occupied_points()
@@ -226,29 +232,19 @@ class WorkspaceMap:
         )
         occluded = _subsample(self.grid.centre_of(np.argwhere(self.grid.occluded)), max_unknown_points)
         logger.log("perception/occluded", rr.Points3D(occluded, colors=(150, 150, 150, 90), radii=self.voxel_size / 4))
-        unknown = _subsample(self.grid.centre_of(np.argwhere(self.grid.unknown)), max_unknown_points)
-        logger.log("perception/unknown", rr.Points3D(unknown, colors=(120, 120, 160, 25), radii=self.voxel_size / 6))
+        if unknown:
+            unseen = _subsample(self.grid.centre_of(np.argwhere(self.grid.unknown)), max_unknown_points)
+            logger.log("perception/unknown", rr.Points3D(unseen, colors=(120, 120, 160, 25), radii=self.voxel_size / 6))
         logger.log(
             "perception/frontiers", rr.Points3D(self.frontiers(), colors=(240, 200, 40), radii=self.voxel_size / 3)
         )
 
         regions = self.occluded_regions(tag_position)  # drawn as 1-sigma ellipsoids
-        centers, half_sizes, quaternions, colors, labels = [], [], [], [], []
-        for region in regions:
-            eigenvalues, eigenvectors = np.linalg.eigh(region.covariance)
-            if np.linalg.det(eigenvectors) < 0:
-                eigenvectors[:, 0] *= -1
-            centers.append(region.mean)
-            half_sizes.append(np.sqrt(np.maximum(eigenvalues, 0.0)))
-            quaternions.append(rr.Quaternion(xyzw=Rotation.from_matrix(eigenvectors).as_quat()))
-            colors.append(_TARGET_COLOR if region.is_target else _REGION_COLOR)
-            labels.append(f"{'target ' if region.is_target else ''}tr={region.trace:.4f}")
-        logger.log(
-            "perception/regions",
-            rr.Ellipsoids3D(
-                centers=centers, half_sizes=half_sizes, quaternions=quaternions, colors=colors, labels=labels
-            ),
-        )
+        for entity, group in (
+            ("perception/regions", [r for r in regions if not r.is_target]),
+            ("perception/target_region", [r for r in regions if r.is_target]),
+        ):
+            logger.log(entity, _ellipsoids(group))
         if tag_position is not None:
             config = config or ServoingConfig()
             result = self.termination(tag_position, config)
@@ -264,9 +260,30 @@ class WorkspaceMap:
             if np.isfinite(result.trace):
                 logger.log("perception/target_trace", rr.Scalars(result.trace))
             logger.log("perception/visible_fraction", rr.Scalars(result.visible_fraction))
-        maps = self.heightmaps()
-        logger.log("perception/heightmap/color", rr.Image(maps.color))
-        logger.log("perception/heightmap/height", rr.DepthImage(maps.height, meter=1.0))
+        if heightmaps:
+            maps = self.heightmaps()
+            logger.log("perception/heightmap/color", rr.Image(maps.color))
+            logger.log("perception/heightmap/height", rr.DepthImage(maps.height, meter=1.0))
+
+
+def _ellipsoids(regions: list[OccludedRegion]) -> rr.Ellipsoids3D:
+    """Regions as 1-sigma ellipsoids; the target's labelled with its trace (the others' labels would pile up)."""
+    centers, half_sizes, quaternions = [], [], []
+    for region in regions:
+        eigenvalues, eigenvectors = np.linalg.eigh(region.covariance)
+        if np.linalg.det(eigenvectors) < 0:
+            eigenvectors[:, 0] *= -1
+        centers.append(region.mean)
+        half_sizes.append(np.sqrt(np.maximum(eigenvalues, 0.0)))
+        quaternions.append(rr.Quaternion(xyzw=Rotation.from_matrix(eigenvectors).as_quat()))
+    target = bool(regions) and regions[0].is_target
+    return rr.Ellipsoids3D(
+        centers=centers,
+        half_sizes=half_sizes,
+        quaternions=quaternions,
+        colors=[_TARGET_COLOR if target else _REGION_COLOR] * len(regions),
+        labels=[f"target region, trace {r.trace:.4f} m²" for r in regions] if target else None,
+    )
 
 
 def _check_frame(frame: CameraFrame) -> None:
