@@ -17,8 +17,8 @@ from typing import Any
 
 import click
 
+from . import bundled, runtime
 from . import registry as _registry
-from . import runtime
 from .errors import EXIT_BAD_INPUT, InputError, Problem
 from .registry import RegistryError
 from .runtime import RunLimits, WorldUnavailable, run_tree
@@ -113,7 +113,9 @@ def _registry_now() -> _registry.SkillRegistry:
 
 @main.command()
 @click.argument("tree", type=click.Path(path_type=Path, dir_okay=False))
-@click.option("--scenario", type=click.Path(path_type=Path, dir_okay=False), help="World (default: the tree's).")
+@click.option(
+    "--scenario", type=click.Path(path_type=Path, dir_okay=False), help="World: a file or a bundled scenario's name."
+)
 @click.option("--seed", type=int, default=0, show_default=True, help="Scenario and sensor-noise seed.")
 @click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Override a tree parameter.")
 @click.option("--rerun", "rerun_target", metavar="FILE.rrd|spawn", help="Record to a file, or open the viewer.")
@@ -132,7 +134,8 @@ def run(
     max_wall_time: float | None,
     as_json: bool,
 ) -> None:
-    """Run TREE on a scenario until SUCCESS, FAILURE or a limit."""
+    """Run TREE (a file or a bundled tree's name) on a scenario until SUCCESS, FAILURE or a limit."""
+    tree = bundled.argument(tree, "tree")
     document = load_tree(tree, _registry_now())
     parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True)
     built = build_tree(document, parameters)
@@ -171,12 +174,13 @@ def run(
 @click.argument("trees", nargs=-1, required=True, type=click.Path(path_type=Path, dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 def validate(trees: tuple[Path, ...], as_json: bool) -> None:
-    """Check tree files; report every problem at once.
+    """Check tree files (or bundled trees by name); report every problem at once.
 
     Each problem is printed as path:line:col: message; the exit code is 2 if there is any.
     """
     registry = _registry_now()
-    results = {str(path): validate_tree(path, registry) for path in trees}
+    found = {str(path): bundled.resolve(str(path), "tree", (Path.cwd(),)) or path for path in trees}
+    results = {shown: validate_tree(path, registry) for shown, path in found.items()}
     if as_json:
         data = {
             "ok": not any(results.values()),
@@ -201,8 +205,8 @@ def validate(trees: tuple[Path, ...], as_json: bool) -> None:
 @click.argument("tree", type=click.Path(path_type=Path, dir_okay=False))
 @click.option("--set", "assignments", multiple=True, metavar="KEY=VALUE", help="Show with a parameter overridden.")
 def show(tree: Path, assignments: tuple[str, ...]) -> None:
-    """Print TREE as text, with its parameters and bindings."""
-    document = load_tree(tree, _registry_now())
+    """Print TREE (a file or a bundled tree's name) as text, with its parameters and bindings."""
+    document = load_tree(bundled.argument(tree, "tree"), _registry_now())
     parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True, require_all=False)
     click.echo(render_document(document, parameters))
 

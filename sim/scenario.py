@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from rfgrasp_bt import bundled
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.errors import InputError, Problem
 from rfgrasp_bt.kinematics import UR5E
@@ -579,12 +580,11 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> ScenarioSpec:
 
 
 def load_scenario(scenario: str | Path | dict) -> ScenarioSpec:
-    """A scenario file path, a bundled scenario's name (``single_target``), or a parsed dict."""
+    """A scenario file path, a bundled scenario's name (``single_target``) or repository path
+    (``sim/scenarios/single_target.yaml``, found in the installed package too), or a parsed dict."""
     if isinstance(scenario, dict):
         return parse_scenario(scenario, str(scenario.get("name", "<generated>")))
     path = Path(scenario)
-    if not path.exists() and path.suffix == "" and not path.parent.name:
-        bundled = Path(__file__).parent / "scenarios" / f"{path.name}.yaml"
-        if bundled.exists():
-            path = bundled
+    if not path.exists():
+        path = bundled.find(str(scenario), "scenario") or path
     return parse_scenario(load(path), str(path))

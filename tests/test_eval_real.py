@@ -7,16 +7,16 @@ from pathlib import Path
 
 import pytest
 
+from rfgrasp_bt import bundled
 from rfgrasp_bt.eval import LocalExecutor, ResultStore, load_suite, run_suite, run_trial
-from rfgrasp_bt.eval.suite import PROJECT_ROOT
 
 REAL_SUITE = """\
 suite: real-tiny
 seeds: [0]
 run_limits: {{max_sim_time: 400}}
 systems:
-  rfgrasp: {{label: RF-Grasp, tree: {root}/trees/single_target.yaml}}
-  baseline: {{label: Baseline, tree: {root}/trees/baseline_single_target.yaml}}
+  rfgrasp: {{label: RF-Grasp, tree: single_target}}
+  baseline: {{label: Baseline, tree: baseline_single_target}}
 scenarios:
   - {{name: M1N1, generate: {{occlusions: 1, distractors: 1, target_occlusion: partial}}}}
 """
@@ -24,7 +24,7 @@ scenarios:
 
 def _missing() -> str | None:
     for tree in ("trees/single_target.yaml", "trees/baseline_single_target.yaml"):
-        if not (PROJECT_ROOT / tree).is_file():
+        if bundled.find(tree, "tree") is None:
             return tree
     if importlib.util.find_spec("rfgrasp_bt.sim.scenarios") is None:
         return "rfgrasp_bt.sim.scenarios"
@@ -44,7 +44,7 @@ def test_a_tiny_real_suite_runs_and_is_judged_from_ground_truth(tmp_path: Path) 
 
     torch.set_num_threads(1)
     suite_path = tmp_path / "real.yaml"
-    suite_path.write_text(REAL_SUITE.format(root=PROJECT_ROOT), encoding="utf-8")
+    suite_path.write_text(REAL_SUITE.format(), encoding="utf-8")
     suite = load_suite(suite_path)
     outcome = run_suite(suite, tmp_path / "out", LocalExecutor(2), progress=False, record=True)
     assert outcome.ran == 2

@@ -13,6 +13,7 @@ import json
 import subprocess
 import uuid
 from dataclasses import dataclass
+from importlib import metadata
 from pathlib import Path
 
 from tqdm import tqdm
@@ -22,7 +23,7 @@ from .executors import Executor
 from .figure import plot_distance
 from .spec import TrialSpec
 from .store import ResultStore, atomic_write_text
-from .suite import PROJECT_ROOT, Suite, project_path
+from .suite import Suite, project_path
 from .summary import render_summary
 
 __all__ = ["BenchOutcome", "run_suite", "write_reports", "git_commit"]
@@ -50,20 +51,22 @@ class BenchOutcome:
 
 
 def git_commit() -> str:
-    """The checked-out commit (with ``-dirty`` when the tree has changes), or ``unknown``."""
+    """The commit of the checkout this package runs from (``-dirty`` when it has changes); for an
+    installed copy (not tracked by git) the package version, ``rfgrasp-bt X``."""
+    package = Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], cwd=package, capture_output=True, text=True, check=True).stdout.strip()
+
     try:
-        head = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=PROJECT_ROOT, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=PROJECT_ROOT,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
+        git("ls-files", "--error-unmatch", "__init__.py")
+        head = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no")
     except (OSError, subprocess.CalledProcessError):
-        return "unknown"
+        try:
+            return f"rfgrasp-bt {metadata.version('rfgrasp-bt')}"
+        except metadata.PackageNotFoundError:
+            return "unknown"
     return head + ("-dirty" if dirty else "")
 
 

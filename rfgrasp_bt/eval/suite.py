@@ -20,8 +20,9 @@ A suite file (built-in ones live in ``rfgrasp_bt/eval/suites/``)::
         limits: {exploration_budget: 15}  # overrides the suite's limits here
 
 Every system runs every scenario it is listed for with the same seeds, so both systems see the same
-worlds and initial poses. Relative paths resolve from the suite file's folder, then the project root,
-then the working directory. Every problem is reported at once as ``path:line:col: message``.
+worlds and initial poses. A tree or scenario file is found relative to the suite file's folder, else
+among the bundled ones by name (``single_target``) or repository path (``trees/single_target.yaml``,
+see :mod:`rfgrasp_bt.bundled`). Every problem is reported at once as ``path:line:col: message``.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .. import yamlpos
+from .. import bundled, yamlpos
 from ..config import TaskLimits
 from ..errors import InputError, Problem
 from .spec import TrialSpec
@@ -44,11 +45,9 @@ __all__ = [
     "load_suite",
     "builtin_suites",
     "parse_filters",
-    "PROJECT_ROOT",
     "project_path",
 ]
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
 TRIAL_KINDS = ("tree", "synthetic")
 SUCCESS_KINDS = ("target_lifted", "targets_in_place")
 RUN_LIMIT_KEYS = {"max_ticks": int, "max_sim_time": float, "max_wall_time": float}
@@ -157,19 +156,9 @@ def parse_filters(patterns: list[str] | tuple[str, ...]) -> list[tuple[str, str]
     return parsed
 
 
-def portable_path(path: Path) -> str:
-    """Relative to the project root when inside it, so trial ids do not depend on where it is checked out."""
-    resolved = path.resolve()
-    try:
-        return resolved.relative_to(PROJECT_ROOT).as_posix()
-    except ValueError:
-        return str(resolved)
-
-
 def project_path(path: str) -> Path:
-    """The inverse of :func:`portable_path`, on whichever machine runs the trial."""
-    candidate = Path(path)
-    return candidate if candidate.is_absolute() else PROJECT_ROOT / candidate
+    """A spec's tree or scenario file on whichever machine runs the trial (:func:`rfgrasp_bt.bundled.locate`)."""
+    return bundled.locate(path)
 
 
 def _matches(spec: TrialSpec, filters: list[tuple[str, str]]) -> bool:
@@ -227,13 +216,17 @@ class _Validator:
             return None
         return value
 
-    def resolve(self, node: Any, key: Any, relative: str) -> str | None:
-        candidate = Path(relative)
-        bases = [] if candidate.is_absolute() else list(dict.fromkeys([self.path.parent, PROJECT_ROOT, Path.cwd()]))
-        for found in [candidate] if candidate.is_absolute() else [base / candidate for base in bases]:
-            if found.is_file():
-                return portable_path(found)
-        self.problem(node, key, f"file not found: {relative} (looked in {', '.join(str(b) for b in bases) or '/'})")
+    def resolve(self, node: Any, key: Any, relative: str, kind: bundled.Kind = "tree") -> str | None:
+        """The portable name of a tree or scenario file (trial ids do not depend on where anything is)."""
+        found = bundled.resolve(relative, kind, (self.path.parent,))
+        if found is not None:
+            return bundled.portable(found)
+        self.problem(
+            node,
+            key,
+            f"file not found: {relative} (looked in {self.path.parent} and the bundled {kind}s: "
+            f"{', '.join(bundled.names(kind))})",
+        )
         return None
 
     def suite(self, data: Any) -> Suite:
@@ -375,7 +368,7 @@ class _Validator:
             return None
         if "file" in item:
             rel = self.string(item, "file", "a scenario")
-            resolved = self.resolve(item, "file", rel) if rel else None
+            resolved = self.resolve(item, "file", rel, "scenario") if rel else None
             return {"file": resolved} if resolved else None
         gen = self.mapping(item, "generate", "'generate'")
         if gen is None:

@@ -98,14 +98,11 @@ class TreeDocument:
     written_parameters: set[str] = field(default_factory=set)
 
     def scenario_path(self) -> Path | None:
-        """The default scenario, found next to the tree file or in a folder above it, else as written."""
+        """The default scenario: next to the tree file or in a folder above it, else a bundled scenario
+        (by name or repository path, so an installed tree finds its scenario), else as written."""
         if not self.scenario:
             return None
-        written = Path(self.scenario)
-        if written.is_absolute():
-            return written
-        for folder in [self.path.parent, *self.path.parent.resolve().parents, Path.cwd()]:
-            candidate = folder / written
-            if candidate.exists():
-                return candidate
-        return written
+        from .. import bundled
+
+        folders = (self.path.parent, *self.path.parent.resolve().parents)
+        return bundled.resolve(self.scenario, "scenario", folders) or Path(self.scenario)
