@@ -2,34 +2,40 @@
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
+# .installed: what runs (`make demo`); .installed-dev: that plus the [dev] extra (tests, lint; it includes [ray]).
 STAMP := $(VENV)/.installed
+DEV_STAMP := $(VENV)/.installed-dev
 
 .PHONY: setup demo test test-fast lint format bench clean
 
-setup: $(STAMP)
+setup: $(DEV_STAMP)
 
 $(STAMP): pyproject.toml scripts/setup.sh
 	bash scripts/setup.sh $(PYTHON) $(VENV)
 	touch $(STAMP)
 
-demo: $(STAMP)
-	$(BIN)/rfgrasp run trees/single_target.yaml --seed 0 --rerun runs/demo.rrd
+$(DEV_STAMP): pyproject.toml scripts/setup.sh
+	bash scripts/setup.sh $(PYTHON) $(VENV) dev
+	touch $(STAMP) $(DEV_STAMP)
 
-lint: $(STAMP)
+demo: $(STAMP)
+	$(BIN)/rfgrasp run single_target --seed 0 --rerun runs/demo.rrd
+
+lint: $(DEV_STAMP)
 	$(BIN)/ruff check rfgrasp_bt skills sim tests benchmarks
 	$(BIN)/ruff format --check rfgrasp_bt skills sim tests benchmarks
 
-format: $(STAMP)
+format: $(DEV_STAMP)
 	$(BIN)/ruff format rfgrasp_bt skills sim tests benchmarks
 	$(BIN)/ruff check --fix rfgrasp_bt skills sim tests benchmarks
 
-test: $(STAMP) lint
+test: $(DEV_STAMP) lint
 	$(BIN)/python -m pytest -q
 
-test-fast: $(STAMP)
+test-fast: $(DEV_STAMP)
 	$(BIN)/python -m pytest -q -m "not slow"
 
-bench: $(STAMP)
+bench: $(DEV_STAMP)
 	for f in benchmarks/bench_*.py; do $(BIN)/python $$f || exit 1; done
 
 clean:

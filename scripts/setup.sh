@@ -1,8 +1,12 @@
 #!/usr/bin/env bash
 # Create the virtual environment and install rfgrasp-bt with everything it needs, system libraries included.
 set -euo pipefail
+# Usage: setup.sh [PYTHON] [VENV] [EXTRAS]; EXTRAS is empty (what runs: `make demo`) or e.g. "dev" (`make test`).
 PYTHON="${1:-python3.11}"
 VENV="${2:-.venv}"
+EXTRAS="${3:-}"
+TORCH="torch==2.13.0"
+TORCH_CPU_INDEX="https://download.pytorch.org/whl/cpu"
 
 need_system_package() {
     dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed" && return 1
@@ -35,6 +39,13 @@ if ! command -v "$PYTHON" >/dev/null; then PYTHON=python3; fi
 
 [ -x "$VENV/bin/python" ] || "$PYTHON" -m venv "$VENV"
 "$VENV/bin/python" -m pip install -q --upgrade pip
-# torch first, pinned, so no other requirement pulls a multi-GB CUDA build.
-"$VENV/bin/python" -m pip install -q "torch==2.13.0"
-"$VENV/bin/python" -m pip install -q -e ".[dev,ray]"
+# torch first, pinned, from PyTorch's CPU-only index: the default Linux wheel depends on several GB of CUDA
+# runtime packages. Where that index cannot be reached (a machine that reaches only its configured index),
+# the configured index is used: one short try, no retries, so setup does not hang.
+if ! "$VENV/bin/python" -m pip install -q --timeout 5 --retries 0 --index-url "$TORCH_CPU_INDEX" "$TORCH"; then
+    echo "setup: $TORCH_CPU_INDEX cannot be reached; installing $TORCH from the configured index" >&2
+    "$VENV/bin/python" -m pip install -q "$TORCH"
+fi
+"$VENV/bin/python" -c 'import sys, torch; sys.exit(0 if torch.version.cuda is None else 1)' \
+    || echo "setup: warning: the configured index gave a CUDA build of torch (a CPU one is wanted)" >&2
+"$VENV/bin/python" -m pip install -q -e ".${EXTRAS:+[$EXTRAS]}"
