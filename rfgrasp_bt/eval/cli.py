@@ -2,8 +2,9 @@
 
 The framework CLI registers :data:`bench` as a sub-command; ``python -m rfgrasp_bt.eval.cli`` runs it
 on its own. Exit codes: 0 when the sweep ran to the end (whatever the trials' outcomes), 2 on bad input
-(a malformed suite, a bad filter, an output folder with results but no ``--resume``), 130 when
-interrupted (the finished trials are stored: rerun with ``--resume``).
+(a malformed suite, a bad filter, an output folder with results but no ``--resume``), 1 when trials
+were lost to dying Ray workers past every retry, 130 when interrupted (the finished trials are
+stored: rerun with ``--resume``).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import click
 
 from ..errors import EXIT_BAD_INPUT, InputError
 from .bench import run_suite
-from .executors import make_executor
+from .executors import TrialsLost, make_executor
 from .suite import load_suite, parse_filters
 
 __all__ = ["bench", "main"]
@@ -27,6 +28,9 @@ __all__ = ["bench", "main"]
 @click.option("--workers", "-j", type=click.IntRange(min=1), default=1, show_default=True, help="Parallel trials.")
 @click.option("--backend", type=click.Choice(["local", "ray"]), default="local", show_default=True)
 @click.option("--ray-address", default=None, help="Join this Ray cluster instead of starting a local one.")
+@click.option(
+    "--ray-install-deps", is_flag=True, help="Have Ray install rfgrasp-bt's dependencies on the cluster's nodes."
+)
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None, help="Default: runs/bench/SUITE.")
 @click.option("--resume", is_flag=True, help="Skip trials already in OUT/results.jsonl.")
 @click.option("--record", is_flag=True, help="Save a rerun recording per trial under OUT/recordings/.")
@@ -43,6 +47,7 @@ def bench(
     workers: int,
     backend: str,
     ray_address: str | None,
+    ray_install_deps: bool,
     out_dir: str | None,
     resume: bool,
     record: bool,
@@ -61,7 +66,7 @@ def bench(
     try:
         loaded = load_suite(suite)
         out = Path(out_dir) if out_dir else Path("runs") / "bench" / loaded.name
-        executor = make_executor(backend, workers, ray_address)
+        executor = make_executor(backend, workers, ray_address, install_dependencies=ray_install_deps)
         command = _command_line(click.get_current_context())
         outcome = run_suite(
             loaded,
@@ -81,6 +86,9 @@ def bench(
     except KeyboardInterrupt:
         click.echo("interrupted: finished trials are stored; rerun with --resume to continue", err=True)
         sys.exit(130)
+    except TrialsLost as exc:
+        click.echo(f"error: {exc}", err=True)
+        sys.exit(1)
     click.echo(
         f"{outcome.ran} trials run, {outcome.skipped} already stored, {outcome.completed}/{outcome.total} completed"
     )

@@ -15,15 +15,20 @@ from typing import IO
 from ..errors import InputError, Problem
 from .spec import TrialResult
 
-__all__ = ["ResultStore", "atomic_write_text"]
+__all__ = ["ResultStore", "atomic_write_bytes", "atomic_write_text"]
 
 
 def atomic_write_text(path: Path, text: str) -> None:
     """Write via a temporary file and ``os.replace``, so readers never see half a file."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """:func:`atomic_write_text` for bytes (a trial's log or recording, sent back by its worker)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
+    with open(tmp, "wb") as fh:
+        fh.write(data)
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
