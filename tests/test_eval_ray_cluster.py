@@ -54,6 +54,7 @@ def test_a_sweep_survives_losing_a_node_and_matches_the_local_backend(
 ) -> None:
     import ray
     import ray.cloudpickle
+    from ray._raylet import AuthenticationTokenLoader
     from ray.cluster_utils import Cluster
 
     from rfgrasp_bt.eval.raycluster import LOOPBACK, StagedPackage, require_token_auth
@@ -71,6 +72,7 @@ def test_a_sweep_survives_losing_a_node_and_matches_the_local_backend(
     monkeypatch.setenv("RAY_AUTH_MODE", "token")
     monkeypatch.setenv("RAY_AUTH_TOKEN", secrets.token_hex(16))
     require_token_auth()
+    AuthenticationTokenLoader.instance().reset_cache()  # an earlier test's cluster left its token cached
     ray.cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the nodes cannot import tests/
     node_args = {"num_cpus": 1, "include_dashboard": False, "node_ip_address": LOOPBACK}
     cluster = Cluster(initialize_head=True, head_node_args=node_args)
@@ -101,6 +103,8 @@ def test_a_sweep_survives_losing_a_node_and_matches_the_local_backend(
         cluster.shutdown()
         package.close()
         ray.cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+        monkeypatch.undo()
+        AuthenticationTokenLoader.instance().reset_cache()
 
     assert killed == [worker.node_id]
     assert on_cluster.ran == local.ran == 4
