@@ -102,18 +102,14 @@ class TreeDocument:
     outputs: dict[str, ParameterSpec] = field(default_factory=dict)
 
     def scenario_folders(self) -> list[Path]:
-        """Where a relative ``scenario:`` is looked up, in order."""
-        return [self.path.parent, *self.path.parent.resolve().parents, Path.cwd()]
+        """Where a relative ``scenario:`` is looked up, in order, before the bundled scenarios."""
+        return [self.path.parent, *self.path.parent.resolve().parents]
 
     def scenario_path(self) -> Path | None:
-        """The default scenario, found next to the tree file or in a folder above it, else as written."""
+        """The default scenario: next to the tree file or in a folder above it, else a bundled scenario
+        (by name or repository path, so an installed tree finds its scenario), else as written."""
         if not self.scenario:
             return None
-        written = Path(self.scenario)
-        if written.is_absolute():
-            return written
-        for folder in self.scenario_folders():
-            candidate = folder / written
-            if candidate.exists():
-                return candidate
-        return written
+        from .. import bundled
+
+        return bundled.resolve(self.scenario, "scenario", tuple(self.scenario_folders())) or Path(self.scenario)
