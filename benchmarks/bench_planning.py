@@ -1,6 +1,7 @@
 """Servoing planner figures: time per replan (first and warm re-solve) and both explorers' travel.
 
     .venv/bin/python benchmarks/bench_planning.py [--scenes 5] [--explorer-scenes 3] [--no-explorers]
+        [--baseline-ref COMMIT]   # + the same solves on COMMIT, interleaved, with ratios (see baseline.py)
 
 Part 1 plans T = 10 steps for M = 1, 3, 5 occluded regions on seeded planner-only scenes
 (``tests/planning_scenes.py``): the cold first solve (slope continuation from the seed) and the
@@ -22,6 +23,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+import baseline  # noqa: E402
 from planning_scenes import planner_scene, servo_scenario  # noqa: E402
 
 from rfgrasp_bt.planning import GBSPPlanner, PlannerConfig  # noqa: E402
@@ -29,42 +31,89 @@ from rfgrasp_bt.planning.gbsp import BOX_BUCKETS  # noqa: E402
 
 EXECUTED = 3
 WARM_REPLANS = 3
+HORIZON = 10
+_PLANNERS: dict[int, GBSPPlanner] = {}
 
 
-def bench_solves(regions: int, scenes: int, horizon: int = 10) -> dict[str, list[float]]:
-    config = PlannerConfig(horizon=horizon, max_regions=regions)
-    planner = GBSPPlanner(config)
-    buckets = BOX_BUCKETS[:3]  # the box-count shapes these scenes use (up to 8 boxes)
+def _planner(regions: int) -> GBSPPlanner:
+    if regions not in _PLANNERS:
+        _PLANNERS[regions] = GBSPPlanner(PlannerConfig(horizon=HORIZON, max_regions=regions))
+    return _PLANNERS[regions]
+
+
+def build(regions: int) -> dict[str, float]:
+    """Seconds to build the problems and solvers of the box-count shapes these scenes use (up to 8 boxes)."""
+    planner = _planner(regions)
     started = time.perf_counter()
-    for boxes in buckets:
+    for boxes in BOX_BUCKETS[:3]:
         planner._solver(regions, boxes)
-    build = time.perf_counter() - started
-    keys = ("first", "first_cpu", "first_it", "warm", "warm_cpu", "warm_it", "gain", "fallbacks")
-    out: dict[str, list[float]] = {"build": [build], **{k: [] for k in keys}}
-    for seed in range(scenes):
-        scene = planner_scene(seed, regions)
-        planner.reset()  # a new search: fresh solvers, built outside the timed calls
-        for boxes in buckets:
-            planner._solver(regions, boxes)
+    return {"build": time.perf_counter() - started}
+
+
+def solves(regions: int, seed: int) -> dict[str, list[float]]:
+    """One scene: the cold first solve, then the receding-horizon warm re-solves (wall, CPU, cost)."""
+    planner = _planner(regions)
+    scene = planner_scene(seed, regions)
+    planner.reset()  # a new search: fresh solvers, built outside the timed calls
+    build(regions)
+    keys = ("first", "first_cpu", "first_it", "warm", "warm_cpu", "warm_it", "costs", "gain", "fallbacks")
+    out: dict[str, list[float]] = {k: [] for k in keys}
+    cpu = time.process_time()
+    result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    out["first_cpu"].append(time.process_time() - cpu)
+    out["first"].append(result.solve_time)
+    out["first_it"].append(result.iterations)
+    out["costs"].append(result.cost)
+    out["gain"].append(1.0 - result.cost / result.seed_cost)
+    out["fallbacks"].append(float(result.used_fallback))
+    q, elapsed = result.joint_trajectory[EXECUTED], EXECUTED
+    for _ in range(WARM_REPLANS):
         cpu = time.process_time()
-        result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
-        out["first_cpu"].append(time.process_time() - cpu)
-        out["first"].append(result.solve_time)
-        out["first_it"].append(result.iterations)
-        out["gain"].append(1.0 - result.cost / result.seed_cost)
+        result = planner.plan(q, scene.regions, scene.tag, scene.boxes, elapsed_steps=elapsed, executed_steps=EXECUTED)
+        out["warm_cpu"].append(time.process_time() - cpu)
+        out["warm"].append(result.solve_time)
+        out["warm_it"].append(result.iterations)
+        out["costs"].append(result.cost)
         out["fallbacks"].append(float(result.used_fallback))
-        q, elapsed = result.joint_trajectory[EXECUTED], EXECUTED
-        for _ in range(WARM_REPLANS):
-            cpu = time.process_time()
-            result = planner.plan(
-                q, scene.regions, scene.tag, scene.boxes, elapsed_steps=elapsed, executed_steps=EXECUTED
-            )
-            out["warm_cpu"].append(time.process_time() - cpu)
-            out["warm"].append(result.solve_time)
-            out["warm_it"].append(result.iterations)
-            out["fallbacks"].append(float(result.used_fallback))
-            q, elapsed = result.joint_trajectory[EXECUTED], elapsed + EXECUTED
+        q, elapsed = result.joint_trajectory[EXECUTED], elapsed + EXECUTED
     return out
+
+
+def bench_solves(comparison: baseline.Comparison, scenes: int) -> None:
+    med = statistics.median
+    with_base = "base" in comparison.workers
+    print(f"GBSP planner, T = {HORIZON}, {scenes} scenes, {WARM_REPLANS} warm re-solves each; seconds")
+    print("(cpu = process time of the same calls, which other processes on a shared machine do not inflate)")
+    if with_base:
+        print("(x) = ratio to the baseline commit in this same run; cost diff = largest |cost / baseline cost - 1|")
+    print(
+        f"{'M':>3} {'build':>6} {'first med':>9} {'max':>6} {'cpu med':>14} {'it':>4} {'warm med':>9} {'max':>6} "
+        f"{'cpu med':>14} {'it':>4} {'cost cut':>8} {'fallback':>8}" + (f" {'cost diff':>9}" if with_base else "")
+    )
+    for regions in (1, 3, 5):
+        built = comparison.run("build", regions)
+        runs = [comparison.run("solves", regions, seed) for seed in range(scenes)]
+        r = {k: [v for run in runs for v in run["now"][k]] for k in runs[0]["now"]}
+        b = {k: [v for run in runs for v in run["base"][k]] for k in runs[0]["now"]} if with_base else None
+        first_cpu, warm_cpu = med(r["first_cpu"]), med(r["warm_cpu"])
+        line = (
+            f"{regions:>3} {built['now']['build']:>6.2f} {med(r['first']):>9.3f} {max(r['first']):>6.3f} "
+            f"{first_cpu:>7.3f}{baseline.ratio(first_cpu, b and med(b['first_cpu'])):>7} {med(r['first_it']):>4.0f} "
+            f"{med(r['warm']):>9.3f} {max(r['warm']):>6.3f} "
+            f"{warm_cpu:>7.3f}{baseline.ratio(warm_cpu, b and med(b['warm_cpu'])):>7} {med(r['warm_it']):>4.0f} "
+            f"{med(r['gain']):>8.0%} {sum(r['fallbacks']):>8.0f}"
+        )
+        if b is not None:
+            diff = max(abs(now / base - 1.0) for now, base in zip(r["costs"], b["costs"], strict=True))
+            line += f" {diff:>9.2%}"
+        print(line, flush=True)
+        if b is not None:
+            print(
+                f"    baseline: first cpu med {med(b['first_cpu']):.3f}, warm cpu med {med(b['warm_cpu']):.3f}, "
+                f"first wall med {med(b['first']):.3f}, warm wall med {med(b['warm']):.3f}, "
+                f"build {built['base']['build']:.2f}",
+                flush=True,
+            )
 
 
 def bench_explorers(scenes: int) -> None:
@@ -110,21 +159,13 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=5)
     parser.add_argument("--explorer-scenes", type=int, default=3)
     parser.add_argument("--no-explorers", action="store_true")
+    baseline.add_arguments(parser)
     args = parser.parse_args()
-    print(f"GBSP planner, T = 10, {args.scenes} scenes, {WARM_REPLANS} warm re-solves each; seconds, wall clock")
-    print("(cpu = process time of the same calls, which other processes on a shared machine do not inflate)")
-    print(
-        f"{'M':>3} {'build':>6} {'first med':>9} {'max':>6} {'cpu med':>7} {'it':>4} {'warm med':>9} {'max':>6} "
-        f"{'cpu med':>7} {'it':>4} {'cost cut':>8} {'fallback':>8}"
-    )
-    med = statistics.median
-    for regions in (1, 3, 5):
-        r = bench_solves(regions, args.scenes)
-        print(
-            f"{regions:>3} {r['build'][0]:>6.2f} {med(r['first']):>9.3f} {max(r['first']):>6.3f} "
-            f"{med(r['first_cpu']):>7.3f} {med(r['first_it']):>4.0f} {med(r['warm']):>9.3f} {max(r['warm']):>6.3f} "
-            f"{med(r['warm_cpu']):>7.3f} {med(r['warm_it']):>4.0f} {med(r['gain']):>8.0%} {sum(r['fallbacks']):>8.0f}"
-        )
+    if args.baseline_worker:
+        baseline.serve({"build": build, "solves": solves})
+        return
+    with baseline.Comparison(__file__, args.baseline_ref) as comparison:
+        bench_solves(comparison, args.scenes)
     if not args.no_explorers:
         bench_explorers(args.explorer_scenes)
 

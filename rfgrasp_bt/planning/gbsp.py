@@ -31,7 +31,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import casadi as ca
@@ -125,10 +125,28 @@ class PlanResult:
 @dataclass
 class _Problem:
     nlp: ca.Function  # (x, p) -> (f, g), x in units of the step limit
-    evaluate: ca.Function  # (U, P) -> (control cost, uncertainty cost, traces (M x T+1), g)
+    evaluate: ca.Function | _Memoised  # (U, P) -> (control cost, uncertainty cost, traces (M x T+1), g)
     lbg: np.ndarray
     ubg: np.ndarray
     block: int  # constraints per time step
+
+
+class _Memoised:
+    """A casadi function that evaluates each distinct numeric input once.
+
+    One ``plan()`` call evaluates the same (trajectory, parameters) pairs several times (feasibility,
+    cost, sharpness, the result's figures), each a pass over the whole belief graph.
+    """
+
+    def __init__(self, function: ca.Function) -> None:
+        self.function = function
+        self._results: dict[tuple[bytes, ...], Any] = {}
+
+    def __call__(self, *args: np.ndarray) -> Any:
+        key = tuple(np.asarray(a, dtype=float).tobytes() for a in args)
+        if key not in self._results:
+            self._results[key] = self.function(*args)
+        return self._results[key]
 
 
 #: Built problems, shared by every planner of the process (building one takes seconds; solving, ms).
@@ -314,7 +332,8 @@ class GBSPPlanner:
         M = cfg.max_regions  # padded with weightless regions: one problem shape serves every map
         boxes = self._select_boxes(obstacles, q0, chosen, tag_estimate)
         B = _bucket(len(boxes), cfg.max_boxes)
-        problem = self._problem(M, B)
+        shared = self._problem(M, B)
+        problem = replace(shared, evaluate=_Memoised(shared.evaluate))
         solver = self._solver(M, B)
 
         means, lam0 = np.zeros((3, M)), np.zeros((3, M))
