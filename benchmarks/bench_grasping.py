@@ -2,10 +2,13 @@
 
     .venv/bin/python benchmarks/bench_grasping.py              # timings
     .venv/bin/python benchmarks/bench_grasping.py --evaluate   # + held-out grasp success of the shipped models
+    .venv/bin/python benchmarks/bench_grasping.py --baseline-ref COMMIT --no-training  # decisions before/after
 
 One decision = the 16 rotations of one 11 x 11 cm crop through the network (no simulator). Training
 iterations per minute are measured on the real loop (simulated grasp + two SGD steps + logging) over
-a few iterations in a temporary folder. Everything runs with one torch thread, as training does.
+a few iterations in a temporary folder. Everything runs with one torch thread, as training does
+(``--threads`` changes it for the decision figures). ``--baseline-ref`` measures the networks on an
+older commit in the same run (``baseline.py``) and checks that both give the same Q maps.
 """
 
 from __future__ import annotations
@@ -16,22 +19,12 @@ import tempfile
 import time
 from collections.abc import Callable
 
+import baseline
 import torch
 
 from rfgrasp_bt.grasping.network import GraspQNetwork, NetworkConfig
 from rfgrasp_bt.grasping.replay import GraspObservation
 from rfgrasp_bt.grasping.trainer import DQNTrainer
-
-
-def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 1) -> float:
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
 
 
 def _observation() -> GraspObservation:
@@ -45,19 +38,71 @@ def _observation() -> GraspObservation:
     return GraspObservation(color, height, kernel.astype(np.float32))
 
 
-def bench_networks() -> None:
+def _cpu_and_wall(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
+    """Median process-CPU and wall seconds of ``repeats`` calls after one warm-up call."""
+    fn()
+    cpu, wall = [], []
+    for _ in range(repeats):
+        start_cpu, start_wall = time.process_time(), time.perf_counter()
+        fn()
+        cpu.append(time.process_time() - start_cpu)
+        wall.append(time.perf_counter() - start_wall)
+    return statistics.median(cpu), statistics.median(wall)
+
+
+def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
+    """One trunk: decision times (trainer and policy paths), SGD step time, and the Q maps themselves."""
+    from types import SimpleNamespace
+
+    from rfgrasp_bt.grasping.policy import GraspPolicy
+
+    torch.set_num_threads(threads)
     obs = _observation()
+    torch.manual_seed(0)
+    network = GraspQNetwork(NetworkConfig(trunk=trunk))
+    trainer = DQNTrainer(network)
+    policy = GraspPolicy("rf", network)
+    attention = SimpleNamespace(observation=obs)
+    q = trainer.q_maps(obs)
+    decide_cpu, decide_wall = _cpu_and_wall(lambda: trainer.q_maps(obs), repeats)
+    policy_cpu, policy_wall = _cpu_and_wall(lambda: policy.q_maps(attention), repeats)
+    update_cpu, update_wall = _cpu_and_wall(lambda: trainer.step([obs], [(3, 27, 27)], [1.0]), repeats)
+    return {
+        "params": sum(p.numel() for p in network.parameters()) / 1e6,
+        "decide_cpu": decide_cpu,
+        "decide_wall": decide_wall,
+        "policy_cpu": policy_cpu,
+        "policy_wall": policy_wall,
+        "update_cpu": update_cpu,
+        "update_wall": update_wall,
+        "q": q.tolist(),
+    }
+
+
+def bench_networks(comparison: baseline.Comparison, threads: int) -> None:
+    import numpy as np
+
+    print(f"one decision = 16 rotations of one crop; medians, ms; {threads} torch thread(s)")
     for trunk, repeats in (("compact", 7), ("densenet121", 3)):
-        torch.manual_seed(0)
-        network = GraspQNetwork(NetworkConfig(trunk=trunk))
-        trainer = DQNTrainer(network)
-        params = sum(p.numel() for p in network.parameters()) / 1e6
-        decide = median_seconds(lambda t=trainer: t.q_maps(obs), repeats)
-        update = median_seconds(lambda t=trainer: t.step([obs], [(3, 27, 27)], [1.0]), repeats)
+        runs = comparison.run("networks", trunk, repeats, threads)
+        now, base = runs["now"], runs.get("base")
+
+        def figure(key: str, now: dict = now, base: dict | None = base) -> str:
+            value = now[key] * 1000
+            return f"{value:7.1f}{baseline.ratio(value, base and base[key] * 1000):>8}"
+
         print(
-            f"{trunk:12s} {params:6.2f} M params | decision (16 rotations): {decide * 1000:7.1f} ms | "
-            f"SGD step (1 rotation): {update * 1000:7.1f} ms | median of {repeats}"
+            f"{trunk:12s} {now['params']:6.2f} M params | decision cpu {figure('decide_cpu')} wall "
+            f"{figure('decide_wall')} | policy.q_maps cpu {figure('policy_cpu')} | SGD step (1 rotation) cpu "
+            f"{figure('update_cpu')} | median of {repeats}"
         )
+        if base is not None:
+            q_now, q_base = np.asarray(now["q"], np.float32), np.asarray(base["q"], np.float32)
+            print(
+                f"{'':12s} baseline decision cpu {base['decide_cpu'] * 1000:.1f} ms wall "
+                f"{base['decide_wall'] * 1000:.1f} ms; Q maps allclose to the baseline's: "
+                f"{bool(np.allclose(q_now, q_base))} (largest difference {np.abs(q_now - q_base).max():.1e})"
+            )
 
 
 def bench_training(iterations: int) -> None:
@@ -99,10 +144,18 @@ def main() -> None:
     parser.add_argument("--training-iterations", type=int, default=6)
     parser.add_argument("--evaluate", action="store_true", help="also measure the shipped models' grasp success")
     parser.add_argument("--attempts", type=int, default=30)
+    parser.add_argument("--threads", type=int, default=1, help="torch threads for the decision figures")
+    parser.add_argument("--no-training", action="store_true", help="skip the training-loop figure")
+    baseline.add_arguments(parser)
     args = parser.parse_args()
+    if args.baseline_worker:
+        baseline.serve({"networks": networks})
+        return
     torch.set_num_threads(1)
-    bench_networks()
-    bench_training(args.training_iterations)
+    with baseline.Comparison(__file__, args.baseline_ref) as comparison:
+        bench_networks(comparison, args.threads)
+    if not args.no_training:
+        bench_training(args.training_iterations)
     if args.evaluate:
         bench_evaluation(args.attempts)
 

@@ -1,6 +1,6 @@
 """Perception timings (medians, wall and CPU): TSDF + heightmap integration per frame, region extraction, heightmaps.
 
-    .venv/bin/python benchmarks/bench_perception.py [--repeats 15] [--voxel 0.01] [--open3d]
+    .venv/bin/python benchmarks/bench_perception.py [--repeats 15] [--voxel 0.01] [--open3d] [--baseline-ref COMMIT]
 
 Frames are exact synthetic renders (``tests/synthetic_scenes.py``) of three occluders on the table
 from a wrist-camera-like pose, at 320 x 240 (the default) and 640 x 480. ``--open3d`` also times the
@@ -21,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
+import baseline  # noqa: E402
 from synthetic_scenes import Box, Scene, view  # noqa: E402
 
 from rfgrasp_bt.config import WORKSPACE  # noqa: E402
@@ -66,7 +67,8 @@ def frames(width: int, height: int) -> list[CameraFrame]:
     return [view(SCENE, eye, target, width, height) for eye, target in POSES]
 
 
-def bench_resolution(width: int, height: int, voxel: float, repeats: int) -> None:
+def resolution(width: int, height: int, voxel: float, repeats: int) -> dict[str, object]:
+    """Every figure at one image size: ``{name: [wall ms, cpu ms]}``, the grid shape and the region count."""
     shots = frames(width, height)
     world_map = WorkspaceMap(voxel_size=voxel)
     counter = iter(range(10**9))
@@ -74,47 +76,70 @@ def bench_resolution(width: int, height: int, voxel: float, repeats: int) -> Non
     def next_frame() -> CameraFrame:
         return shots[next(counter) % len(shots)]
 
-    tsdf = Timing(lambda: world_map.grid.integrate(next_frame()), repeats)
-    heights = Timing(lambda: world_map.heights.integrate(next_frame()), repeats)
-    both = Timing(lambda: world_map.integrate(next_frame()), repeats)
     tag = np.array([0.15, 0.25, 0.03])
 
-    def extract() -> None:
-        world_map.invalidate()
-        world_map.occluded_regions(tag)
+    def fresh(derived: Callable[[], object]) -> Callable[[], None]:
+        def run() -> None:
+            world_map.invalidate()
+            derived()
 
-    regions = Timing(extract, repeats)
-    regions_found = len(world_map.occluded_regions(tag))
+        return run
 
-    def termination() -> None:
-        world_map.invalidate()
-        world_map.termination(tag)
+    timings = {
+        "tsdf": Timing(lambda: world_map.grid.integrate(next_frame()), repeats),
+        "heights": Timing(lambda: world_map.heights.integrate(next_frame()), repeats),
+        "both": Timing(lambda: world_map.integrate(next_frame()), repeats),
+        "regions": Timing(fresh(lambda: world_map.occluded_regions(tag)), repeats),
+        "termination": Timing(fresh(lambda: world_map.termination(tag)), repeats),
+        "frontiers": Timing(fresh(world_map.frontiers), repeats),
+        "heightmaps": Timing(fresh(world_map.heightmaps), repeats),
+    }
+    out: dict[str, object] = {name: [t.wall, t.cpu] for name, t in timings.items()}
+    out["regions_found"] = len(world_map.occluded_regions(tag))
+    out["grid"] = list(world_map.grid.shape)
+    return out
 
-    term = Timing(termination, repeats)
 
-    def frontier() -> None:
-        world_map.invalidate()
-        world_map.frontiers()
+_LINES = (
+    ("tsdf", "TSDF integrate", "per frame"),
+    ("heights", "heightmap integrate", "per frame"),
+    ("both", "WorkspaceMap.integrate", "per frame (TSDF + heightmap)"),
+    ("regions", "occluded regions (extract)", ""),
+    ("termination", "termination (eq. 2)", "(re-extracts the regions)"),
+    ("frontiers", "frontiers", ""),
+    ("heightmaps", "heightmaps()", "(copy of the fused maps)"),
+)
 
-    front = Timing(frontier, repeats)
 
-    def maps() -> None:
-        world_map.invalidate()
-        world_map.heightmaps()
+def bench_resolution(comparison: baseline.Comparison, width: int, height: int, voxel: float, repeats: int) -> None:
+    runs = comparison.run("resolution", width, height, voxel, repeats)
+    now, base = runs["now"], runs.get("base")
 
-    hm = Timing(maps, repeats)
-    print(f"{width}x{height} voxel {voxel * 100:.1f} cm grid {world_map.grid.shape}:")
-    print(f"  TSDF integrate              {tsdf} per frame")
-    print(f"  heightmap integrate         {heights} per frame")
-    print(f"  WorkspaceMap.integrate      {both} per frame (TSDF + heightmap)")
-    print(f"  occluded regions (extract)  {regions} ({regions_found} regions)")
-    print(f"  termination (eq. 2)         {term} (re-extracts the regions)")
-    print(f"  frontiers                   {front}")
-    print(f"  heightmaps()                {hm} (copy of the fused maps)")
-    print(
-        f"  integrate + extract         {both.wall + regions.wall:7.1f} ms wall "
-        f"{both.cpu + regions.cpu:7.1f} ms cpu per frame (target < 50 ms)"
-    )
+    def figure(wall: float, cpu: float, base_wall: float | None, base_cpu: float | None) -> str:
+        wall_ratio, cpu_ratio = baseline.ratio(wall, base_wall), baseline.ratio(cpu, base_cpu)
+        return f"{wall:7.1f} ms wall{wall_ratio:>8} {cpu:7.1f} ms cpu{cpu_ratio:>8}"
+
+    def pair(result: dict | None, *keys: str) -> tuple[float | None, float | None]:
+        if result is None:
+            return None, None
+        return sum(result[k][0] for k in keys), sum(result[k][1] for k in keys)
+
+    print(f"{width}x{height} voxel {voxel * 100:.1f} cm grid {tuple(now['grid'])}:")
+    for key, label, suffix in _LINES:
+        if key == "regions":
+            suffix = f"({now['regions_found']} regions)"
+        print(f"  {label:27s} {figure(*pair(now, key), *pair(base, key))} {suffix}")
+    for keys, label, target in (
+        (("tsdf", "regions"), "TSDF + extract", 30),
+        (("both", "regions"), "integrate + extract", 50),
+    ):
+        print(f"  {label:27s} {figure(*pair(now, *keys), *pair(base, *keys))} per frame (target < {target} ms)")
+    if base is not None:
+        print(
+            "  baseline cpu ms: "
+            + ", ".join(f"{key} {base[key][1]:.1f}" for key, _, _ in _LINES)
+            + f"; {base['regions_found']} regions"
+        )
 
 
 def bench_open3d(width: int, height: int, voxel: float, repeats: int) -> None:
@@ -161,11 +186,16 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--voxel", type=float, default=0.01)
     parser.add_argument("--open3d", action="store_true", help="also time open3d's VoxelBlockGrid")
+    baseline.add_arguments(parser)
     args = parser.parse_args()
-    for width, height in [(320, 240), (640, 480)]:
-        bench_resolution(width, height, args.voxel, args.repeats)
-        if args.open3d:
-            bench_open3d(width, height, args.voxel, args.repeats)
+    if args.baseline_worker:
+        baseline.serve({"resolution": resolution})
+        return
+    with baseline.Comparison(__file__, args.baseline_ref) as comparison:
+        for width, height in [(320, 240), (640, 480)]:
+            bench_resolution(comparison, width, height, args.voxel, args.repeats)
+            if args.open3d:
+                bench_open3d(width, height, args.voxel, args.repeats)
 
 
 if __name__ == "__main__":

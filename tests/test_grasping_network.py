@@ -115,3 +115,17 @@ def test_densenet121_trunk_is_a_drop_in_option() -> None:
     with torch.no_grad():
         q = network(color, height, torch.ones_like(height), torch.tensor([0]))
     assert q.shape == (1, 1, 55, 55)
+
+
+@pytest.mark.parametrize("trunk", ["compact", "densenet121"])
+def test_decisions_without_autograd_give_the_training_paths_q_maps(trunk: str) -> None:
+    """Without autograd the rotations run channels-last (faster); the maps stay the same."""
+    torch.manual_seed(0)
+    network = GraspQNetwork(NetworkConfig(trunk=trunk)).eval()
+    color, height = _blocks([(20, 30), (35, 22)])
+    kernel = torch.from_numpy(rf_kernel((55, 55), np.array([27, 27]), 8.0))[None, None]
+    with torch.inference_mode():
+        decided = network(color, height, kernel)
+    with torch.enable_grad():
+        trained_path = network(color, height, kernel).detach()
+    assert torch.allclose(decided, trained_path)

@@ -8,7 +8,7 @@ from planning_scenes import HOME, planner_scene
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.kinematics import UR5E, camera_pose, link_frames
-from rfgrasp_bt.planning import GBSPPlanner, ObstacleBox, PlannerConfig, PlanResult
+from rfgrasp_bt.planning import GBSPPlanner, ObstacleBox, PlannerConfig, PlanResult, gbsp
 from rfgrasp_bt.planning.symbolic_kinematics import arm_spheres
 
 
@@ -140,3 +140,27 @@ def test_no_regions_holds_still() -> None:
     result = GBSPPlanner().plan(HOME, [], None, [], rf_bias=False)
     assert not result.used_fallback or "seed" in result.message
     assert np.max(np.abs(result.joint_trajectory - HOME)) < 1e-3
+
+
+def test_plan_evaluates_each_trajectory_once_and_plans_as_without_memoising(monkeypatch: pytest.MonkeyPatch) -> None:
+    config = PlannerConfig(max_regions=1)
+    scene = planner_scene(0, regions=1)
+    calls: list[int] = []
+
+    class Counted(gbsp._Memoised):
+        def __call__(self, *args: np.ndarray):
+            calls.append(len(self._results))
+            return super().__call__(*args)
+
+    class Unmemoised(gbsp._Memoised):
+        def __call__(self, *args: np.ndarray):
+            return self.function(*args)
+
+    monkeypatch.setattr(gbsp, "_Memoised", Counted)
+    memoised = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    assert len(calls) > len(set(calls)), "some (trajectory, parameters) pairs were asked for again"
+    monkeypatch.setattr(gbsp, "_Memoised", Unmemoised)
+    direct = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    assert memoised.cost == direct.cost and memoised.seed_cost == direct.seed_cost
+    np.testing.assert_array_equal(memoised.joint_trajectory, direct.joint_trajectory)
+    np.testing.assert_array_equal(memoised.predicted_traces, direct.predicted_traces)

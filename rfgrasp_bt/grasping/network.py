@@ -6,8 +6,8 @@ kernel, or the baseline's green mask). Stream 1 sees the colour crop; stream 2 s
 twice plus the kernel. Their features are concatenated, two 1x1 convolutions make a pixel-wise Q map,
 and the kernel multiplies that last layer, so grasps far from the tag score low.
 
-Each of the 16 rotations is a separate pass through the streams (the crop is padded so that every
-rotation keeps the whole crop, rotated, predicted on, and rotated back). Q values pass through a
+Each of the 16 rotations is a separate image of one batch through the streams (the crop is padded so
+that every rotation keeps the whole crop, rotated, predicted on, and rotated back). Q values pass through a
 scaled sigmoid: returns are in [0, 1 / (1 - discount)], and a positive Q keeps the kernel's
 multiplication a preference for the tag's vicinity rather than a sign flip.
 
@@ -143,6 +143,10 @@ class GraspQNetwork(nn.Module):
         stacked = F.pad(torch.cat([color_in, depth_in], 1), (before, after, before, after))
         angles = self.angles[indices].repeat(n)
         rotated = rotate(stacked.repeat_interleave(r, 0), angles)
+        if not torch.is_grad_enabled():
+            # Decisions (no autograd): oneDNN's channels-last convolutions are 1.2-1.5x faster here and
+            # give the same maps to float rounding (benchmarks/bench_grasping.py). Training keeps NCHW.
+            rotated = rotated.contiguous(memory_format=torch.channels_last)
 
         features = torch.cat([self.color_stream(rotated[:, :3]), self.depth_stream(rotated[:, 3:])], 1)
         logits = self.head(features)

@@ -116,7 +116,7 @@ class GraspPolicy:
         self.config = config
         self.angles = rotation_angles(config.rotations).numpy()
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def q_maps(self, attention: AttentionCrop) -> np.ndarray:
         """``(R, c, c)`` Q values (heuristic: a score map with the same layout)."""
         if self.network is None:
