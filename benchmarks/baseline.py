@@ -14,10 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tarfile
 import tempfile
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, closing, contextmanager
 from pathlib import Path
@@ -140,6 +142,23 @@ class Comparison:
             names.reverse()
         self._runs += 1
         return {name: self.workers[name].run(unit, *args) for name in names}
+
+
+def median_seconds(fn: Callable[[], object], repeats: int, warmup: int = 0) -> tuple[float, float]:
+    """Median wall-clock and process-CPU seconds of ``repeats`` calls after ``warmup`` calls.
+
+    On a machine shared by busy teammates, wall time includes waiting for a core; the CPU time of
+    this process is the steadier figure of what the code itself costs.
+    """
+    for _ in range(warmup):
+        fn()
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start_wall, start_cpu = time.perf_counter(), time.process_time()
+        fn()
+        wall.append(time.perf_counter() - start_wall)
+        cpu.append(time.process_time() - start_cpu)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def ratio(now: float, base: float | None) -> str:

@@ -17,7 +17,6 @@ import argparse
 import statistics
 import tempfile
 import time
-from collections.abc import Callable
 
 import baseline
 import torch
@@ -38,18 +37,6 @@ def _observation() -> GraspObservation:
     return GraspObservation(color, height, kernel.astype(np.float32))
 
 
-def _cpu_and_wall(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
-    """Median process-CPU and wall seconds of ``repeats`` calls after one warm-up call."""
-    fn()
-    cpu, wall = [], []
-    for _ in range(repeats):
-        start_cpu, start_wall = time.process_time(), time.perf_counter()
-        fn()
-        cpu.append(time.process_time() - start_cpu)
-        wall.append(time.perf_counter() - start_wall)
-    return statistics.median(cpu), statistics.median(wall)
-
-
 def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
     """One trunk: decision times (trainer and policy paths), SGD step time, and the Q maps themselves."""
     from types import SimpleNamespace
@@ -64,9 +51,11 @@ def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
     policy = GraspPolicy("rf", network)
     attention = SimpleNamespace(observation=obs)
     q = trainer.q_maps(obs)
-    decide_cpu, decide_wall = _cpu_and_wall(lambda: trainer.q_maps(obs), repeats)
-    policy_cpu, policy_wall = _cpu_and_wall(lambda: policy.q_maps(attention), repeats)
-    update_cpu, update_wall = _cpu_and_wall(lambda: trainer.step([obs], [(3, 27, 27)], [1.0]), repeats)
+    decide_wall, decide_cpu = baseline.median_seconds(lambda: trainer.q_maps(obs), repeats, warmup=1)
+    policy_wall, policy_cpu = baseline.median_seconds(lambda: policy.q_maps(attention), repeats, warmup=1)
+    update_wall, update_cpu = baseline.median_seconds(
+        lambda: trainer.step([obs], [(3, 27, 27)], [1.0]), repeats, warmup=1
+    )
     return {
         "params": sum(p.numel() for p in network.parameters()) / 1e6,
         "decide_cpu": decide_cpu,

@@ -11,9 +11,7 @@ integration plus reading the per-voxel weights back (what occlusion reasoning ne
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -43,21 +41,11 @@ POSES = [
 
 
 class Timing:
-    """Median wall-clock and process-CPU milliseconds of repeated calls.
-
-    On a machine shared by busy teammates, wall time includes waiting for a core; the CPU time of
-    this process is the steadier figure of what the code itself costs.
-    """
+    """Median wall-clock and process-CPU milliseconds of repeated calls (:func:`baseline.median_seconds`)."""
 
     def __init__(self, fn: Callable[[], object], repeats: int) -> None:
-        wall, cpu = [], []
-        for _ in range(repeats):
-            start_wall, start_cpu = time.perf_counter(), time.process_time()
-            fn()
-            wall.append(time.perf_counter() - start_wall)
-            cpu.append(time.process_time() - start_cpu)
-        self.wall = 1000.0 * statistics.median(wall)
-        self.cpu = 1000.0 * statistics.median(cpu)
+        wall, cpu = baseline.median_seconds(fn, repeats)
+        self.wall, self.cpu = 1000.0 * wall, 1000.0 * cpu
 
     def __str__(self) -> str:
         return f"{self.wall:7.1f} ms wall {self.cpu:7.1f} ms cpu"
