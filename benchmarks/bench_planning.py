@@ -1,7 +1,7 @@
 """Servoing planner figures: time per replan (first and warm re-solve) and both explorers' travel.
 
     .venv/bin/python benchmarks/bench_planning.py [--scenes 5] [--explorer-scenes 3] [--no-explorers]
-        [--baseline-ref COMMIT]   # + the same solves on COMMIT, interleaved, with ratios (see baseline.py)
+        [--regions 1,3,5] [--baseline-ref COMMIT]  # + the same solves on COMMIT, interleaved (baseline.py)
 
 Part 1 plans T = 10 steps for M = 1, 3, 5 occluded regions on seeded planner-only scenes
 (``tests/planning_scenes.py``): the cold first solve (slope continuation from the seed) and the
@@ -79,7 +79,7 @@ def solves(regions: int, seed: int) -> dict[str, list[float]]:
     return out
 
 
-def bench_solves(comparison: baseline.Comparison, scenes: int) -> None:
+def bench_solves(comparison: baseline.Comparison, scenes: int, region_counts: list[int]) -> None:
     med = statistics.median
     with_base = "base" in comparison.workers
     print(f"GBSP planner, T = {HORIZON}, {scenes} scenes, {WARM_REPLANS} warm re-solves each; seconds")
@@ -90,7 +90,7 @@ def bench_solves(comparison: baseline.Comparison, scenes: int) -> None:
         f"{'M':>3} {'build':>6} {'first med':>9} {'max':>6} {'cpu med':>14} {'it':>4} {'warm med':>9} {'max':>6} "
         f"{'cpu med':>14} {'it':>4} {'cost cut':>8} {'fallback':>8}" + (f" {'cost diff':>9}" if with_base else "")
     )
-    for regions in (1, 3, 5):
+    for regions in region_counts:
         built = comparison.run("build", regions)
         runs = [comparison.run("solves", regions, seed) for seed in range(scenes)]
         r = {k: [v for run in runs for v in run["now"][k]] for k in runs[0]["now"]}
@@ -159,13 +159,14 @@ def main() -> None:
     parser.add_argument("--scenes", type=int, default=5)
     parser.add_argument("--explorer-scenes", type=int, default=3)
     parser.add_argument("--no-explorers", action="store_true")
+    parser.add_argument("--regions", default="1,3,5", help="comma-separated region counts M to plan for")
     baseline.add_arguments(parser)
     args = parser.parse_args()
     if args.baseline_worker:
         baseline.serve({"build": build, "solves": solves})
         return
     with baseline.Comparison(__file__, args.baseline_ref) as comparison:
-        bench_solves(comparison, args.scenes)
+        bench_solves(comparison, args.scenes, [int(m) for m in args.regions.split(",")])
     if not args.no_explorers:
         bench_explorers(args.explorer_scenes)
 
