@@ -33,9 +33,10 @@ from ..kinematics import UR5E, ArmModel
 __all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose", "clearer_half_turn"]
 
 OPEN = 0.085
+#: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``): a 12 cm
+#: descent turns the shoulder and wrist about 0.65 rad; a change of IK branch turns them 1.5 rad or more.
+MAX_DESCEND_JOINT_STEP = 1.0
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
-#: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``).
-MAX_DESCEND_JOINT_STEP = 0.6
 PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
 
 
