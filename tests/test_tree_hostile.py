@@ -3,7 +3,6 @@ container type mismatches, Ctrl-C at start-up, and the hints the messages give."
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -265,13 +264,12 @@ def _interrupt_after(delay: float, tree: Path) -> int:
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(os.name != "posix", reason="SIGINT")
 def test_ctrl_c_during_start_up_exits_130(tmp_path: Path) -> None:
     """Interrupted while importing, loading skills or reading the tree: always 130, never click's 'Aborted!'.
 
     Before ``rfgrasp_bt.cli`` starts running (the interpreter's own start-up, site, and the import
-    system locating the module: about 0.1 s) nothing of ours can catch the signal, so the delays
-    count from the first line of project code, plus 0.1 s.
+    system locating the module) nothing of ours can catch the signal, so the delays count from the
+    moment ``rfgrasp_bt.cli`` is loaded.
     """
     tree = tmp_path / "slow.yaml"  # a tree big enough that loading it takes a while
     children = "".join(f"      - record: {{value: {i}}}\n" for i in range(3000))
