@@ -153,6 +153,13 @@ class _RecordingRobot(_ToolAt):
         self._pose = np.array(pose)
         return True
 
+    def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray:
+        """One IK branch everywhere: the joints are the pose's position and yaw."""
+        return _pose_joints(pose)
+
+    def joint_positions(self) -> np.ndarray:
+        return _pose_joints(self._pose)
+
     def command_gripper(self, opening: float) -> None:
         self.opening = opening
 
@@ -164,6 +171,11 @@ class _RecordingRobot(_ToolAt):
 
     def stop(self) -> None:
         """Nothing moves after a command."""
+
+
+def _pose_joints(pose: np.ndarray, branch: float = 0.0) -> np.ndarray:
+    """A kinematic double's joints for a top-down pose: its branch, position and yaw."""
+    return np.array([branch, *pose[:3, 3], math.atan2(pose[1, 0], pose[0, 0]), 0.0])
 
 
 def _run_to_the_end(primitive: GraspPrimitive, max_ticks: int = 1000) -> None:
@@ -216,6 +228,51 @@ class _NoStraightDescent(_RecordingRobot):
 
     def command_joints(self, q: np.ndarray) -> None:
         self.joint_commands.append(np.array(q))
+
+
+class _FoldedBranch(_RecordingRobot):
+    """An arm folded back over its base: its branch (0) reaches 10 cm and higher, the other (2 rad away) all poses.
+
+    Straight lines keep the branch the arm is on, as a real arm's do.
+    """
+
+    OTHER = 2.0
+
+    def __init__(self, start: np.ndarray) -> None:
+        super().__init__(start)
+        self.branch = 0.0
+        self.joint_commands: list[np.ndarray] = []
+
+    def _solutions(self, pose: np.ndarray) -> list[np.ndarray]:
+        branches = [0.0, self.OTHER] if pose[2, 3] >= 0.1 else [self.OTHER]
+        return [_pose_joints(pose, b) for b in branches]
+
+    def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray:
+        seed = self.joint_positions() if seed is None else seed
+        return min(self._solutions(pose), key=lambda q: float(np.max(np.abs(q - seed))))
+
+    def joint_positions(self) -> np.ndarray:
+        return _pose_joints(self._pose, self.branch)
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        if linear and not any(q[0] == self.branch for q in self._solutions(pose)):
+            return False
+        return super().command_tool_pose(pose, linear)
+
+    def command_joints(self, q: np.ndarray) -> None:
+        self.joint_commands.append(np.array(q))
+        self.branch = float(q[0])
+        self._pose = top_down_pose(q[1:4], float(q[4]))
+
+
+def test_an_approach_ends_on_the_branch_that_reaches_the_grasp_not_the_one_the_arm_is_on() -> None:
+    robot = _FoldedBranch(np.array([0.05, 0.0, 0.45]))
+    grasp = np.array([0.2, 0.0, 0.02])
+    _run_to_the_end(GraspPrimitive(robot, grasp, 0.0, 0.05))  # type: ignore[arg-type]
+    assert [q[0] for q in robot.joint_commands] == [robot.OTHER], "one joint move, onto the other branch"
+    np.testing.assert_allclose(robot.joint_commands[0][1:4], grasp + [0.0, 0.0, 0.12], atol=1e-9)
+    descend = [position for position, linear in robot.commands if linear and position[2] < 0.05]
+    assert len(descend) == 1, "then straight down"
 
 
 def test_a_descent_with_no_straight_line_takes_a_short_joint_move_but_never_a_sweep() -> None:

@@ -1,7 +1,8 @@
 """The top-down parallel-jaw grasp primitive, advanced one control tick at a time.
 
 open -> rise (straight up to the transit height, when the tool is lower) -> approach (straight line,
-level, to above the grasp point, jaws open; joint space where the line has no IK solution) -> descend
+level, to above the grasp point, jaws open; a joint move where the line would not end on the IK branch the
+descent can use) -> descend
 (straight line) -> close -> lift (straight line) -> done. The transit height clears what the map shows
 between the tool and the grasp, so the arm never sweeps through an occluder on the way in.
 Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
@@ -134,8 +135,7 @@ class GraspPrimitive:
             self.robot.command_tool_pose(pose, linear=True)  # no straight way up: approach from here
             return True
         elif self.phase == "approach":
-            above = self._pose(self.approach_height)
-            return self.robot.command_tool_pose(above, linear=True) or self.robot.command_tool_pose(above, linear=False)
+            return self._approach()
         elif self.phase == "descend":
             return self._descend()
         elif self.phase == "close":
@@ -145,6 +145,26 @@ class GraspPrimitive:
             return self.robot.command_tool_pose(self._pose(self.lift_height), linear=True)
         return True
 
+    def _approach(self) -> bool:
+        """Level to above the grasp, arriving on an IK branch the descent can use.
+
+        The branch comes from the grasp pose itself (solved first, then the pose above it seeded from
+        that): a straight line keeps the branch the arm is on, which may reach the pose above but not the
+        one below (an arm folded back over its base), and every retry would then end the same way. The
+        line is taken when it ends on that branch, a joint move to it otherwise.
+        """
+        above = self._pose(self.approach_height)
+        q_grasp = self.robot.solve_ik(self._pose(0.0))
+        q_above = None if q_grasp is None else self.robot.solve_ik(above, seed=q_grasp)
+        if q_above is None:
+            return False
+        q_line_end = self.robot.solve_ik(above)
+        same_branch = q_line_end is not None and _joint_step(q_line_end, q_above) <= MAX_DESCEND_JOINT_STEP
+        if same_branch and self.robot.command_tool_pose(above, linear=True):
+            return True
+        self.robot.command_joints(q_above)
+        return True
+
     def _descend(self) -> bool:
         """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
         joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
@@ -152,7 +172,7 @@ class GraspPrimitive:
         if self.robot.command_tool_pose(target, linear=True):
             return True
         q = self.robot.solve_ik(target)
-        if q is None or float(np.max(np.abs(q - self.robot.joint_positions()))) > MAX_DESCEND_JOINT_STEP:
+        if q is None or _joint_step(q, self.robot.joint_positions()) > MAX_DESCEND_JOINT_STEP:
             return False
         self.robot.command_joints(q)
         return True
@@ -189,6 +209,11 @@ class GraspPrimitive:
         self.phase = following
         self._commanded = False
         return True
+
+
+def _joint_step(q_a: np.ndarray, q_b: np.ndarray) -> float:
+    """The largest single-joint rotation (rad) between two configurations."""
+    return float(np.max(np.abs(np.asarray(q_a) - np.asarray(q_b))))
 
 
 def _wrist_points(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
