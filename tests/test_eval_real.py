@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib.util
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -33,6 +35,13 @@ def _missing() -> str | None:
     return None if hasattr(scenarios, "generate") else "rfgrasp_bt.sim.scenarios.generate"
 
 
+def _rrd_store_kinds(path: Path) -> str:
+    """What ``rerun rrd print`` says of the stores in ``path`` (a Recording, and a Blueprint when one was sent)."""
+    rerun = Path(sys.executable).with_name("rerun")
+    done = subprocess.run([str(rerun), "rrd", "print", str(path)], capture_output=True, text=True, timeout=120)
+    return done.stdout + done.stderr
+
+
 pytestmark = [
     pytest.mark.slow,
     pytest.mark.skipif(_missing() is not None, reason=f"needs {_missing()}"),
@@ -59,7 +68,9 @@ def test_a_tiny_real_suite_runs_and_is_judged_from_ground_truth(tmp_path: Path) 
             assert 1 <= result.grasp_attempts <= 10
         else:
             assert result.failure
-        assert (tmp_path / "out" / result.recording).stat().st_size > 0
+        recording = tmp_path / "out" / result.recording
+        assert recording.stat().st_size > 0
+        assert "Blueprint" in _rrd_store_kinds(recording), "a bench recording opens in the same layout as a run's"
     summary = outcome.summary_path.read_text()
     assert "| RF-Grasp |" in summary and "| Baseline |" in summary
 

@@ -150,6 +150,7 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
     from ..runtime import RunLimits, run_tree
     from ..sim import load_world
     from ..tree import load_tree
+    from ..viz.blueprint import default_blueprint
     from ..viz.logger import NULL_LOGGER, RerunLogger
     from .suite import project_path
 
@@ -157,7 +158,7 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
     if spec.tree is None:
         raise ValueError("a tree trial needs a tree")
     document = load_tree(project_path(spec.tree))
-    logger = RerunLogger.to_file(record_path) if record_path else NULL_LOGGER
+    logger = RerunLogger.to_file(record_path, default_blueprint()) if record_path else NULL_LOGGER
     scenario = _scenario(spec)
     scene_info = dict(scenario.get("generated", {})) if isinstance(scenario, dict) else {}
     world = load_world(scenario, seed=spec.seed, logger=logger)
