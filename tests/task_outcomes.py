@@ -1,6 +1,7 @@
 """The four task trees, their scenarios, and how each task's outcome is judged from the world's ground truth.
 
-Shared by the end-to-end tests (tests/test_tasks_e2e.py) and benchmarks/bench_tasks.py. The tree's
+Shared by the end-to-end tests (tests/test_tasks_e2e.py, tests/test_run_view.py) and
+benchmarks/bench_tasks.py. The tree's
 own status is reported but never trusted: a task is complete when the simulator says the target is
 lifted (and, for a cover, that the cover no longer lies over the target), or that every target of
 the sorting task is inside the bin.
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -108,3 +110,19 @@ def run_task(
         "sim_time": result.sim_time,
         "failure": f"{failure.path}: {failure.message}" if failure else "",
     }
+
+
+@cache
+def recorded_task(task: str, directory: Path) -> tuple[dict[str, Any], Path]:
+    """``run_task(task, seed=0)`` recorded to ``directory/TASK.rrd``, run once per test session.
+
+    The end-to-end test judges the outcome and the viewer tests read the recording of the same run, so
+    each task tree runs once.
+    """
+    path = directory / f"{task}.rrd"
+    logger = RerunLogger.to_file(path)
+    try:
+        outcome = run_task(task, seed=0, logger=logger)
+    finally:
+        logger.close()
+    return outcome, path

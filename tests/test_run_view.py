@@ -17,7 +17,7 @@ import pytest
 import torch
 from py_trees.common import Status
 from recordings import Entity, read_recording
-from task_outcomes import LIMITS, ROOT, TASKS
+from task_outcomes import LIMITS, ROOT, TASKS, recorded_task
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.kinematics import GRIPPER, UR5E, forward_kinematics, link_cylinders, link_frames
@@ -47,6 +47,9 @@ TREES = {
 def _recorded(name: str, tmp_path_factory: pytest.TempPathFactory) -> tuple[dict[str, Any], dict[str, Entity], Any]:
     tree, scenario = TREES[name]
     py_trees.blackboard.Blackboard.clear()
+    if name in TASKS:  # the same recorded run the end-to-end test judges
+        outcome, path = recorded_task(name, tmp_path_factory.getbasetemp())
+        return outcome, read_recording(path), build_tree(load_tree(tree, default_registry())).root
     path = tmp_path_factory.mktemp(name) / f"{name}.rrd"
     logger = RerunLogger.to_file(path)
     world = load_world(scenario, seed=SEED, logger=logger)

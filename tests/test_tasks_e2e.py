@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from task_outcomes import TASKS, run_task
+from task_outcomes import TASKS, recorded_task, run_task
 
 pytestmark = pytest.mark.slow
 
@@ -19,8 +19,8 @@ def _one_thread() -> None:
 
 
 @pytest.mark.parametrize("task", list(TASKS))
-def test_task_completes_by_ground_truth(task: str) -> None:
-    outcome = run_task(task, seed=0)
+def test_task_completes_by_ground_truth(task: str, tmp_path_factory: pytest.TempPathFactory) -> None:
+    outcome, _recording = recorded_task(task, tmp_path_factory.getbasetemp())
     assert outcome["completed"], f"{task}: {outcome['judged']}; tree {outcome['status']} {outcome['failure']}"
     assert outcome["status"] == "SUCCESS", outcome["failure"]
     assert outcome["grasp_attempts"] >= 1
