@@ -8,9 +8,10 @@ RF reads of the target taken while the jaws closed) in ``ctx.resources["grasp/la
 ``verify_rfid_moved``, which then reads the tag again and tests whether it moved with the tool.
 
 The network decides on an 11 cm crop; what it cannot see there is checked before a grasp is taken
-(:meth:`GraspPolicy.decide`'s ``feasible``): the palm must clear the fused map (:func:`palm_clears`:
-it reaches past the crop, into a tall box beside the target) and the arm must reach the grasp
-(IK at either half turn); the best grasp that passes is taken.
+(:meth:`GraspPolicy.decide`'s ``feasible``, :func:`rfgrasp_bt.grasping.clearance.feasibility`): the palm
+and the open fingers must clear the fused map (they reach past the crop, into a tall box or onto a
+divider beside the target) and the arm must reach the grasp (IK at either half turn); the best grasp
+that passes is taken.
 
 A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
 remembered for the run (``ctx.resources["grasp/tried/<EPC>"]``, per target; the colour baseline's
@@ -20,8 +21,6 @@ half turn is chosen to keep the wrist camera clear of the fused map (see :func:`
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -29,40 +28,17 @@ import numpy as np
 
 from rfgrasp_bt.config import GraspingConfig
 from rfgrasp_bt.errors import InputError
-from rfgrasp_bt.grasping.primitive import GraspPrimitive, top_down_pose
+from rfgrasp_bt.grasping.clearance import feasibility, transit_height
+from rfgrasp_bt.grasping.primitive import GraspPrimitive
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.kinematics import GRIPPER, UR5E, GripperGeometry
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, Status
 
 if TYPE_CHECKING:  # torch, scipy and rerun are imported when a grasp is attempted, not when registered
     from rfgrasp_bt.grasping.observation import AttentionCrop
     from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp
-    from rfgrasp_bt.perception.heightmap import HeightMaps
 
-__all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT", "tried_grasps_key", "palm_clears"]
-
-#: The tool moves across to a grasp this high (m) over what the map shows within
-#: ``TRANSIT_HALF_WIDTH`` of its way (the open jaws and the wrist camera beside them).
-TRANSIT_CLEARANCE = 0.06
-TRANSIT_HALF_WIDTH = 0.08
-
-#: The palm must stay this far (m) above what the map shows under it at the grasp.
-PALM_CLEARANCE = 0.01
-
-
-def palm_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> bool:
-    """Whether the palm, over a top-down grasp at ``position`` with the jaws closing along ``yaw``, clears the map.
-
-    The palm (11 cm along the closing axis) reaches past the 11 cm RF crop the network decides on, so
-    a grasp beside a tall box can look good to the network and still drive the palm into the box.
-    """
-    bottom = float(position[2]) + float(UR5E.flange_to_tool[2, 3]) - gripper.palm_size[2]
-    along = np.array([math.cos(yaw), math.sin(yaw)]) * (gripper.palm_size[0] / 2 + PALM_CLEARANCE)
-    center = np.asarray(position, dtype=float)[:2]
-    top = heightmaps.highest_along(center - along, center + along, gripper.palm_size[1] / 2 + PALM_CLEARANCE)
-    return top < bottom - PALM_CLEARANCE
-
+__all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT", "tried_grasps_key"]
 
 #: Where ``attempt_grasp`` leaves its report for ``verify_rfid_moved`` (a per-run shared resource).
 LAST_REPORT = "grasp/last_report"
@@ -144,36 +120,21 @@ class AttemptGrasp(Skill):
             return Status.FAILURE
         self._epc = target.epc if target is not None else None
         tried: list[TriedGrasp] = self.ctx.resource(tried_grasps_key(self._epc), list)
-        self._decision = policy.decide(attention, tried=tried, feasible=self._feasible(heightmaps))
+        self._decision = policy.decide(attention, tried=tried, feasible=feasibility(heightmaps, self.ctx.robot))
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         tool_xy = self.ctx.robot.tool_pose()[:2, 3]
-        obstacles_top = heightmaps.highest_along(tool_xy, self._decision.position, TRANSIT_HALF_WIDTH)
         self._primitive = GraspPrimitive(
             self.ctx.robot,
             self._decision.position,
             self._decision.yaw,
             self.ctx.world.control_period,
             clearance=workspace_map.obstacle_distance,
-            transit_height=obstacles_top + TRANSIT_CLEARANCE,
+            transit_height=transit_height(heightmaps, tool_xy, self._decision.position),
         )
         self.feedback_message = (
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
         )
         return Status.RUNNING
-
-    def _feasible(self, heightmaps: HeightMaps) -> Callable[[GraspDecision], bool]:
-        """What the network cannot see in its crop: the palm must clear the map, the arm must reach."""
-        robot = self.ctx.robot
-
-        def feasible(decision: GraspDecision) -> bool:
-            if not palm_clears(heightmaps, decision.position, decision.yaw):
-                return False
-            return any(
-                robot.solve_ik(top_down_pose(decision.position, decision.yaw + turn)) is not None
-                for turn in (0.0, math.pi)
-            )
-
-        return feasible
 
     def update(self) -> Status:
         if self._primitive is None:

@@ -12,14 +12,15 @@ from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
 
+from rfgrasp_bt.grasping.clearance import fingers_clear, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
-from rfgrasp_bt.grasping.primitive import GraspPrimitive, _wrist_points, clearer_half_turn, top_down_pose
+from rfgrasp_bt.grasping.primitive import OPEN, GraspPrimitive, _wrist_points, clearer_half_turn, top_down_pose
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, palm_clears, tried_grasps_key
+from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, tried_grasps_key
 
 torch.set_num_threads(1)
 
@@ -303,6 +304,51 @@ def test_the_palm_check_rejects_a_grasp_whose_palm_would_hit_the_wall() -> None:
     assert palm_clears(maps, grasp, 0.0), "closing along x: the palm spans x, clear of the wall"
     assert not palm_clears(maps, grasp, math.pi / 2), "closing along y: the palm's end reaches the wall"
     assert palm_clears(_scene_maps(), grasp, math.pi / 2), "without the wall both are clear"
+
+
+def test_the_finger_check_rejects_a_grasp_whose_finger_would_land_on_a_low_wall() -> None:
+    """A 6 cm wall 1.75 cm beside the box: under the palm, but where the open finger comes down."""
+    maps = _scene_maps()
+    cols = np.indices(maps.shape)[1]
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(y > 0.035) & (y < 0.055)] = 0.06
+    grasp = np.array([0.2, 0.0, 0.02])
+    assert palm_clears(maps, grasp, math.pi / 2), "the palm passes over the low wall"
+    assert not fingers_clear(maps, grasp, math.pi / 2), "closing across the wall: a finger lands on it"
+    assert fingers_clear(maps, grasp, 0.0), "closing along the wall: both fingers come down on the table"
+    assert fingers_clear(_scene_maps(), grasp, math.pi / 2), "without the wall both are clear"
+
+
+class _FixedInTheJaws(_RecordingRobot):
+    """The jaws close on something fixed (a divider): the lift is commanded but the tool does not rise."""
+
+    def __init__(self, start: np.ndarray) -> None:
+        super().__init__(start)
+        self.gripper_commands: list[float] = []
+        self.closed = False
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        if self.closed:  # the lift: accepted, but the arm stays where it is
+            self.commands.append((pose[:3, 3].copy(), linear))
+            return True
+        return super().command_tool_pose(pose, linear)
+
+    def command_gripper(self, opening: float) -> None:
+        self.gripper_commands.append(opening)
+        self.closed = opening == 0.0
+
+    def motion_done(self) -> bool:
+        return not self.closed
+
+
+def test_a_lift_that_does_not_rise_holds_nothing_and_lets_go() -> None:
+    robot = _FixedInTheJaws(np.array([0.2, 0.0, 0.3]))
+    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    assert primitive.outcome is not None and not primitive.outcome.holding
+    assert primitive.outcome.reason == "the lift stalled: the jaws hold something fixed"
+    assert robot.gripper_commands[-1] == OPEN, "the jaws open again"
 
 
 def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:

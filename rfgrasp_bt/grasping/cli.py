@@ -50,6 +50,9 @@ def export_model(run: Any, model_path: Path, command: str) -> None:
         "sha256": load_checkpoint(model_path)["sha256"],
         "paper_parameters": GraspingConfig().__dict__,
         "learning_rate": run.options.learning_rate or GraspingConfig().learning_rate,
+        "scene_family": run.options.scenes,
+        "observation": run.options.observation,
+        **({"fine_tuned_from": run.options.extra["fine_tuned_from"]} if "fine_tuned_from" in run.options.extra else {}),
     }
     fd, tmp = tempfile.mkstemp(dir=model_path.parent, suffix=".tmp")
     with os.fdopen(fd, "w") as handle:
@@ -94,6 +97,26 @@ def export_model(run: Any, model_path: Path, command: str) -> None:
 @click.option("--epsilon-decay", type=float, default=0.995, show_default=True)
 @click.option("--threads", type=click.IntRange(1), default=1, show_default=True, help="torch CPU threads")
 @click.option("--rerun", "rerun_path", default=None, help="record loss and success to this .rrd (or 'spawn')")
+@click.option(
+    "--scenes",
+    type=click.Choice(["piles", "search"]),
+    default="piles",
+    show_default=True,
+    help="piles: a target in a heap; search: the search suites' layouts (boxes, dividers, piles)",
+)
+@click.option(
+    "--observation",
+    type=click.Choice(["overhead", "wrist"]),
+    default="overhead",
+    show_default=True,
+    help="height maps from a fixed overhead camera, or fused from wrist-camera views as at run time",
+)
+@click.option(
+    "--init-model",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="fine-tune: start from this model's weights",
+)
 def train_grasp(
     attention: str,
     iterations: int,
@@ -110,6 +133,9 @@ def train_grasp(
     epsilon_decay: float,
     threads: int,
     rerun_path: str | None,
+    scenes: str,
+    observation: str,
+    init_model: Path | None,
 ) -> None:
     """Train the RF-Grasp DQN (or the colour baseline) in simulation, with a progress bar and a CSV log."""
     import rerun as rr
@@ -131,6 +157,9 @@ def train_grasp(
         checkpoint_every=checkpoint_every,
         max_attempts=max_attempts,
         learning_rate=learning_rate,
+        scenes=scenes,
+        observation=observation,
+        init_model=str(init_model) if init_model is not None else None,
     )
     command = "rfgrasp train-grasp " + shlex.join(sys.argv[2:] if Path(sys.argv[0]).name == "rfgrasp" else sys.argv[1:])
     logger = RerunLogger.from_option(rerun_path)

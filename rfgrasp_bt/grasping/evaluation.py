@@ -32,6 +32,9 @@ class GraspEvaluation:
     scenes: int
     skipped_scenes: int
     first_seed: int
+    collisions: int = 0
+    scene_family: str = "piles"
+    observation: str = "overhead"
 
     @property
     def success_rate(self) -> float:
@@ -47,27 +50,43 @@ def evaluate_policy(
     first_seed: int = HELD_OUT_SEED,
     max_attempts_per_scene: int = 5,
     config: GraspingConfig = PAPER_GRASPING,
+    scenes: str = "piles",
+    observation: str = "overhead",
 ) -> GraspEvaluation:
+    """Greedy grasps on the held-out scenes of a family (``scenes``), seen as ``observation`` height maps."""
     attention = "color" if policy.kind == "color" else "rf"
-    env = GraspEnvironment(attention, config, max_attempts_per_scene)
-    done = successes = lifted = target_lifted = scenes = skipped = 0
+    env = GraspEnvironment(attention, config, max_attempts_per_scene, scenes=scenes, observation=observation)
+    done = successes = lifted = target_lifted = collisions = scenes_run = skipped = 0
     seed = first_seed
     try:
         while done < attempts:
             env.reset(seed)
             seed += 1
-            scenes += 1
+            scenes_run += 1
             observation = env.observe()
             if observation is None:
                 skipped += 1
                 continue
             while done < attempts and observation is not None:
-                result = env.execute(policy.decide(observation))
+                result = env.execute(policy.decide(observation, feasible=env.feasible()))
                 done += 1
                 successes += int(result.success)
                 lifted += int(result.lifted is not None)
                 target_lifted += int(result.target_lifted)
+                collisions += result.collisions
                 observation = None if env.done else env.observe()
     finally:
         env.close()
-    return GraspEvaluation(policy.kind, done, successes, lifted, target_lifted, scenes, skipped, first_seed)
+    return GraspEvaluation(
+        policy.kind,
+        done,
+        successes,
+        lifted,
+        target_lifted,
+        scenes_run,
+        skipped,
+        first_seed,
+        collisions,
+        scenes,
+        observation,
+    )

@@ -111,6 +111,12 @@ class GraspPrimitive:
     def _pose(self, height_above: float) -> np.ndarray:
         return top_down_pose(self.position + np.array([0.0, 0.0, height_above]), self.yaw)
 
+    def _lift_stalled(self) -> bool:
+        """Whether the tool rose less than half the lift: the jaws closed on a box wall or a divider, which
+        holds them apart as an item would, but does not come up."""
+        start, goal = float(self._lift_start[2]), float(self.position[2]) + self.lift_height
+        return float(self.robot.tool_pose()[2, 3]) < start + 0.5 * (goal - start)
+
     def _finish(self, reason: str) -> None:
         opening = float(self.robot.gripper_opening())
         holding = reason == "lifted" and opening > self.held_opening
@@ -204,7 +210,12 @@ class GraspPrimitive:
             self.robot.stop()
         following = self.PHASES[self.PHASES.index(self.phase) + 1]
         if following == "done":
-            self._finish("lifted")
+            if self._lift_stalled():
+                self.robot.stop()
+                self.robot.command_gripper(OPEN)
+                self._finish("the lift stalled: the jaws hold something fixed")
+            else:
+                self._finish("lifted")
             return False
         self.phase = following
         self._commanded = False

@@ -6,15 +6,21 @@ somewhere the arm reaches comfortably, a pile of 2-5 untagged distractors droppe
 six scenes out of ten, one or two more dropped onto it (the simulator's ``piles: around:``).
 Seeds below :data:`HELD_OUT_SEED` are for training; evaluation uses seeds from it upwards, so
 held-out scenes are never trained on.
+
+Two families (:data:`SCENE_FAMILIES`): ``piles`` (the above, in a patch in front of the robot) and
+``search``: the layouts the search suites run on (:func:`rfgrasp_bt.sim.scenarios.search.layout`: 0-5
+boxes and thin dividers over the whole reachable table, the target beside one of them, 1-15
+distractors loose and in piles, sometimes on the target), without their start-pose checks.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-__all__ = ["TARGET_EPC", "HELD_OUT_SEED", "grasp_scene"]
+__all__ = ["TARGET_EPC", "HELD_OUT_SEED", "SCENE_FAMILIES", "grasp_scene", "search_grasp_scene", "scene_for"]
 
 TARGET_EPC = "E200-GRASP-TARGET"
 HELD_OUT_SEED = 1_000_000
@@ -59,3 +65,30 @@ def grasp_scene(seed: int) -> dict[str, Any]:
         ],
         "piles": piles,
     }
+
+
+def search_grasp_scene(seed: int) -> dict[str, Any]:
+    """Scene ``seed`` of the ``search`` family: a search-suite layout with M in 0-5 and N in 1-15."""
+    from ..sim.scenarios.search import NoScene, SceneProfile, layout  # the simulator's layouts, when training
+
+    rng = np.random.default_rng([seed, 7])
+    for _ in range(50):
+        profile = SceneProfile(occlusions=int(rng.integers(0, 6)), distractors=int(rng.integers(1, 16)))
+        try:
+            scene = layout(rng, profile)
+        except NoScene:
+            continue
+        name = f"grasp_search_{seed}"
+        return {"name": name, "description": "grasp training scene: a search-suite layout", **scene}
+    raise RuntimeError(f"no search layout for grasp scene {seed} in 50 draws")
+
+
+#: Scene family name -> scene of a seed.
+SCENE_FAMILIES: dict[str, Callable[[int], dict[str, Any]]] = {"piles": grasp_scene, "search": search_grasp_scene}
+
+
+def scene_for(family: str, seed: int) -> dict[str, Any]:
+    """Scene ``seed`` of ``family`` (one of :data:`SCENE_FAMILIES`)."""
+    if family not in SCENE_FAMILIES:
+        raise ValueError(f"unknown scene family {family!r}; choose one of {', '.join(SCENE_FAMILIES)}")
+    return SCENE_FAMILIES[family](seed)

@@ -55,6 +55,7 @@ CSV_FIELDS = (
     "replay_loss",
     "success_rate_50",
     "wall_s",
+    "collisions",
 )
 
 
@@ -71,6 +72,9 @@ class TrainingOptions:
     max_attempts: int = 5
     learning_rate: float | None = None  # None: the paper's, from GraspingConfig
     replay_capacity: int = 2000
+    scenes: str = "piles"  # a family of grasping.scenes.SCENE_FAMILIES
+    observation: str = "overhead"  # grasping.environment.OBSERVATIONS
+    init_model: str | None = None  # start from this model's weights (fine-tuning) instead of random ones
     extra: dict[str, Any] = field(default_factory=dict)
 
     def epsilon(self, iteration: int) -> float:
@@ -176,8 +180,21 @@ class TrainingRun:
         self.recent: deque[float] = deque(maxlen=50)
         if resume and self.checkpoint_path.exists():
             self._resume()
-        elif self.log_path.exists():
-            self.log_path.unlink()
+        else:
+            if options.init_model:
+                self._start_from(options.init_model)
+            if self.log_path.exists():
+                self.log_path.unlink()
+
+    def _start_from(self, model: str) -> None:
+        """Fine-tune: the weights of ``model`` (a checkpoint of the same trunk and attention)."""
+        payload = load_checkpoint(model)
+        if payload.get("attention") != self.options.attention:
+            raise ValueError(f"{model}: a {payload.get('attention')} model, not {self.options.attention}")
+        self.network.load_state_dict(payload["state_dict"])
+        info = Path(model).with_suffix(".json")
+        made_by = json.loads(info.read_text()).get("command") if info.is_file() else None
+        self.options.extra["fine_tuned_from"] = {"model": str(model), "sha256": payload["sha256"], "command": made_by}
 
     def _resume(self) -> None:
         payload = load_checkpoint(self.checkpoint_path)
@@ -225,7 +242,13 @@ class TrainingRun:
     def run(self) -> dict[str, Any]:
         """Train until ``options.iterations``; returns a summary (also written to run.json)."""
         torch.manual_seed(self.options.seed + self.iteration)
-        env = GraspEnvironment(self.options.attention, self.config, self.options.max_attempts)
+        env = GraspEnvironment(
+            self.options.attention,
+            self.config,
+            self.options.max_attempts,
+            scenes=self.options.scenes,
+            observation=self.options.observation,
+        )
         policy = GraspPolicy(self.options.attention, self.network, self.config)
         start = time.monotonic()
         observation = None
@@ -240,7 +263,7 @@ class TrainingRun:
                         continue
                 rng = np.random.default_rng([self.options.seed, self.iteration])
                 epsilon = self.options.epsilon(self.iteration)
-                decision = policy.decide(observation, epsilon, rng)
+                decision = policy.decide(observation, epsilon, rng, feasible=env.feasible())
                 result = env.execute(decision)
                 next_observation = None if env.done else env.observe()
                 if not env.done and next_observation is None:
@@ -276,6 +299,7 @@ class TrainingRun:
                     "replay_loss": round(replay_loss, 6),
                     "success_rate_50": round(float(np.mean(self.recent)), 4),
                     "wall_s": round(wall, 1),
+                    "collisions": result.collisions,
                 }
                 self._write_rows([row])
                 self.iteration += 1
