@@ -40,6 +40,7 @@ __all__ = ["main"]
 LAZY_COMMANDS = {
     "show-scenario": "rfgrasp_bt.sim.cli:show_scenario",
     "train-grasp": "rfgrasp_bt.grasping.cli:train_grasp",
+    "eval-grasp": "rfgrasp_bt.grasping.cli:eval_grasp",
     "bench": "rfgrasp_bt.eval.cli:bench",
     "export-xml": "rfgrasp_bt.tree.xml_cli:export_xml_command",
     "import-xml": "rfgrasp_bt.tree.xml_cli:import_xml_command",
@@ -49,6 +50,7 @@ LAZY_COMMANDS = {
 LAZY_HELP = {
     "show-scenario": "Render a scenario file (picture or rerun recording).",
     "train-grasp": "Train the grasping DQN (RF attention or the colour baseline).",
+    "eval-grasp": "Grasp success of a grasp policy on held-out simulated scenes.",
     "bench": "Run an evaluation suite: trees x scenarios x seeds.",
     "export-xml": "Write a tree as BehaviorTree.CPP v4 XML (Groot2).",
     "import-xml": "Turn BehaviorTree.CPP v4 XML into tree files.",

@@ -80,3 +80,13 @@ def test_fine_tuning_refuses_a_model_of_the_other_attention(tmp_path: Path) -> N
     result = CliRunner().invoke(main, [*args, "--init-model", str(model_path("color"))])
     assert result.exit_code != 0
     assert "a color model, not rf" in str(result.exception or result.output)
+
+
+def test_eval_grasp_reports_success_collisions_and_what_it_ran_on() -> None:
+    args = ["eval-grasp", "--policy", "heuristic", "--attempts", "2", "--max-attempts", "2", "--json"]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    figures = json.loads(result.output.strip().splitlines()[-1])
+    assert figures["attempts"] == 2 and 0 <= figures["successes"] <= 2 and figures["collisions"] >= 0
+    ran_on = (figures["scene_family"], figures["observation"], figures["first_seed"])
+    assert ran_on == ("search", "wrist", HELD_OUT_SEED)

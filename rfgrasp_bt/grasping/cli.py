@@ -184,3 +184,59 @@ def train_grasp(
         export_model(run, model_path, command)
     logger.close()
     click.echo(json.dumps(summary))
+
+
+@click.command("eval-grasp")
+@click.option(
+    "--policy",
+    "kind",
+    type=click.Choice(["rf", "color", "heuristic"]),
+    default="rf",
+    show_default=True,
+    help="rf: RF-attention DQN; color: the green-mask baseline; heuristic: the named ablation",
+)
+@click.option(
+    "--model",
+    "model_path",
+    type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="checkpoint to evaluate (default: the shipped model of the policy)",
+)
+@click.option("--attempts", type=click.IntRange(1), default=30, show_default=True)
+@click.option("--scenes", type=click.Choice(["piles", "search"]), default="search", show_default=True)
+@click.option("--observation", type=click.Choice(["overhead", "wrist"]), default="wrist", show_default=True)
+@click.option("--max-attempts", type=click.IntRange(1), default=5, show_default=True, help="grasps per scene")
+@click.option("--json", "as_json", is_flag=True, help="print the figures as one JSON object")
+def eval_grasp(
+    kind: str,
+    model_path: Path | None,
+    attempts: int,
+    scenes: str,
+    observation: str,
+    max_attempts: int,
+    as_json: bool,
+) -> None:
+    """Grasp success of a grasp policy on held-out simulated scenes (seeds never trained on), greedy.
+
+    A success lifts the target or an item lying on it; collisions count contacts of the arm with
+    anything but what it grasps.
+    """
+    import torch
+
+    from .evaluation import evaluate_policy
+    from .policy import load_policy
+
+    torch.set_num_threads(1)
+    policy = load_policy(kind, model_path)
+    result = evaluate_policy(
+        policy, attempts, max_attempts_per_scene=max_attempts, scenes=scenes, observation=observation
+    )
+    if as_json:
+        click.echo(json.dumps({**result.as_dict(), "model": str(model_path) if model_path else "shipped"}))
+        return
+    click.echo(
+        f"{kind} on held-out {scenes} scenes ({observation} height maps): {result.success_rate:.1%} "
+        f"({result.successes}/{result.attempts}); anything lifted {result.lifted}, target lifted "
+        f"{result.target_lifted}; {result.collisions} collisions; {result.scenes} scenes, "
+        f"{result.skipped_scenes} without attention"
+    )

@@ -63,18 +63,18 @@ def evaluate_policy(
             env.reset(seed)
             seed += 1
             scenes_run += 1
-            observation = env.observe()
-            if observation is None:
+            crop = env.observe()
+            if crop is None:
                 skipped += 1
                 continue
-            while done < attempts and observation is not None:
-                result = env.execute(policy.decide(observation, feasible=env.feasible()))
+            while done < attempts and crop is not None:
+                result = env.execute(policy.decide(crop, feasible=env.feasible()))
                 done += 1
                 successes += int(result.success)
                 lifted += int(result.lifted is not None)
                 target_lifted += int(result.target_lifted)
                 collisions += result.collisions
-                observation = None if env.done else env.observe()
+                crop = None if env.done else env.observe()
     finally:
         env.close()
     return GraspEvaluation(

@@ -131,7 +131,7 @@ class GraspPolicy:
         rng: np.random.Generator | None = None,
         tried: Sequence[TriedGrasp] = (),
         feasible: Callable[[GraspDecision], bool] | None = None,
-        max_candidates: int = 40,
+        max_candidates: int = 120,
     ) -> GraspDecision:
         """The best grasp, or a random one with probability ``epsilon``; ``tried`` grasps are suppressed.
 
