@@ -21,7 +21,7 @@ try:  # Ctrl-C while the command is still importing is an interruption too, not 
 
     import click
 
-    from . import bundled, runtime
+    from . import bundled, worlds
     from . import registry as _registry
     from .errors import EXIT_BAD_INPUT, InputError, Problem
     from .registry import RegistryError
@@ -149,6 +149,10 @@ def _registry_now() -> _registry.SkillRegistry:
 @click.option("--max-wall-time", type=click.FloatRange(min=0, min_open=True), help="Wall-clock seconds.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of the summary.")
 @click.option("--debug", is_flag=True, help="Show the traceback of an unexpected error.")
+@click.option("--world", "world_name", default="sim", show_default=True, help="World plugin: sim, ur, or a package's.")
+@click.option("--config", type=click.Path(path_type=Path, dir_okay=False), help="Cell file of a hardware world.")
+@click.option("--dry-run", is_flag=True, help="Hardware: connect, read state, plan and log; send no motion.")
+@click.option("--realtime", is_flag=True, help="Tick at the world's rate in wall-clock time (hardware always does).")
 def run(
     tree: Path,
     scenario: Path | None,
@@ -161,8 +165,14 @@ def run(
     max_wall_time: float | None,
     as_json: bool,
     debug: bool,
+    world_name: str,
+    config: Path | None,
+    dry_run: bool,
+    realtime: bool,
 ) -> None:
     """Run TREE (a file or a bundled tree's name) on a scenario until SUCCESS, FAILURE or a limit.
+
+    ``--world ur --config CELL.yaml`` runs it on a real cell instead (``docs/hardware.md``).
 
     A skill that raises is its node's FAILURE (the tree may recover); an error outside the skills
     (building the world, say) ends the run with one line on stderr and exit code 1 (``--debug``: the
@@ -172,8 +182,11 @@ def run(
     document = load_tree(tree, _registry_now())
     parameters = resolve_parameters(document, parse_assignments(assignments), from_text=True)
     built = build_tree(document, parameters)
+    plugin = _world_plugin(world_name, config, dry_run)
     scenario_path = scenario or document.scenario_path()
-    if scenario_path is None:
+    if not plugin.needs_scenario:
+        scenario_path = None
+    elif scenario_path is None:
         raise InputError(Problem(str(tree), 1, 1, "the tree names no default 'scenario:': give --scenario FILE"))
     if scenario is None and not scenario_path.exists():
         where = document.scenario_source
@@ -189,10 +202,16 @@ def run(
         raise click.BadParameter(str(exc), param_hint="'--rerun'") from None
     world = None
     try:
-        world = runtime.make_world(scenario_path, seed, logger)
+        request = worlds.WorldRequest(scenario_path, seed, config, logger, dry_run)
+        world = plugin.make(request)
         limits = RunLimits(max_ticks=max_ticks, max_sim_time=max_sim_time, max_wall_time=max_wall_time)
         on_tick = StatusTrace(sys.stdout) if trace else None
-        result = run_tree(built, world, limits=limits, logger=logger, on_tick=on_tick)
+        if realtime or plugin.realtime:
+            from .realtime import run_tree_realtime
+
+            result = run_tree_realtime(built, world, limits=limits, logger=logger, on_tick=on_tick)
+        else:
+            result = run_tree(built, world, limits=limits, logger=logger, on_tick=on_tick)
     except WorldUnavailable as exc:
         raise click.ClickException(str(exc)) from None
     except KeyboardInterrupt:  # while the world was being made: run_tree handles its own
@@ -211,6 +230,7 @@ def run(
         logger.close()
     if as_json:
         data = {**result.to_dict(), "scenario": str(scenario_path), "seed": seed, "recording": rerun_target}
+        data.update({"world": world_name, "config": None if config is None else str(config), "dry_run": dry_run})
         click.echo(json.dumps(data, sort_keys=True))
     else:
         click.echo(result.summary())
@@ -218,6 +238,23 @@ def run(
             click.echo(f"  recording: {rerun_target}")
     codes = {"SUCCESS": 0, "INTERRUPTED": EXIT_INTERRUPTED}
     sys.exit(codes.get(result.status, 1))
+
+
+def _world_plugin(name: str, config: Path | None, dry_run: bool) -> worlds.WorldPlugin:
+    """The ``--world`` plugin, checked against ``--config`` and ``--dry-run`` (bad usage: exit 2)."""
+    try:
+        plugin = worlds.get_world(name)
+    except worlds.UnknownWorld as exc:
+        raise click.BadParameter(str(exc), param_hint="'--world'") from None
+    if plugin.needs_config and config is None:
+        raise click.BadParameter(f"the '{name}' world needs a cell file: --config CELL.yaml", param_hint="'--config'")
+    if config is not None and not plugin.needs_config:
+        raise click.BadParameter(f"the '{name}' world takes no cell file", param_hint="'--config'")
+    if dry_run and not plugin.dry_run:
+        raise click.BadParameter(
+            f"the '{name}' world has no dry run (nothing moves but itself)", param_hint="'--dry-run'"
+        )
+    return plugin
 
 
 @main.command()

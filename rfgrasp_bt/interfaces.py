@@ -10,6 +10,10 @@ Conventions (shared by every module):
   z up, metres. Poses are 4x4 homogeneous matrices (``numpy`` float64).
 - Control is tick-based: skills *command* motions (non-blocking) and the runtime advances the world
   by one control period per tick with :meth:`World.step`. A skill polls :meth:`Robot.motion_done`.
+- Faults: an implementation that can no longer do what was asked (a protective stop, a lost
+  connection, a reader that stopped answering) raises :class:`HardwareFault` from the call, at once;
+  the skill's node becomes FAILURE with the reason (``Skill.tick``), never a hang. Speed and
+  acceleration limits belong to the implementation (a cell file configures them), not to skills.
 """
 
 from __future__ import annotations
@@ -28,7 +32,12 @@ __all__ = [
     "RFIDReader",
     "Place",
     "World",
+    "HardwareFault",
 ]
+
+
+class HardwareFault(RuntimeError):
+    """A device cannot go on (protective stop, emergency stop, lost connection): the calling node fails."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +126,10 @@ class Robot(Protocol):
         """World pose (4x4) of the tool centre point between the fingertips."""
         ...
 
+    def camera_pose(self) -> np.ndarray:
+        """World pose (4x4) of the wrist camera's optical frame (OpenCV axes), from the hand-eye calibration."""
+        ...
+
     def command_joints(self, q_target: np.ndarray) -> None:
         """Start moving to a joint target; the world interpolates within the velocity limits."""
         ...
@@ -146,7 +159,7 @@ class Robot(Protocol):
         ...
 
     def stop(self) -> None:
-        """Hold the current position."""
+        """Decelerate to a halt and hold the current position (arm and gripper)."""
         ...
 
 

@@ -118,6 +118,8 @@ def run_tree(
     logger: RerunLogger = NULL_LOGGER,
     registry: SkillRegistry | None = None,
     on_tick: Callable[[py_trees.behaviour.Behaviour, int], None] | None = None,
+    step: Callable[[], None] | None = None,
+    resources: Mapping[str, Any] | None = None,
 ) -> RunResult:
     """Tick ``tree`` against ``world`` until SUCCESS, FAILURE, a limit, or Ctrl-C.
 
@@ -126,10 +128,12 @@ def run_tree(
     anything runs. Each tick: ``tree.tick()``, then ``world.step()``, then the logger's time moves
     to the new tick and simulated time. py_trees' blackboard is process-global: run one tree at a
     time per process (the evaluation harness uses processes for parallel trials). ``on_tick(root,
-    tick)`` is called after every tick (``rfgrasp run --trace`` prints the tree with it).
+    tick)`` is called after every tick (``rfgrasp run --trace`` prints the tree with it). ``step``
+    replaces ``world.step`` between ticks and ``resources`` seed the skills' shared resources: the
+    real-time runtime (:mod:`rfgrasp_bt.realtime`) paces ticks and offloads computations with them.
     """
     built = _built(tree, parameters, registry)
-    context = SkillContext(world=world, logger=logger)
+    context = SkillContext(world=world, logger=logger, resources=dict(resources or {}))
     built.reset_blackboard()
     snapshot = py_trees.visitors.SnapshotVisitor()
     built.tree.visitors.append(snapshot)
@@ -138,7 +142,8 @@ def run_tree(
     start = time.perf_counter()
     try:
         built.tree.setup(context=context)
-        status, limit, ticks = _tick_until_done(built, world, limits, logger, view, start, on_tick)
+        advance = step or world.step
+        status, limit, ticks = _tick_until_done(built, world, advance, limits, logger, view, start, on_tick)
         if view is not None:  # the last tick's statuses at a time of their own: the timeline shows them
             logger.set_time(ticks, world.sim_time)
             view.log_final()
@@ -176,6 +181,7 @@ def run_tree(
 def _tick_until_done(
     built: BuiltTree,
     world: World,
+    advance: Callable[[], None],
     limits: RunLimits,
     logger: RerunLogger,
     view: RunView | None,
@@ -194,7 +200,7 @@ def _tick_until_done(
                 on_tick(built.root, ticks)
             if built.root.status in (Status.SUCCESS, Status.FAILURE):
                 return built.root.status.value, None, ticks
-            world.step()
+            advance()
             logger.set_time(ticks, world.sim_time)
             limit = _limit_reached(limits, ticks, world.sim_time, time.perf_counter() - start)
             if limit is not None:

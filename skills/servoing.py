@@ -27,6 +27,7 @@ seed, and the green-pixel test to stop.
 
 from __future__ import annotations
 
+from concurrent.futures import Future
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -34,6 +35,7 @@ import numpy as np
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.perception.color import count_green_pixels
+from rfgrasp_bt.realtime import OFFLOAD
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 from rfgrasp_bt.skills.rfid import fuse_estimates
@@ -145,6 +147,7 @@ class RFVisualServo(Skill):
         self._replans = 0
         self._recent_cameras: list[np.ndarray] = []
         self._route: list[np.ndarray] = []
+        self._job: Future[PlanResult] | None = None
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -171,6 +174,8 @@ class RFVisualServo(Skill):
             return self._follow_route()
         if self._phase == "observe":
             return self._observe(rf_bias)
+        if self._phase == "planning":
+            return self._await_plan()
         return self._plan(rf_bias)
 
     # Phases ---------------------------------------------------------------------------------------
@@ -276,11 +281,27 @@ class RFVisualServo(Skill):
         regions = world_map.occluded_regions(None if tag is None else tag.position)
         boxes = [*fit_boxes(world_map.occupied_points(), world_map.voxel_size), pedestal_box()]
         q = self.ctx.robot.joint_positions()
-        result = self._planner.plan(
-            q, regions, tag, boxes, rf_bias=rf_bias, elapsed_steps=self._steps_done, executed_steps=self._executed
-        )
+        args = (q, regions, tag, boxes)
+        options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": self._executed}
+        offload = self.ctx.resources.get(OFFLOAD)  # the real-time runtime's worker: plan while ticking on
+        if offload is not None:
+            self._job = offload.submit(self._planner.plan, *args, **options)
+            self._job_shape = (q, len(regions), len(boxes))
+            self._phase = "planning"
+            return Status.RUNNING
+        return self._start_plan(self._planner.plan(*args, **options), q, len(regions), len(boxes))
+
+    def _await_plan(self) -> Status:
+        """Real-time mode: RUNNING until the worker's solve is done, then its plan replaces the old one."""
+        if not self._job.done():
+            self.feedback_message = "planning (in the worker)"
+            return Status.RUNNING
+        job, self._job = self._job, None
+        return self._start_plan(job.result(), *self._job_shape)  # a solver error: this node's FAILURE
+
+    def _start_plan(self, result: PlanResult, q: np.ndarray, regions: int, boxes: int) -> Status:
         self._replans += 1
-        self._report(result, len(regions), len(boxes))
+        self._report(result, regions, boxes)
         n = max(1, min(int(self.get("execute_steps")), result.horizon))
         self._queue = [w for w in result.joint_trajectory[1 : n + 1]]
         self._executed = n
@@ -342,7 +363,11 @@ class RFVisualServo(Skill):
         )
 
     def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID and getattr(self, "_phase", None) in ("move", "reseed"):
+        job = getattr(self, "_job", None)
+        if job is not None:  # halted while the worker plans: its plan is dropped
+            job.cancel()
+            self._job = None
+        if new_status == Status.INVALID and getattr(self, "_phase", None) in ("move", "reseed", "planning"):
             self.ctx.robot.stop()
 
 

@@ -1,0 +1,149 @@
+"""The real-time runtime: the tree ticks at a fixed wall-clock rate; long computations run in a worker.
+
+Lock-step mode (:func:`rfgrasp_bt.runtime.run_tree`) waits for every tick, so a 0.3 s GBSP solve
+costs no simulated time. A real arm does not wait. :func:`run_tree_realtime` runs the same tree with
+
+- a :class:`Pacer` in place of ``world.step``: after each tick it advances the world to the wall
+  clock (a simulator is stepped as many control periods as wall time went by, at most
+  ``max_catch_up`` per tick; a hardware world's clock is the wall clock already) and sleeps to the
+  next tick's deadline. It records every tick's latency (tree tick and logging, from the end of one
+  advance to the start of the next);
+- an :class:`Offload` worker as the skills' ``offload`` resource: a skill that finds it submits its
+  long computation (``rf_visual_servo``: the GBSP solve) and stays RUNNING, polling the future, and
+  can be halted meanwhile (the result is then dropped). Without it (lock-step) skills compute in the
+  tick, so lock-step results are unchanged.
+
+casadi/IPOPT release the GIL while they solve, so a worker thread suffices (``benchmarks/bench_realtime.py``
+measures the tick latency while a solve runs).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import py_trees
+
+from .interfaces import World
+from .registry import SkillRegistry
+from .runtime import RunLimits, RunResult, run_tree
+from .tree import BuiltTree, TreeDocument
+from .viz.logger import NULL_LOGGER, RerunLogger
+
+__all__ = ["OFFLOAD", "Offload", "Pacer", "TickStats", "run_tree_realtime"]
+
+#: The :class:`~rfgrasp_bt.skill.SkillContext` resource under which the real-time runtime offers its worker.
+OFFLOAD = "offload"
+
+
+class Offload:
+    """One worker thread for long computations; :meth:`close` waits for the one running, drops the rest."""
+
+    def __init__(self, workers: int = 1) -> None:
+        self._pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="rfgrasp-compute")
+
+    def submit(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Future[Any]:
+        return self._pool.submit(fn, *args, **kwargs)
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+@dataclass
+class TickStats:
+    """Wall-clock figures of a real-time run (seconds)."""
+
+    latencies: list[float] = field(default_factory=list)
+    overruns: int = 0
+    skipped_periods: int = 0
+
+    def as_metrics(self) -> dict[str, float]:
+        if not self.latencies:
+            return {}
+        values = np.asarray(self.latencies)
+        return {
+            "tick_latency_p50": float(np.percentile(values, 50)),
+            "tick_latency_p99": float(np.percentile(values, 99)),
+            "tick_latency_max": float(values.max()),
+            "tick_overruns": float(self.overruns),
+            "skipped_periods": float(self.skipped_periods),
+        }
+
+
+class Pacer:
+    """Advances ``world`` to the wall clock after each tick and sleeps to the next deadline."""
+
+    def __init__(
+        self,
+        world: World,
+        period: float | None = None,
+        max_catch_up: int = 10,
+        clock: Callable[[], float] = time.perf_counter,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
+        self.world = world
+        self.period = float(period or world.control_period)
+        self.max_catch_up = max_catch_up
+        self.stats = TickStats()
+        self._clock, self._sleep = clock, sleep
+        self._wall0 = clock()
+        self._sim0 = float(world.sim_time)
+        self._tick_started = self._wall0
+        self._ticks = 0
+
+    def __call__(self) -> None:
+        now = self._clock()
+        latency = now - self._tick_started
+        self.stats.latencies.append(latency)
+        if latency > self.period:
+            self.stats.overruns += 1
+        target = self._sim0 + (now - self._wall0)
+        steps = 0
+        while True:  # at least one period per tick; more when wall time ran ahead (compute counted)
+            self.world.step()
+            steps += 1
+            if self.world.sim_time >= target - 1e-9 or steps >= self.max_catch_up:
+                break
+        if self.world.sim_time < target - self.period:  # fell behind beyond catching up: resynchronise
+            self.stats.skipped_periods += int((target - self.world.sim_time) / self.period)
+            self._sim0 += target - float(self.world.sim_time)
+        self._ticks += 1
+        deadline = self._wall0 + self._ticks * self.period
+        wait = deadline - self._clock()
+        if wait > 0:
+            self._sleep(wait)
+        elif -wait > self.period:  # a late tick does not make the following ones rush
+            self._wall0 += math.floor(-wait / self.period) * self.period
+        self._tick_started = self._clock()
+
+
+def run_tree_realtime(
+    tree: str | Path | TreeDocument | BuiltTree,
+    world: World,
+    parameters: Mapping[str, Any] | None = None,
+    limits: RunLimits = RunLimits(),  # noqa: B008 - frozen, shared default is safe
+    logger: RerunLogger = NULL_LOGGER,
+    registry: SkillRegistry | None = None,
+    on_tick: Callable[[py_trees.behaviour.Behaviour, int], None] | None = None,
+    period: float | None = None,
+) -> RunResult:
+    """:func:`~rfgrasp_bt.runtime.run_tree` at a fixed wall-clock rate (``period``, default the world's).
+
+    The result's metrics gain the tick latency figures of :class:`TickStats`.
+    """
+    pacer = Pacer(world, period)
+    offload = Offload()
+    try:
+        result = run_tree(
+            tree, world, parameters, limits, logger, registry, on_tick, step=pacer, resources={OFFLOAD: offload}
+        )
+    finally:
+        offload.close()
+    result.metrics.update(pacer.stats.as_metrics())
+    return result
