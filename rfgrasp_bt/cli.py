@@ -44,6 +44,7 @@ LAZY_COMMANDS = {
     "export-xml": "rfgrasp_bt.tree.xml_cli:export_xml_command",
     "import-xml": "rfgrasp_bt.tree.xml_cli:import_xml_command",
     "nodes-model": "rfgrasp_bt.tree.xml_cli:nodes_model_command",
+    "hand-eye": "rfgrasp_bt.hw.handeye:hand_eye_command",
 }
 #: what ``rfgrasp --help`` says about them, so listing commands imports none of them
 LAZY_HELP = {
@@ -53,6 +54,7 @@ LAZY_HELP = {
     "export-xml": "Write a tree as BehaviorTree.CPP v4 XML (Groot2).",
     "import-xml": "Turn BehaviorTree.CPP v4 XML into tree files.",
     "nodes-model": "Write the TreeNodesModel of every skill (Groot2's palette).",
+    "hand-eye": "Hand-eye calibration of the wrist camera (prints the cell file's block).",
 }
 
 

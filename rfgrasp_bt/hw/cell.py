@@ -28,7 +28,9 @@ _TOP = {"name", "control_period", "robot", "camera", "rfid", "workspace", "place
 _ROBOT = {"host", "base_pose", "tcp", "joint_speed", "joint_acceleration", "tool_speed", "tool_acceleration", "gripper"}
 _GRIPPER = {"type", "port", "digital_out"}
 _CAMERA = {"serial", "width", "height", "fps", "hand_eye"}
-_RFID = {"host", "port", "antennas", "channel_mhz", "read_window", "min_rssi_dbm", "phase_noise", "tags"}
+_RFID = {
+    "host", "port", "antennas", "channel_mhz", "read_window", "min_rssi_dbm", "phase_noise", "range_floor", "tags",
+}  # fmt: skip
 _POSE = {"position", "rpy_deg"}
 
 
@@ -72,6 +74,7 @@ class RFIDCell:
     read_window: float  # s, one localisation's inventory window
     min_rssi_dbm: float
     phase_noise: float  # rad, per read (weights the ranges)
+    range_floor: float  # m, per-antenna range error that more reads do not average out (multipath, calibration)
     tags: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
@@ -188,6 +191,7 @@ def _rfid(c: _Checker, doc: dict) -> RFIDCell:
         read_window=c.number(m, "read_window", 0.5, "rfid", 0.05, 10.0) or 0.5,
         min_rssi_dbm=c.number(m, "min_rssi_dbm", -85.0, "rfid", -120.0, 0.0) or -85.0,
         phase_noise=c.number(m, "phase_noise", 0.1, "rfid", 1e-4, 1.5) or 0.1,
+        range_floor=c.number(m, "range_floor", 0.01, "rfid", 0.0, 1.0) or 0.0,
         tags={str(epc): dict(v or {}) for epc, v in tags.items()},
     )
 

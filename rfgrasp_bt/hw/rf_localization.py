@@ -12,8 +12,9 @@ distance estimation for RFID tags in frequency domain", IEEE RFID-TA 2011):
    ``d theta / d f = 4 pi d_i / c``, so ``d_i = c / (4 pi) * slope`` with no need to know ``theta_0``.
    The cable and reader delay appear as a constant extra path, the antenna's calibrated
    ``range_offset`` (subtracted). Reads below ``min_rssi_dbm`` are dropped (too close to the noise).
-   The range's standard deviation follows from the phase noise ``sigma``:
-   ``c / (4 pi) * sigma / sqrt(sum_k n_k (f_k - f_mean)^2)``.
+   The range's standard deviation follows from the phase noise ``sigma``,
+   ``c / (4 pi) * sigma / sqrt(sum_k n_k (f_k - f_mean)^2)``, with the cell's ``range_floor`` added in
+   quadrature (the error more reads do not average out: multipath, antenna phase centre, calibration).
 2. The tag position minimises ``sum_i ((|p - a_i| - d_i) / sigma_i)^2`` (trust-region least squares,
    bounded to the cell); while a normalised residual exceeds 4 and more than four antennas remain,
    the worst antenna is dropped (multipath lengthens paths). The covariance is the Gauss-Newton
@@ -77,7 +78,7 @@ def antenna_ranges(reads: Iterable[TagRead], cell: RFIDCell) -> list[AntennaRang
         phase = np.unwrap([float(np.angle(np.mean(np.exp(1j * np.asarray(channels[ch]))))) for ch in order])
         spread = float(np.sum(n * (f - np.average(f, weights=n)) ** 2))
         slope = float(np.polyfit(f, phase, 1, w=np.sqrt(n))[0])
-        std = _RANGE_PER_SLOPE * cell.phase_noise / math.sqrt(spread)
+        std = math.hypot(_RANGE_PER_SLOPE * cell.phase_noise / math.sqrt(spread), cell.range_floor)
         ranges.append(AntennaRange(antenna, _RANGE_PER_SLOPE * slope - offsets[antenna], std, len(order)))
     return ranges
 
