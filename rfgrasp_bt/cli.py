@@ -190,7 +190,7 @@ def run(
         scenario_path = None
     elif scenario_path is None:
         raise InputError(Problem(str(tree), 1, 1, "the tree names no default 'scenario:': give --scenario FILE"))
-    if scenario is None and not scenario_path.exists():
+    if scenario_path is not None and scenario is None and not scenario_path.exists():
         where = document.scenario_source
         folders = ", ".join(str(folder) for folder in document.scenario_folders())
         message = f"scenario '{document.scenario}' not found; looked in {folders}"

@@ -106,7 +106,9 @@ def _pose(c: _Checker, parent: dict, key: str, what: str, default: np.ndarray) -
     return T
 
 
-def _host(c: _Checker, m: dict, what: str) -> str:
+def _host(c: _Checker, m: dict | None, what: str) -> str:
+    if m is None:  # the section itself is wrong, already reported
+        return "invalid"
     host = c.string(m, "host", None, what) or "invalid"
     if any(ch.isspace() for ch in host):
         c.error(m, "host", f"{what}.host must be a host name or IP address, got {host!r}")
@@ -114,13 +116,14 @@ def _host(c: _Checker, m: dict, what: str) -> str:
 
 
 def _robot(c: _Checker, doc: dict) -> RobotCell:
-    m = c.mapping(doc, "robot", "robot", _ROBOT) or {}
+    section = c.mapping(doc, "robot", "robot", _ROBOT)
+    m = section or {}
     if "robot" not in doc:
         c.error(doc, "robot", "missing required 'robot'")
     g = c.mapping(m, "gripper", "robot.gripper", _GRIPPER) or {}
     tcp = c.vector(m, "tcp", (6,), "robot", (0.0, 0.0, 0.150, 0.0, 0.0, 0.0))
     return RobotCell(
-        host=_host(c, m, "robot"),
+        host=_host(c, section if "robot" in doc else None, "robot"),
         base_pose=_pose(c, m, "base_pose", "robot", WORKSPACE.base_pose()),
         tcp=tcp or (0.0, 0.0, 0.150, 0.0, 0.0, 0.0),
         # UR e-series limits: 180 deg/s per joint, 1 m/s at the tool; the defaults are the simulator's
@@ -156,7 +159,8 @@ def _is_hex(text: str) -> bool:
 
 
 def _rfid(c: _Checker, doc: dict) -> RFIDCell:
-    m = c.mapping(doc, "rfid", "rfid", _RFID) or {}
+    section = c.mapping(doc, "rfid", "rfid", _RFID)
+    m = section or {}
     if "rfid" not in doc:
         c.error(doc, "rfid", "missing required 'rfid'")
     antennas: list[AntennaCell] = []
@@ -183,7 +187,7 @@ def _rfid(c: _Checker, doc: dict) -> RFIDCell:
         if epc is not None and not (isinstance(epc, str) and len(epc) == 24 and _is_hex(epc)):
             c.error(attributes, "epc", f"rfid.tags.{name}.epc must be an EPC-96 as 24 hex digits, got {epc!r}")
     return RFIDCell(
-        host=_host(c, m, "rfid"),
+        host=_host(c, section if "rfid" in doc else None, "rfid"),
         port=c.integer(m, "port", 5084, "rfid", 1, 65535),
         antennas=tuple(antennas),
         channel_first_mhz=c.number(ch, "first", 902.75, "rfid.channel_mhz", 800.0, 1000.0) or 902.75,
