@@ -7,7 +7,7 @@ costs no simulated time. A real arm does not wait. :func:`run_tree_realtime` run
   clock (a simulator is stepped as many control periods as wall time went by, at most
   ``max_catch_up`` per tick; a hardware world's clock is the wall clock already) and sleeps to the
   next tick's deadline. It records every tick's latency (tree tick and logging, from the end of one
-  advance to the start of the next);
+  advance to the start of the next; from the second tick on, the first one's start being unknown);
 - an :class:`Offload` worker as the skills' ``offload`` resource: a skill that finds it submits its
   long computation (``rf_visual_servo``: the GBSP solve) and stays RUNNING, polling the future, and
   can be halted meanwhile (the result is then dropped). Without it (lock-step) skills compute in the
@@ -94,15 +94,18 @@ class Pacer:
         self._clock, self._sleep = clock, sleep
         self._wall0 = clock()
         self._sim0 = float(world.sim_time)
-        self._tick_started = self._wall0
+        self._tick_started: float | None = None
         self._ticks = 0
 
     def __call__(self) -> None:
         now = self._clock()
-        latency = now - self._tick_started
-        self.stats.latencies.append(latency)
-        if latency > self.period:
-            self.stats.overruns += 1
+        if self._tick_started is None:  # the first tick's start is unknown (setup ran before it): the clock starts
+            self._wall0, self._sim0 = now, float(self.world.sim_time)
+        else:
+            latency = now - self._tick_started
+            self.stats.latencies.append(latency)
+            if latency > self.period:
+                self.stats.overruns += 1
         target = self._sim0 + (now - self._wall0)
         steps = 0
         while True:  # at least one period per tick; more when wall time ran ahead (compute counted)
@@ -132,12 +135,14 @@ def run_tree_realtime(
     registry: SkillRegistry | None = None,
     on_tick: Callable[[py_trees.behaviour.Behaviour, int], None] | None = None,
     period: float | None = None,
+    pacer: Pacer | None = None,
 ) -> RunResult:
     """:func:`~rfgrasp_bt.runtime.run_tree` at a fixed wall-clock rate (``period``, default the world's).
 
-    The result's metrics gain the tick latency figures of :class:`TickStats`.
+    The result's metrics gain the tick latency figures of :class:`TickStats`; pass a ``pacer`` to keep
+    its per-tick latencies.
     """
-    pacer = Pacer(world, period)
+    pacer = pacer or Pacer(world, period)
     offload = Offload()
     try:
         result = run_tree(

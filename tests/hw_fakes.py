@@ -19,12 +19,12 @@
 from __future__ import annotations
 
 import socket
-import threading
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
-from llrp_fake import FakeLLRPReader
+from llrp_fake import FakeLLRPReader, LoopbackServer
 from rf_reads import synthesise_reads
 
 from rfgrasp_bt.hw.cell import CellConfig, parse_cell
@@ -35,6 +35,7 @@ from rfgrasp_bt.hw.rfid import LLRPRFIDReader
 from rfgrasp_bt.hw.ur import URArm, pose_to_ur, ur_to_pose
 from rfgrasp_bt.hw.world import CellWorld
 from rfgrasp_bt.kinematics import GRIPPER, UR5E
+from rfgrasp_bt.viz.logger import NULL_LOGGER
 
 TCP = (0.0, 0.0, 0.150, 0.0, 0.0, 0.0)
 
@@ -150,26 +151,16 @@ class _Interface:
         return call
 
 
-class LineServer:
+class LineServer(LoopbackServer):
     """A loopback TCP server answering each text line with ``answer(line)`` (None: stay silent)."""
 
     def __init__(self, answer: Callable[[str], str | None], greeting: str | None = None) -> None:
         self.answer, self.greeting = answer, greeting
         self.lines: list[str] = []
-        self._server = socket.create_server(("127.0.0.1", 0))
-        self.port = self._server.getsockname()[1]
-        threading.Thread(target=self._serve, daemon=True).start()
-
-    def _serve(self) -> None:
-        while True:
-            try:
-                client, _ = self._server.accept()
-            except OSError:
-                return
-            threading.Thread(target=self._session, args=(client,), daemon=True).start()
+        super().__init__()
 
     def _session(self, client: socket.socket) -> None:
-        with client, client.makefile("rwb") as stream:
+        with client.makefile("rwb") as stream:
             if self.greeting is not None:
                 stream.write(self.greeting.encode() + b"\n")
                 stream.flush()
@@ -180,9 +171,6 @@ class LineServer:
                 if reply is not None:
                     stream.write(reply.encode() + b"\n")
                     stream.flush()
-
-    def close(self) -> None:
-        self._server.close()
 
 
 def robotiq_server(robot: Any) -> LineServer:
@@ -350,7 +338,24 @@ class FakeCellWorld(CellWorld):
             self.sim.close()
 
 
-def fake_cell_world(sim: Any, seed: int = 0, dry_run: bool = False) -> FakeCellWorld:
+SERVO_TREE = (
+    "tree: servo\nparameters:\n  target: {type: str, default: E200-0000-0001}\nroot:\n  sequence:\n"
+    "    memory: true\n    children:\n"
+    '      - locate_rfid: {tag: "{target}", estimate: "{estimate}"}\n'
+    '      - rf_visual_servo: {target: "{estimate}"}\n'
+)
+#: A scene whose target a box hides from the start view: the servo has to explore.
+BEHIND_BOX = Path(__file__).resolve().parents[1] / "docs" / "scenes" / "behind_box.yaml"
+
+
+def servo_tree(folder: Path) -> Path:
+    """A tree file that locates the target and explores until eq. (2) holds."""
+    path = folder / "servo.yaml"
+    path.write_text(SERVO_TREE)
+    return path
+
+
+def fake_cell_world(sim: Any, seed: int = 0, dry_run: bool = False, logger: Any = NULL_LOGGER) -> FakeCellWorld:
     """Every adapter of a cell, each over its fake, around a simulated world."""
     rng = np.random.default_rng(seed)
     rtde = FakeRTDE(sim.robot)
@@ -369,4 +374,4 @@ def fake_cell_world(sim: Any, seed: int = 0, dry_run: bool = False) -> FakeCellW
     reader = LLRPReader("127.0.0.1", tuple(a.id for a in cell.rfid.antennas), port=llrp.port)
     rfid = LLRPRFIDReader(reader, cell, lambda: sim.sim_time)
     fakes = {"rtde": rtde, "robotiq": robotiq, "llrp": llrp, "frames": frames, "gripper": gripper}
-    return FakeCellWorld(sim, cell, fakes, robot=arm, camera=camera, rfid=rfid)
+    return FakeCellWorld(sim, cell, fakes, robot=arm, camera=camera, rfid=rfid, logger=logger)

@@ -10,6 +10,7 @@ independently of sllurp (which the client uses to decode), tests the client agai
 
 from __future__ import annotations
 
+import contextlib
 import math
 import socket
 import struct
@@ -54,19 +55,14 @@ def tag_report(epc: str, antenna: int, channel: int, phase: float, rssi: float) 
     return tlv(240, body)
 
 
-class FakeLLRPReader:
-    """Serves one client at a time; ``stop_answering`` makes it go silent, ``drop`` closes the socket."""
+class LoopbackServer:
+    """A TCP server on 127.0.0.1 (a free port) running ``_session(client)`` for each client, one thread each."""
 
-    def __init__(self, reads: Callable[[], list[Read]], per_report: int = 20) -> None:
-        self.reads = reads
-        self.per_report = per_report
-        self.received: list[int] = []
-        self.stop_answering = False
+    def __init__(self) -> None:
         self._server = socket.create_server(("127.0.0.1", 0))
         self.port = self._server.getsockname()[1]
         self._client: socket.socket | None = None
-        self._thread = threading.Thread(target=self._serve, daemon=True)
-        self._thread.start()
+        threading.Thread(target=self._serve, daemon=True).start()
 
     def _serve(self) -> None:
         while True:
@@ -75,12 +71,30 @@ class FakeLLRPReader:
             except OSError:
                 return
             self._client = client
-            try:
-                self._session(client)
-            except OSError:
-                pass
-            finally:
-                client.close()
+            threading.Thread(target=self._guarded, args=(client,), daemon=True).start()
+
+    def _guarded(self, client: socket.socket) -> None:
+        with client, contextlib.suppress(OSError):  # OSError: the client went away
+            self._session(client)
+
+    def _session(self, client: socket.socket) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        with contextlib.suppress(OSError):
+            self._server.shutdown(socket.SHUT_RDWR)  # wakes the thread blocked in accept()
+        self._server.close()
+
+
+class FakeLLRPReader(LoopbackServer):
+    """Serves LLRP; ``stop_answering`` makes it go silent, ``drop`` closes the client's socket."""
+
+    def __init__(self, reads: Callable[[], list[Read]], per_report: int = 20) -> None:
+        self.reads = reads
+        self.per_report = per_report
+        self.received: list[int] = []
+        self.stop_answering = False
+        super().__init__()
 
     def _recv_exact(self, client: socket.socket, n: int) -> bytes:
         data = b""
@@ -119,6 +133,3 @@ class FakeLLRPReader:
     def drop(self) -> None:
         if self._client is not None:
             self._client.shutdown(socket.SHUT_RDWR)
-
-    def close(self) -> None:
-        self._server.close()

@@ -190,3 +190,25 @@ def test_the_camera_adapter_aligns_a_realsense_frameset_and_poses_it(sim, arm):
     with pytest.raises(HardwareFault, match="RealSense"):
         camera.capture()
     frames.stop()
+
+
+@pytest.mark.slow
+def test_a_dry_run_plans_and_logs_but_never_moves_the_arm(tmp_path):
+    """The servo on the adapters in dry-run: plans are made and their motions logged, none is sent."""
+    from hw_fakes import BEHIND_BOX, fake_cell_world, servo_tree
+
+    from rfgrasp_bt.runtime import RunLimits, run_tree
+    from rfgrasp_bt.viz.logger import RerunLogger
+
+    tree = servo_tree(tmp_path)
+    logger, _ = RerunLogger.in_memory()
+    world = fake_cell_world(load_world(BEHIND_BOX, seed=0), dry_run=True, logger=logger)
+    start = world.robot.joint_positions()
+    try:
+        result = run_tree(tree, world, limits=RunLimits(max_ticks=40), logger=logger)
+        assert result.status == "LIMIT" and result.metrics["replans"] >= 1
+        assert result.metrics["dry_run_commands"] >= 1
+        assert not any(name in ("moveJ", "moveL", "stopJ") for name, _ in world.fakes["rtde"].calls)
+        assert np.allclose(world.robot.joint_positions(), start, atol=2e-3)
+    finally:
+        world.close()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import socket
 import time
 
 import numpy as np
@@ -116,8 +117,8 @@ def test_a_reader_that_stops_answering_or_drops_the_connection_is_a_fault_not_a_
 
 
 def test_no_reader_at_the_address_is_a_fault_naming_it():
-    fake = FakeLLRPReader(lambda: [])
-    port = fake.port
-    fake.close()
+    with socket.socket() as unused:  # bound, never listening: connections to it are refused
+        unused.bind(("127.0.0.1", 0))
+        port = unused.getsockname()[1]
     with pytest.raises(HardwareFault, match=f"cannot connect to the LLRP reader at 127.0.0.1:{port}"):
         LLRPReader("127.0.0.1", (1,), port=port, timeout=0.5)

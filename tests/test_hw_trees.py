@@ -19,7 +19,8 @@ from rfgrasp_bt.sim import load_world
 
 
 def _fake_cell(request: worlds.WorldRequest):
-    return fake_cell_world(load_world(request.scenario, seed=request.seed, logger=request.logger), request.seed)
+    sim = load_world(request.scenario, seed=request.seed, logger=request.logger)
+    return fake_cell_world(sim, request.seed, logger=request.logger)
 
 
 @pytest.mark.slow

@@ -7,11 +7,10 @@ No timing is asserted beyond "the tree kept ticking while the worker computed" (
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
-from hw_fakes import fake_cell_world
+from hw_fakes import BEHIND_BOX, fake_cell_world, servo_tree
 from py_trees.common import Status
 
 from rfgrasp_bt.realtime import OFFLOAD, Pacer, run_tree_realtime
@@ -20,8 +19,6 @@ from rfgrasp_bt.runtime import RunLimits
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.skill import Skill
 from rfgrasp_bt.skills.servoing import RFVisualServo
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 class ClockWorld:
@@ -47,12 +44,15 @@ def test_the_pacer_keeps_simulated_time_on_the_wall_clock():
 
     world = ClockWorld()
     pacer = Pacer(world, clock=lambda: now[0], sleep=sleep)
+    now[0] += 3.0  # setup, then the first tick: the clock starts here
+    pacer()
+    assert world.steps == 1 and slept == [pytest.approx(0.05)] and pacer.stats.latencies == []
     now[0] += 0.01  # a quick tick: one period, then sleep to the deadline
     pacer()
-    assert world.steps == 1 and slept == [pytest.approx(0.04)]
+    assert world.steps == 2 and slept[-1] == pytest.approx(0.04)
     now[0] += 0.16  # a slow tick (compute in the tick): the world catches up with the wall clock
     pacer()
-    assert world.sim_time == pytest.approx(now[0], abs=0.05)
+    assert world.sim_time == pytest.approx(now[0] - 3.0, abs=0.05)
     assert pacer.stats.overruns == 1
     assert pacer.stats.latencies == [pytest.approx(0.01), pytest.approx(0.16)]
 
@@ -88,14 +88,8 @@ def test_a_node_stays_running_while_its_computation_runs_in_the_worker(tmp_path)
 @pytest.mark.slow
 def test_halting_a_running_servo_stops_the_arm(tmp_path):
     """rf_visual_servo in real-time mode on the adapters: interrupted while the arm moves, stopJ is sent."""
-    tree = tmp_path / "servo.yaml"
-    tree.write_text(
-        "tree: servo\nparameters:\n  target: {type: str, default: E200-0000-0001}\nroot:\n  sequence:\n"
-        "    memory: true\n    children:\n"
-        '      - locate_rfid: {tag: "{target}", estimate: "{estimate}"}\n'
-        '      - rf_visual_servo: {target: "{estimate}"}\n'
-    )
-    world = fake_cell_world(load_world(ROOT / "docs" / "scenes" / "behind_box.yaml", seed=0))
+    tree = servo_tree(tmp_path)
+    world = fake_cell_world(load_world(BEHIND_BOX, seed=0))
     rtde = world.fakes["rtde"]
     seen = {"planning": 0}
 

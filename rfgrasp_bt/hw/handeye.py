@@ -22,7 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from rfgrasp_bt.errors import InputError, Problem
-from rfgrasp_bt.yamlpos import load
+from rfgrasp_bt.yamlpos import load, location_of
 
 from .ur import ur_to_pose
 
@@ -63,7 +63,7 @@ def _samples(path: Path) -> tuple[list[np.ndarray], list[np.ndarray]]:
         raise InputError(Problem(str(path), 1, 1, "expected 'samples:', a list of {flange: [6], target: [6]}"))
     flanges, targets, problems = [], [], []
     for i, sample in enumerate(samples):
-        line, col = samples.where(i)
+        line, col = location_of(samples, i)
         ok = isinstance(sample, dict) and all(
             isinstance(sample.get(k), list)
             and len(sample[k]) == 6

@@ -22,19 +22,12 @@ from scipy.spatial.transform import Rotation
 
 from rfgrasp_bt.interfaces import HardwareFault
 from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.sim.urdf import ARM_JOINT_NAMES
 
 from .cell import CellConfig
 
 __all__ = ["URArm", "Gripper", "pose_to_ur", "ur_to_pose", "connect_ur"]
 
-JOINT_NAMES = (
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-)
 T = TypeVar("T")
 
 
@@ -104,7 +97,7 @@ class URArm:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return JOINT_NAMES
+        return ARM_JOINT_NAMES
 
     def joint_positions(self) -> np.ndarray:
         return np.asarray(self._call(self._receive.getActualQ), dtype=float)
