@@ -142,3 +142,26 @@ def test_the_hand_eye_command_prints_the_cell_files_block(tmp_path):
     samples.write_text("samples:\n  - {flange: [1, 2, 3]}\n")
     bad = CliRunner().invoke(main, ["hand-eye", str(samples)])
     assert bad.exit_code == 2 and f"{samples}:2:5: samples[0] needs flange and target" in bad.output
+
+
+def test_the_core_runs_without_the_hw_extra():
+    """With the vendor libraries absent, the worlds and adapters import, and connecting says what to install."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "for name in ('rtde_control', 'rtde_receive', 'rtde_io', 'pyrealsense2', 'sllurp', 'sllurp.llrp'):\n"
+        "    sys.modules[name] = None\n"
+        "import rfgrasp_bt.worlds, rfgrasp_bt.hw.world, rfgrasp_bt.cli\n"
+        "from rfgrasp_bt.hw.cell import load_cell\n"
+        "from rfgrasp_bt.hw.ur import connect_ur\n"
+        "from rfgrasp_bt.interfaces import HardwareFault\n"
+        "try:\n"
+        f"    connect_ur(load_cell({str(EXAMPLE)!r}), gripper=None)\n"
+        "except HardwareFault as exc:\n"
+        "    print(exc)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "ur-rtde is not installed" in out.stdout and "pip install 'rfgrasp-bt[hw]'" in out.stdout
