@@ -9,7 +9,9 @@
    (warm-started from the previous plan). A solve is this tick's bounded work: on two shared cores
    a cold first solve of a search takes 0.2-0.5 s, a warm re-solve about 0.1 s (see
    ``benchmarks/bench_planning.py``); the first plan of a search also builds fresh solvers (about
-   0.5 s per problem shape), and the first use of a shape in a process builds it (seconds);
+   0.5 s per problem shape), and the first use of a shape in a process builds it (seconds). In
+   real-time mode (:mod:`rfgrasp_bt.realtime`) the solve runs in the runtime's worker instead, the
+   node RUNNING meanwhile (phase ``planning``); halted then, it drops the plan and stops the arm;
 3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
    ``motion_done`` (RUNNING meanwhile), then observe again.
 
