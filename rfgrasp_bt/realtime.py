@@ -21,20 +21,17 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import py_trees
 
 from .interfaces import World
-from .registry import SkillRegistry
-from .runtime import RunLimits, RunResult, run_tree
+from .runtime import RunResult, run_tree
 from .tree import BuiltTree, TreeDocument
-from .viz.logger import NULL_LOGGER, RerunLogger
 
 __all__ = ["OFFLOAD", "Offload", "Pacer", "TickStats", "run_tree_realtime"]
 
@@ -129,25 +126,20 @@ class Pacer:
 def run_tree_realtime(
     tree: str | Path | TreeDocument | BuiltTree,
     world: World,
-    parameters: Mapping[str, Any] | None = None,
-    limits: RunLimits = RunLimits(),  # noqa: B008 - frozen, shared default is safe
-    logger: RerunLogger = NULL_LOGGER,
-    registry: SkillRegistry | None = None,
-    on_tick: Callable[[py_trees.behaviour.Behaviour, int], None] | None = None,
     period: float | None = None,
     pacer: Pacer | None = None,
+    **options: Any,
 ) -> RunResult:
     """:func:`~rfgrasp_bt.runtime.run_tree` at a fixed wall-clock rate (``period``, default the world's).
 
+    ``options`` are ``run_tree``'s (``parameters``, ``limits``, ``logger``, ``registry``, ``on_tick``).
     The result's metrics gain the tick latency figures of :class:`TickStats`; pass a ``pacer`` to keep
     its per-tick latencies.
     """
     pacer = pacer or Pacer(world, period)
     offload = Offload()
     try:
-        result = run_tree(
-            tree, world, parameters, limits, logger, registry, on_tick, step=pacer, resources={OFFLOAD: offload}
-        )
+        result = run_tree(tree, world, step=pacer, resources={OFFLOAD: offload}, **options)
     finally:
         offload.close()
     result.metrics.update(pacer.stats.as_metrics())
