@@ -94,6 +94,8 @@ class FakeLLRPReader(LoopbackServer):
         self.per_report = per_report
         self.received: list[int] = []
         self.stop_answering = False
+        #: ConnectionAttemptEvent status sent on connect: 0 success, 1..4 LLRP's failure reasons
+        self.connection_status = 0
         super().__init__()
 
     def _recv_exact(self, client: socket.socket, n: int) -> bytes:
@@ -106,7 +108,7 @@ class FakeLLRPReader(LoopbackServer):
         return data
 
     def _session(self, client: socket.socket) -> None:
-        event = tlv(246, tlv(128, struct.pack("!Q", 0)) + tlv(256, struct.pack("!H", 0)))  # ConnectionAttemptEvent
+        event = tlv(246, tlv(128, struct.pack("!Q", 0)) + tlv(256, struct.pack("!H", self.connection_status)))
         client.sendall(message(63, 0, event))
         while True:
             header = self._recv_exact(client, _HEADER.size)

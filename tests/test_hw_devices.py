@@ -212,3 +212,25 @@ def test_a_dry_run_plans_and_logs_but_never_moves_the_arm(tmp_path):
         assert np.allclose(world.robot.joint_positions(), start, atol=2e-3)
     finally:
         world.close()
+
+
+def test_a_tool_output_gripper_switches_the_output_and_reports_the_commanded_state():
+    from rfgrasp_bt.hw.grippers import ToolIOGripper
+
+    class IO:  # rtde_io.RTDEIOInterface.setToolDigitalOut(output_id, signal_level) -> bool
+        def __init__(self):
+            self.calls, self.accept = [], True
+
+        def setToolDigitalOut(self, output, level):  # noqa: N802 - ur-rtde's name
+            self.calls.append((output, level))
+            return self.accept
+
+    io = IO()
+    gripper = ToolIOGripper(io, output=1)
+    gripper.move(0.0)
+    assert io.calls == [(1, True)] and gripper.opening() == 0.0 and gripper.settled()
+    gripper.move(0.085)
+    assert io.calls[-1] == (1, False) and gripper.opening() == pytest.approx(0.085)
+    io.accept = False
+    with pytest.raises(HardwareFault, match="refused tool digital output 1"):
+        gripper.move(0.0)

@@ -116,6 +116,16 @@ def test_a_reader_that_stops_answering_or_drops_the_connection_is_a_fault_not_a_
         fake.close()
 
 
+def test_a_reader_busy_with_another_client_refuses_with_the_reason():
+    fake = FakeLLRPReader(lambda: [])
+    fake.connection_status = 1  # LLRP: failed, a reader-initiated connection already exists
+    try:
+        with pytest.raises(HardwareFault, match="refused the connection: Failed .a Reader initiated connection"):
+            LLRPReader("127.0.0.1", (1,), port=fake.port, timeout=0.5)
+    finally:
+        fake.close()
+
+
 def test_no_reader_at_the_address_is_a_fault_naming_it():
     with socket.socket() as unused:  # bound, never listening: connections to it are refused
         unused.bind(("127.0.0.1", 0))

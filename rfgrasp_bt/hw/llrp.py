@@ -87,7 +87,11 @@ class LLRPReader:
         except OSError as exc:
             raise HardwareFault(f"cannot connect to the {self.where}: {exc}") from exc
         self._sock.settimeout(timeout)
-        self._expect("READER_EVENT_NOTIFICATION")
+        event = self._expect("READER_EVENT_NOTIFICATION").get("ReaderEventNotificationData", {})
+        attempt = event.get("ConnectionAttemptEvent", {}).get("Status", "Success")
+        if attempt != "Success":  # another client holds the reader
+            self._sock.close()
+            raise HardwareFault(f"the {self.where} refused the connection: {attempt}")
         self._request({"IMPINJ_ENABLE_EXTENSIONS": {}}, "IMPINJ_ENABLE_EXTENSIONS_RESPONSE")
         self._request({"DELETE_ROSPEC": {"ROSpecID": 0}}, "DELETE_ROSPEC_RESPONSE")
         rospec = rospec_class(
