@@ -19,7 +19,6 @@ measures the tick latency while a solve runs).
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -92,12 +91,12 @@ class Pacer:
         self._wall0 = clock()
         self._sim0 = float(world.sim_time)
         self._tick_started: float | None = None
-        self._ticks = 0
+        self._deadline = self._wall0
 
     def __call__(self) -> None:
         now = self._clock()
         if self._tick_started is None:  # the first tick's start is unknown (setup ran before it): the clock starts
-            self._wall0, self._sim0 = now, float(self.world.sim_time)
+            self._wall0, self._sim0, self._deadline = now, float(self.world.sim_time), now
         else:
             latency = now - self._tick_started
             self.stats.latencies.append(latency)
@@ -110,16 +109,16 @@ class Pacer:
             steps += 1
             if self.world.sim_time >= target - 1e-9 or steps >= self.max_catch_up:
                 break
-        if self.world.sim_time < target - self.period:  # fell behind beyond catching up: resynchronise
-            self.stats.skipped_periods += int((target - self.world.sim_time) / self.period)
-            self._sim0 += target - float(self.world.sim_time)
-        self._ticks += 1
-        deadline = self._wall0 + self._ticks * self.period
-        wait = deadline - self._clock()
-        if wait > 0:
-            self._sleep(wait)
-        elif -wait > self.period:  # a late tick does not make the following ones rush
-            self._wall0 += math.floor(-wait / self.period) * self.period
+        behind = target - float(self.world.sim_time)
+        if behind > self.period:  # beyond catching up: the world skips that time (it paused meanwhile)
+            self.stats.skipped_periods += int(behind / self.period)
+            self._sim0 -= behind
+        self._deadline += self.period
+        now = self._clock()
+        if self._deadline > now:
+            self._sleep(self._deadline - now)
+        else:  # a late tick does not make the following ones rush
+            self._deadline = now
         self._tick_started = self._clock()
 
 

@@ -55,6 +55,15 @@ def test_the_pacer_keeps_simulated_time_on_the_wall_clock():
     assert world.sim_time == pytest.approx(now[0] - 3.0, abs=0.05)
     assert pacer.stats.overruns == 1
     assert pacer.stats.latencies == [pytest.approx(0.01), pytest.approx(0.16)]
+    assert pacer.stats.skipped_periods == 0
+    now[0] += 2.0  # far behind (a model loading in the tick): ten periods caught up, the rest skipped
+    before = world.steps
+    pacer()
+    assert world.steps - before == 10 and pacer.stats.skipped_periods == 29
+    now[0] += 0.01  # and the next quick tick is one period again, nothing more skipped
+    before = world.steps
+    pacer()
+    assert world.steps - before == 1 and pacer.stats.skipped_periods == 29
 
 
 class _Compute(Skill):
