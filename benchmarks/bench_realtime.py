@@ -9,7 +9,8 @@ simulator advances with the wall clock, the GBSP solve runs in the worker while 
 RUNNING). Printed per run: outcome, exploration and total tool travel, simulated time, replans; for
 real-time runs the tick latency (wall time of one tick: tree tick and logging, from the end of one
 world advance to the start of the next) at p50 / p99 / max over all ticks and over the ticks while a
-solve was running in the worker, and the ticks that overran the 50 ms period. Capture, map fusion,
+solve was running in the worker, the ticks that overran the 50 ms period, and the periods the
+simulator skipped (a tick longer than ten periods: the world pauses for the rest). Capture, map fusion,
 grasp inference and RF reads still run inside their ticks: the long ticks are theirs.
 """
 
@@ -79,6 +80,7 @@ def run(scene: dict, seed: int, realtime: bool) -> dict:
         "all": _ms(latencies),
         "planning": _ms(planning),
         "overruns": m.get("tick_overruns", 0.0),
+        "skipped": m.get("skipped_periods", 0.0),
     }
 
 
@@ -91,7 +93,7 @@ def main() -> None:
     print(f"single_target on generate({args.occlusions}, {args.distractors}, seed), lock-step vs real-time (20 Hz)")
     print(
         "seed mode      status   explore(m) travel(m) sim(s) wall(s) replans ticks"
-        "  tick ms p50/p99/max (all)  (while planning)  overruns"
+        "  tick ms p50/p99/max (all)  (while planning)  overruns skipped"
     )
     for seed in range(args.seeds):
         scene = generate(args.occlusions, args.distractors, seed=seed)
@@ -103,7 +105,7 @@ def main() -> None:
                 f"{r['wall']:>7.1f} {r['replans']:>7.0f} {r['ticks']:>5}"
             )
             if realtime:
-                line += f"  {r['all']:>24}  {r['planning']:>16}  {r['overruns']:>8.0f}"
+                line += f"  {r['all']:>24}  {r['planning']:>16}  {r['overruns']:>8.0f} {r['skipped']:>7.0f}"
             print(line, flush=True)
 
 
