@@ -253,9 +253,7 @@ def _world_plugin(name: str, config: Path | None, dry_run: bool) -> worlds.World
     if config is not None and not plugin.needs_config:
         raise click.BadParameter(f"the '{name}' world takes no cell file", param_hint="'--config'")
     if dry_run and not plugin.dry_run:
-        raise click.BadParameter(
-            f"the '{name}' world has no dry run (nothing moves but itself)", param_hint="'--dry-run'"
-        )
+        raise click.BadParameter(f"the '{name}' world has no dry run", param_hint="'--dry-run'")
     return plugin
 
 

@@ -126,6 +126,10 @@ def test_a_protective_stop_or_a_lost_connection_is_the_nodes_failure_with_the_re
     assert node.status == Status.FAILURE
     assert "raised HardwareFault" in node.feedback_message
     assert re.search(reason, node.feedback_message)
+    if fault == "protective_stop":  # halting after the stop sends nothing and raises nothing
+        arm.rtde.calls.clear()
+        arm.stop()
+        assert not [name for name, _ in arm.rtde.calls if name.startswith("stop")]
 
 
 def test_a_dry_run_reads_state_but_sends_no_motion(sim):

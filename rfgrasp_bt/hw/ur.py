@@ -175,9 +175,16 @@ class URArm:
         return float(self._gripper.opening())
 
     def stop(self) -> None:
-        """Decelerate at the cell's joint acceleration without blocking the tick, and stop the gripper."""
+        """Decelerate at the cell's joint acceleration without blocking the tick, and stop the gripper.
+
+        An arm in a protective or emergency stop is already halted by its controller: nothing to send
+        (so halting a tree after such a stop does not fault again).
+        """
         if self.dry_run:
             return
+        with contextlib.suppress(RuntimeError):
+            if self._receive.isProtectiveStopped() or self._receive.isEmergencyStopped():
+                return
         self._call(lambda: self._control.stopJ(self._cell.robot.joint_acceleration * 2, True))
         self._gripper.stop()
 

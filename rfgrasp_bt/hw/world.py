@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from rfgrasp_bt.interfaces import Camera, Place, RFIDReader, Robot
+from rfgrasp_bt.interfaces import Camera, HardwareFault, Place, RFIDReader, Robot
 from rfgrasp_bt.viz.logger import NULL_LOGGER, RerunLogger
 
 from .cell import CellConfig, load_cell
@@ -68,7 +68,11 @@ class CellWorld:
         return self._clock() - self._start
 
     def step(self) -> None:
-        tip = self.robot.tool_pose()[:3, 3]
+        """Measure; a device fault is not raised here but at the next skill's call (its node's FAILURE)."""
+        try:
+            tip = self.robot.tool_pose()[:3, 3]
+        except HardwareFault:
+            return
         self._travelled += float(np.linalg.norm(tip - self._last_tip))
         self._last_tip = tip
         commanded = self.arm.commanded
@@ -86,9 +90,14 @@ class CellWorld:
         return {"travelled_distance": self._travelled, "dry_run_commands": float(len(self.arm.commanded))}
 
     def close(self) -> None:
-        """Stop the arm, then close every device (each one even when another fails)."""
+        """Stop the arm, then close every device (each one even when another fails).
+
+        An arm that faulted (protective stop, lost connection) has been stopped by its controller: the
+        stop's own fault is not raised again.
+        """
         try:
-            self.robot.stop()
+            with contextlib.suppress(HardwareFault):
+                self.robot.stop()
         finally:
             camera, rfid = self._devices
             for close in (*self._closers, camera.close, rfid.close, self.arm.disconnect):
