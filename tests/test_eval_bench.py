@@ -59,6 +59,7 @@ def outcomes(results_path: Path) -> dict[str, dict]:
     return {r.trial_id: r.outcome() for r in results}
 
 
+@pytest.mark.xdist_group("ray")  # one Ray cluster at a time on the machine, under pytest-xdist
 def test_two_local_workers_and_ray_give_identical_trials(tmp_path: Path) -> None:
     suite = load_suite(write_suite(tmp_path))
     specs = suite.trials()

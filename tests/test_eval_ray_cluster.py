@@ -49,6 +49,7 @@ def outcomes(path: Path) -> dict[str, dict]:
     return {trial_id: r.outcome() for trial_id, r in ResultStore(path).results().items()}
 
 
+@pytest.mark.xdist_group("ray")  # one Ray cluster at a time on the machine, under pytest-xdist
 def test_a_sweep_survives_losing_a_node_and_matches_the_local_backend(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

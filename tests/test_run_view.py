@@ -30,6 +30,8 @@ from rfgrasp_bt.viz.scene3d import ArmView
 from rfgrasp_bt.viz.tree_view import MAX_ROWS, STATUS_COLORS, collapsed_subtrees, outline_layout
 
 SEED = 0
+#: with pytest-xdist, on the worker that also runs tests/test_tasks_e2e.py (they share the recorded runs)
+pytestmark = pytest.mark.xdist_group("task_runs")
 
 
 @pytest.fixture(autouse=True)

@@ -10,7 +10,8 @@ import pytest
 import torch
 from task_outcomes import TASKS, recorded_task, run_task
 
-pytestmark = pytest.mark.slow
+#: with pytest-xdist, on the worker that also runs tests/test_run_view.py (they share the recorded runs)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("task_runs")]
 
 
 @pytest.fixture(autouse=True)
