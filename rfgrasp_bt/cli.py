@@ -280,7 +280,9 @@ def skills(as_json: bool) -> None:
             for line in doc.splitlines():
                 click.echo(f"    {line}".rstrip())
         for port_name, port in cls.PORTS.items():
-            if port.direction == "output":
+            if port.key:
+                kind = f"{port.direction}, default {{{port.key}}}"
+            elif port.direction == "output":
                 kind = "output"
             else:
                 kind = "input, required" if port.required else f"input, default {port.default!r}"

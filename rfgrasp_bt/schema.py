@@ -112,7 +112,7 @@ def _skill_body(cls: type[Skill]) -> dict[str, Any]:
         if port.direction == "input" and port.default is not REQUIRED and _json_plain(port.default):
             entry["default"] = port.default
         properties[pname] = entry
-        if port.required or port.direction == "output":
+        if port.required or (port.direction == "output" and not port.key):
             required.append(pname)
     body: dict[str, Any] = {"type": "object", "properties": properties, "additionalProperties": False}
     if required:

@@ -19,9 +19,13 @@ A skill declares its ports as a class attribute (BehaviorTree.CPP's ``providedPo
             return Status.SUCCESS
 
 In a tree every port is bound either to a literal or to a blackboard entry written ``"{key}"``.
-Output ports must be bound to a blackboard entry. The tree loader validates bindings against the
-declared types before anything runs; the skill reads them with :meth:`Skill.get` and writes
-with :meth:`Skill.set`.
+Output ports must be bound to a blackboard entry. Data one skill hands another (a grasp report, the
+memory of failed grasps) goes through such ports, never through hidden shared state, so the tree
+validator sees every link; a port declared with ``key=`` uses that entry when the tree leaves it
+unbound (Nav2's ``error_code_id`` style), and the validator still checks that something writes it.
+The tree loader validates bindings against the declared types before anything runs; the skill
+reads them with :meth:`Skill.get` and writes with :meth:`Skill.set` (an output it also reads back,
+such as a counter, is read with :meth:`Skill.get` too).
 
 Hardware and shared algorithms reach a skill through :class:`SkillContext`, handed to every node by
 ``BehaviourTree.setup(context=...)``; :meth:`Skill.update` must never block: it does a bounded
@@ -75,20 +79,22 @@ class Port:
     default: Any = REQUIRED
     doc: str = ""
     direction: str = "input"  # "input" | "output"
+    #: the blackboard entry (a ``{key}`` without braces) the port uses when the tree does not bind it
+    key: str = ""
 
     @property
     def required(self) -> bool:
-        return self.default is REQUIRED and self.direction == "input"
+        return self.default is REQUIRED and self.direction == "input" and not self.key
 
 
-def InputPort(type_: Any, default: Any = REQUIRED, doc: str = "") -> Port:  # noqa: N802 - BT.CPP name
-    """A value the skill reads: a literal in the tree, or ``{key}``."""
-    return Port(type_, default, doc, "input")
+def InputPort(type_: Any, default: Any = REQUIRED, doc: str = "", key: str = "") -> Port:  # noqa: N802 - BT.CPP name
+    """A value the skill reads: a literal in the tree, or ``{key}`` (``key``: the entry read when unbound)."""
+    return Port(type_, default, doc, "input", key)
 
 
-def OutputPort(type_: Any, doc: str = "") -> Port:  # noqa: N802 - BT.CPP name
-    """A value the skill writes: always bound to ``{key}``."""
-    return Port(type_, REQUIRED, doc, "output")
+def OutputPort(type_: Any, doc: str = "", key: str = "") -> Port:  # noqa: N802 - BT.CPP name
+    """A value the skill writes: always bound to ``{key}`` (``key``: the entry written when unbound)."""
+    return Port(type_, REQUIRED, doc, "output", key)
 
 
 @dataclass(frozen=True)
@@ -163,6 +169,8 @@ class Skill(py_trees.behaviour.Behaviour):
         for port_name, port in self.PORTS.items():
             if port_name in bindings:
                 value = bindings[port_name]
+            elif port.key:
+                value = BlackboardRef(f"/{port.key}")
             elif port.default is not REQUIRED:
                 value = port.default
             else:
@@ -244,7 +252,7 @@ class Skill(py_trees.behaviour.Behaviour):
                     "type": _type_name(port.type),
                     "direction": port.direction,
                     "required": port.required,
-                    "default": None if port.default is REQUIRED else port.default,
+                    "default": f"{{{port.key}}}" if port.key else None if port.default is REQUIRED else port.default,
                     "doc": port.doc,
                 }
                 for name, port in cls.PORTS.items()

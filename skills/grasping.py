@@ -3,88 +3,53 @@
 ``attempt_grasp`` refreshes the shared workspace map with a wrist-camera frame, builds the height
 maps, crops them around the attention centre (the tag estimate, or the green blob for the colour
 baseline), lets the policy choose a pixel, height and rotation, and runs the top-down grasp
-primitive tick by tick. It records a :class:`GraspReport` (what was attempted, the tool's lift, and
-RF reads of the target taken while the jaws closed) in ``ctx.resources["grasp/last_report"]`` for
-``verify_rfid_moved``, which then reads the tag again and tests whether it moved with the tool.
+primitive (:mod:`rfgrasp_bt.motion`) tick by tick. It writes a :class:`GraspReport` (what was attempted,
+the tool's lift, and RF reads of the target taken while the jaws closed) to its ``report`` port;
+``verify_rfid_moved`` reads it from its own ``report`` port (both ``{grasp_report}`` unless a tree
+wires them otherwise), reads the tag again and tests whether it moved with the tool.
 
 The network decides on an 11 cm crop; what it cannot see there is checked before a grasp is taken
-(:meth:`GraspPolicy.decide`'s ``feasible``): the palm must clear the fused map (:func:`palm_clears`:
+(:meth:`GraspPolicy.decide`'s ``feasible``): the palm must clear the fused map (``palm_clears``:
 it reaches past the crop, into a tall box beside the target) and the arm must reach the grasp
 (IK at either half turn); the best grasp that passes is taken.
 
 A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
-remembered for the run (``ctx.resources["grasp/tried/<EPC>"]``, per target; the colour baseline's
-under ``grasp/tried/color``) and suppressed in later decisions (see :func:`suppress_tried`). The jaw's
-half turn is chosen to keep the wrist camera clear of the fused map (see :func:`clearer_half_turn`).
+remembered in the ``tried`` port (grasps per target EPC; the colour baseline's under ``color``), read
+back by the next attempt and suppressed in its decision (see ``suppress_tried``). The jaw's half turn
+is chosen to keep the wrist camera clear of the fused map (see ``clearer_half_turn``).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rfgrasp_bt.config import GraspingConfig
 from rfgrasp_bt.errors import InputError
-from rfgrasp_bt.grasping.primitive import GraspPrimitive, top_down_pose
+from rfgrasp_bt.grasping.clearance import TRANSIT_CLEARANCE, TRANSIT_HALF_WIDTH, palm_clears
+from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.kinematics import GRIPPER, UR5E, GripperGeometry
+from rfgrasp_bt.motion import GraspPrimitive, top_down_pose
 from rfgrasp_bt.registry import register_skill
-from rfgrasp_bt.skill import InputPort, Skill, Status
+from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
 
 if TYPE_CHECKING:  # torch, scipy and rerun are imported when a grasp is attempted, not when registered
     from rfgrasp_bt.grasping.observation import AttentionCrop
     from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp
     from rfgrasp_bt.perception.heightmap import HeightMaps
 
-__all__ = ["GraspReport", "AttemptGrasp", "VerifyRFIDMoved", "LAST_REPORT", "tried_grasps_key", "palm_clears"]
+__all__ = ["AttemptGrasp", "VerifyRFIDMoved", "GRASP_REPORT", "tried_key"]
 
-#: The tool moves across to a grasp this high (m) over what the map shows within
-#: ``TRANSIT_HALF_WIDTH`` of its way (the open jaws and the wrist camera beside them).
-TRANSIT_CLEARANCE = 0.06
-TRANSIT_HALF_WIDTH = 0.08
-
-#: The palm must stay this far (m) above what the map shows under it at the grasp.
-PALM_CLEARANCE = 0.01
+#: The blackboard entry ``attempt_grasp`` writes its report to and ``verify_rfid_moved`` reads, unless wired.
+GRASP_REPORT = "grasp_report"
 
 
-def palm_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> bool:
-    """Whether the palm, over a top-down grasp at ``position`` with the jaws closing along ``yaw``, clears the map.
-
-    The palm (11 cm along the closing axis) reaches past the 11 cm RF crop the network decides on, so
-    a grasp beside a tall box can look good to the network and still drive the palm into the box.
-    """
-    bottom = float(position[2]) + float(UR5E.flange_to_tool[2, 3]) - gripper.palm_size[2]
-    along = np.array([math.cos(yaw), math.sin(yaw)]) * (gripper.palm_size[0] / 2 + PALM_CLEARANCE)
-    center = np.asarray(position, dtype=float)[:2]
-    top = heightmaps.highest_along(center - along, center + along, gripper.palm_size[1] / 2 + PALM_CLEARANCE)
-    return top < bottom - PALM_CLEARANCE
-
-
-#: Where ``attempt_grasp`` leaves its report for ``verify_rfid_moved`` (a per-run shared resource).
-LAST_REPORT = "grasp/last_report"
-
-
-def tried_grasps_key(epc: str | None) -> str:
-    """The run resource holding the failed grasps (a list of :class:`TriedGrasp`) for a target."""
-    return f"grasp/tried/{epc or 'color'}"
-
-
-@dataclass
-class GraspReport:
-    """One grasp attempt, as the robot saw it."""
-
-    policy: str
-    epc: str | None
-    holding: bool
-    reason: str
-    decision: GraspDecision
-    tool_lift_start: np.ndarray
-    tool_lift_end: np.ndarray
-    reads_before_lift: list[TagEstimate] = field(default_factory=list)
+def tried_key(epc: str | None) -> str:
+    """The entry of the ``tried`` port's mapping that holds one target's failed grasps."""
+    return epc or "color"
 
 
 @register_skill
@@ -98,6 +63,14 @@ class AttemptGrasp(Skill):
         "policy": InputPort(str, "rf", doc="rf (RF attention DQN) | color (green-mask baseline DQN) | heuristic"),
         "model": InputPort(str, "", doc="checkpoint path; empty = the model shipped for the policy"),
         "reads": InputPort(int, 4, doc="RF reads of the target taken while the jaws close (for verify_rfid_moved)"),
+        "report": OutputPort(
+            GraspReport, doc="the attempt, its lift and RF reads (for verify_rfid_moved)", key=GRASP_REPORT
+        ),
+        "tried": OutputPort(
+            dict,
+            doc="grasps that lifted nothing, per target EPC ('color': colour baseline); a retry aims elsewhere",
+            key="tried_grasps",
+        ),
     }
 
     def initialise(self) -> None:
@@ -143,8 +116,7 @@ class AttemptGrasp(Skill):
             self.feedback_message = f"cannot load the {kind} grasp model: {exc}"
             return Status.FAILURE
         self._epc = target.epc if target is not None else None
-        tried: list[TriedGrasp] = self.ctx.resource(tried_grasps_key(self._epc), list)
-        self._decision = policy.decide(attention, tried=tried, feasible=self._feasible(heightmaps))
+        self._decision = policy.decide(attention, tried=self._tried(), feasible=self._feasible(heightmaps))
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         tool_xy = self.ctx.robot.tool_pose()[:2, 3]
         obstacles_top = heightmaps.highest_along(tool_xy, self._decision.position, TRANSIT_HALF_WIDTH)
@@ -160,6 +132,11 @@ class AttemptGrasp(Skill):
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
         )
         return Status.RUNNING
+
+    def _tried(self) -> list[TriedGrasp]:
+        """This target's grasps that lifted nothing so far (the ``tried`` port, read back)."""
+        tried: dict[str, list[TriedGrasp]] = self.get("tried") if self.has("tried") else {}
+        return list(tried.get(tried_key(self._epc), []))
 
     def _feasible(self, heightmaps: HeightMaps) -> Callable[[GraspDecision], bool]:
         """What the network cannot see in its crop: the palm must clear the map, the arm must reach."""
@@ -199,16 +176,17 @@ class AttemptGrasp(Skill):
             tool_lift_end=outcome.tool_lift_end,
             reads_before_lift=list(self._reads),
         )
-        self.ctx.resources[LAST_REPORT] = report
+        self.set("report", report)
         if outcome.holding:
             self.ctx.metrics.add("grasp_successes")
             self.feedback_message = f"lifted something (jaw opening {outcome.opening * 1000:.0f} mm)"
             return Status.SUCCESS
         from rfgrasp_bt.grasping.policy import TriedGrasp
 
-        self.ctx.resource(tried_grasps_key(self._epc), list).append(
-            TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation)
-        )
+        tried = dict(self.get("tried")) if self.has("tried") else {}
+        failed = TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation)
+        tried[tried_key(self._epc)] = [*tried.get(tried_key(self._epc), []), failed]
+        self.set("tried", tried)
         self.feedback_message = f"grasp failed: {outcome.reason}"
         return Status.FAILURE
 
@@ -219,14 +197,15 @@ class AttemptGrasp(Skill):
 
 @register_skill
 class VerifyRFIDMoved(Skill):
-    """SUCCESS when the tag's RF estimate moved with the end-effector during the last grasp's lift
+    """SUCCESS when the tag's RF estimate moved with the end-effector during the reported grasp's lift
     (a Mahalanobis test on RF reads, no ground truth); FAILURE otherwise, e.g. a neighbour was lifted."""
 
     NAME = "verify_rfid_moved"
     PORTS = {
-        "tag": InputPort(str, "", doc="EPC to check; empty = the tag the last attempt_grasp attended to"),
+        "tag": InputPort(str, "", doc="EPC to check; empty = the tag the report's grasp attended to"),
         "reads": InputPort(int, 4, doc="RF reads after the lift (one per tick)"),
         "confidence": InputPort(float, 0.99, doc="chi-square confidence of the test"),
+        "report": InputPort(GraspReport, doc="the grasp attempt to verify (attempt_grasp's report)", key=GRASP_REPORT),
     }
 
     def initialise(self) -> None:
@@ -234,7 +213,7 @@ class VerifyRFIDMoved(Skill):
         self._misses = 0
 
     def update(self) -> Status:
-        report: Any = self.ctx.resources.get(LAST_REPORT)
+        report: GraspReport | None = self.get("report") if self.has("report") else None
         if report is None:
             self.feedback_message = "no grasp attempt to verify"
             return Status.FAILURE
@@ -256,11 +235,11 @@ class VerifyRFIDMoved(Skill):
         if len(self._reads) < int(self.get("reads")):
             self.feedback_message = f"reading {epc} ({len(self._reads)}/{self.get('reads')})"
             return Status.RUNNING
-        from rfgrasp_bt.grasping.verification import fuse_estimates, moved_with_tool
+        from rfgrasp_bt.grasping.verification import fuse_with_scatter, moved_with_tool
 
         test = moved_with_tool(
-            fuse_estimates(report.reads_before_lift),
-            fuse_estimates(self._reads),
+            fuse_with_scatter(report.reads_before_lift),
+            fuse_with_scatter(self._reads),
             report.tool_lift_end - report.tool_lift_start,
             float(self.get("confidence")),
         )

@@ -33,10 +33,11 @@ import numpy as np
 
 from rfgrasp_bt.config import ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
+from rfgrasp_bt.motion import move_straight_or_joint
 from rfgrasp_bt.perception.color import count_green_pixels
+from rfgrasp_bt.perception.rf_reads import fuse_reads
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
-from rfgrasp_bt.skills.rfid import fuse_estimates
 
 if TYPE_CHECKING:  # casadi, scipy and rerun are imported when a search runs, not when it is registered
     from rfgrasp_bt.perception import WorkspaceMap
@@ -188,7 +189,7 @@ class RFVisualServo(Skill):
             estimate = self.ctx.rfid.locate(self._tag.epc)
             if estimate is not None:  # the tag is static while the camera explores: fuse every read
                 self._reads.append(estimate)
-                self._tag = fuse_estimates(self._reads)
+                self._tag = fuse_reads(self._reads)
         done, why = termination_met(self.ctx, frame, self._tag, rf_bias, ServoingConfig())
         if done:
             self.feedback_message = f"explored {self._distance:.2f} m: {why}"
@@ -255,7 +256,7 @@ class RFVisualServo(Skill):
         robot = self.ctx.robot
         while self._route:
             pose = self._route.pop(0)
-            if robot.command_tool_pose(pose, linear=True) or robot.command_tool_pose(pose, linear=False):
+            if move_straight_or_joint(robot, pose):
                 self._move_ticks = 0
                 return Status.RUNNING
         if not robot.motion_done():

@@ -8,18 +8,21 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import torch
+from py_trees.blackboard import Blackboard
 from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
 
+from rfgrasp_bt.grasping.clearance import palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
-from rfgrasp_bt.grasping.primitive import GraspPrimitive, _wrist_points, clearer_half_turn, top_down_pose
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.motion import GraspPrimitive, clearer_half_turn, top_down_pose
+from rfgrasp_bt.motion.grasp import _wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, palm_clears, tried_grasps_key
+from rfgrasp_bt.skills.grasping import GRASP_REPORT, AttemptGrasp
 
 torch.set_num_threads(1)
 
@@ -95,8 +98,8 @@ def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
         skill = AttemptGrasp(f"grasp{attempt}", {"target": empty_table, "policy": "heuristic"})
         skill.setup(context=ctx)
         assert tick_until_done(skill, world) == Status.FAILURE
-        decisions.append(ctx.resources[LAST_REPORT].decision)
-    assert len(ctx.resources[tried_grasps_key(TARGET)]) == 2
+        decisions.append(Blackboard.get(f"/{GRASP_REPORT}").decision)
+    assert len(Blackboard.get("/tried_grasps")[TARGET]) == 2, "the tried port remembers both failures"
     first, second = decisions
     assert (first.rotation, first.row, first.col) != (second.rotation, second.row, second.col)
 

@@ -7,12 +7,13 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import torch
+from py_trees.blackboard import Blackboard
 from py_trees.common import Status
 from ticking import tick_until_done
 
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, VerifyRFIDMoved
+from rfgrasp_bt.skills.grasping import GRASP_REPORT, AttemptGrasp, VerifyRFIDMoved
 from rfgrasp_bt.viz.logger import RerunLogger
 
 torch.set_num_threads(1)
@@ -70,7 +71,7 @@ def test_lifting_the_target_is_verified_by_rf(world: object) -> None:
     assert _grasp(world, ctx, estimate) == Status.SUCCESS
     assert world.ground_truth.is_lifted(TARGET)  # type: ignore[attr-defined]
     assert ctx.metrics.as_dict() == {"grasp_attempts": 1.0, "grasp_successes": 1.0}
-    report = ctx.resources[LAST_REPORT]
+    report = Blackboard.get(f"/{GRASP_REPORT}")
     assert report.holding and len(report.reads_before_lift) >= 1
     status, message = _verify(world, ctx)
     assert status == Status.SUCCESS, message
@@ -95,7 +96,7 @@ def test_a_grasp_at_empty_table_fails_and_is_counted(world: object) -> None:
     ctx = SkillContext(world)  # type: ignore[arg-type]
     assert _grasp(world, ctx, _estimate_at(world, np.array([0.05, -0.15, 0.02]))) == Status.FAILURE
     assert ctx.metrics.as_dict() == {"grasp_attempts": 1.0}
-    assert not ctx.resources[LAST_REPORT].holding
+    assert not Blackboard.get(f"/{GRASP_REPORT}").holding
 
 
 def test_verify_without_a_grasp_says_so(world: object) -> None:

@@ -15,31 +15,22 @@ import py_trees
 import pytest
 from ticking import tick_until_done
 
+from rfgrasp_bt.grasping.top_surface import find_top_surface_grasp
 from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate, TagInfo
-from rfgrasp_bt.perception.heightmap import HeightMaps
-from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
-from rfgrasp_bt.skills.manipulation import (
+from rfgrasp_bt.motion import (
     CARRY_HEIGHT,
     MIN_CARRY_RADIUS,
     MotionScript,
-    MoveHome,
-    PlaceInBin,
-    RemoveCover,
-    SetAside,
     ToolMove,
     carry_waypoints,
-    find_top_surface_grasp,
     free_spot_near,
     set_aside_spot,
 )
-from rfgrasp_bt.skills.rfid import (
-    LocateRFID,
-    SelectTargets,
-    TagInGripper,
-    TagsInPlace,
-    attributes_match,
-    fuse_estimates,
-)
+from rfgrasp_bt.perception.heightmap import HeightMaps
+from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads
+from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
+from rfgrasp_bt.skills.manipulation import MoveHome, PlaceInBin, RemoveCover, SetAside
+from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagsInPlace
 
 SPEED = 0.03  # m per tick
 
@@ -242,7 +233,7 @@ def test_fused_estimate_is_tighter_than_each_read() -> None:
     rng = np.random.default_rng(1)
     truth = np.array([0.1, 0.2, 0.03])
     reads = [TagEstimate("t", truth + rng.normal(0, 0.01, 3), np.eye(3) * 1e-4) for _ in range(16)]
-    fused = fuse_estimates(reads)
+    fused = fuse_reads(reads)
     assert np.allclose(fused.covariance, np.eye(3) * 1e-4 / 16)
     assert np.linalg.norm(fused.position - truth) < 0.01
 
@@ -488,15 +479,14 @@ def test_a_carry_fails_as_soon_as_the_item_slips_out() -> None:
 
 
 def test_fusing_reads_drops_a_multipath_read_and_widens_for_scatter() -> None:
-    from rfgrasp_bt.skills.rfid import fuse_estimates
 
     rng = np.random.default_rng(3)
     truth = np.array([0.2, 0.1, 0.03])
     covariance = np.diag([1e-4, 1e-4, 4e-4])
     reads = [TagEstimate("t", truth + rng.normal(0.0, 0.01, 3) * [1, 1, 2], covariance, 0.0, 6) for _ in range(5)]
     biased = TagEstimate("t", truth + np.array([0.12, -0.05, 0.0]), covariance, 0.0, 6)
-    fused = fuse_estimates([*reads[:2], biased, *reads[2:]])
+    fused = fuse_reads([*reads[:2], biased, *reads[2:]])
     assert np.linalg.norm(fused.position[:2] - truth[:2]) < 0.015, "the multipath read does not drag the estimate"
-    assert np.allclose(fused.position, fuse_estimates(reads).position)
+    assert np.allclose(fused.position, fuse_reads(reads).position)
     scattered = [TagEstimate("t", truth + [0.03 * k, 0.0, 0.0], covariance, 0.0, 6) for k in (-1, 0, 1)]
-    assert fuse_estimates(scattered).covariance[0, 0] > covariance[0, 0] / 3, "reads that disagree widen the estimate"
+    assert fuse_reads(scattered).covariance[0, 0] > covariance[0, 0] / 3, "reads that disagree widen the estimate"

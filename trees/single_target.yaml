@@ -19,12 +19,12 @@ root:
               children:
                 - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}   # fresh reads each attempt
                 - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
-                - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}"}
+                - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}", report: "{grasp_report}"}
                 - fallback:
                     name: target, or set it aside
                     memory: true
                     children:
-                      - verify_rfid_moved: {tag: "{target}"}
+                      - verify_rfid_moved: {tag: "{target}", report: "{grasp_report}"}
                       - success_is_failure:
                           child:
                             set_aside: {away_from: "{target_estimate}", place: nearby}

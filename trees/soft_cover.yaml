@@ -28,6 +28,6 @@ root:
                 - sequence:
                     memory: true
                     children:
-                      - remove_cover: {target: "{target_estimate}"}
-                      - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}"}}
+                      - remove_cover: {target: "{target_estimate}", items_set_aside: "{items_set_aside}"}
+                      - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}", items_set_aside: "{items_set_aside}"}}
                 - tag_in_gripper: {tag: "{target}"}   # what came up with the cover was the target itself

@@ -4,7 +4,9 @@
   multiplying the last layer, 16 rotations (:mod:`.rotations`).
 - :mod:`.observation`: RF crop + kernel (or the colour baseline's green mask) from perception's height maps.
 - :mod:`.policy`: greedy / epsilon-greedy decisions, the heuristic ablation, loading shipped models.
-- :mod:`.primitive`: the ticked top-down grasp; :mod:`.verification`: did the tag move with the gripper.
+- :mod:`.verification`: did the tag move with the gripper; :mod:`.report`: what one attempt hands on;
+  :mod:`.clearance`: whether the palm clears the map; :mod:`.top_surface`: a grasp on the highest surface.
+  The ticked grasp primitive is the motion layer's (:mod:`rfgrasp_bt.motion.grasp`).
 - :mod:`.rewards`, :mod:`.replay`, :mod:`.trainer`, :mod:`.training`, :mod:`.environment`, :mod:`.scenes`:
   training (``rfgrasp train-grasp``, :mod:`.cli`); :mod:`.checkpoint`: weights-only checkpoints;
   :mod:`.evaluation`: held-out grasp success.
@@ -19,9 +21,8 @@ __getattr__, __dir__ = lazy_exports(
         "network": ["GraspQNetwork", "NetworkConfig"],
         "observation": ["AttentionCrop", "color_attention", "rf_attention"],
         "policy": ["POLICIES", "GraspDecision", "GraspPolicy", "load_policy", "shipped_model_path"],
-        "primitive": ["GraspOutcome", "GraspPrimitive"],
         "rewards": ["grasp_reward"],
-        "verification": ["fuse_estimates", "moved_with_tool"],
+        "verification": ["fuse_with_scatter", "moved_with_tool"],
     },
 )
 
@@ -30,13 +31,11 @@ __all__ = [
     "AttentionCrop",
     "CheckpointError",
     "GraspDecision",
-    "GraspOutcome",
     "GraspPolicy",
-    "GraspPrimitive",
     "GraspQNetwork",
     "NetworkConfig",
     "color_attention",
-    "fuse_estimates",
+    "fuse_with_scatter",
     "grasp_reward",
     "load_checkpoint",
     "load_network",

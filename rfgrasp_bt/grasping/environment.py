@@ -19,13 +19,13 @@ import numpy as np
 
 from ..config import GraspingConfig
 from ..interfaces import TagEstimate
+from ..motion import GRIPPER_OPEN, GraspOutcome, GraspPrimitive, top_down_pose
 from ..perception.heightmap import HeightMapFusion, HeightMaps
 from .observation import AttentionCrop, color_attention, rf_attention
 from .policy import GraspDecision
-from .primitive import OPEN, GraspOutcome, GraspPrimitive, top_down_pose
 from .rewards import grasp_reward
 from .scenes import TARGET_EPC, grasp_scene
-from .verification import fuse_estimates
+from .verification import fuse_with_scatter
 
 #: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
 PAPER_GRASPING = GraspingConfig()
@@ -95,7 +95,7 @@ class GraspEnvironment:
         reads = [e for e in (self.world.rfid.locate(TARGET_EPC) for _ in range(self.rf_reads)) if e is not None]
         if not reads:
             return None
-        fused = fuse_estimates(reads)
+        fused = fuse_with_scatter(reads)
         return TagEstimate(TARGET_EPC, fused.position, fused.covariance, self.world.sim_time, reads[-1].antennas_used)
 
     def observe(self) -> AttentionCrop | None:
@@ -127,7 +127,7 @@ class GraspEnvironment:
         robot = self.world.robot
         if robot.command_tool_pose(top_down_pose(place.center + np.array([0.0, 0.0, 0.12]), yaw)):
             self._run(int(6.0 / self.world.control_period))
-        robot.command_gripper(OPEN)
+        robot.command_gripper(GRIPPER_OPEN)
         self._run(int(2.0 / self.world.control_period))
 
     def _resting_on_target(self, name: str, poses: dict[str, np.ndarray]) -> bool:
@@ -158,7 +158,7 @@ class GraspEnvironment:
         if name is not None:
             self._set_aside(outcome.yaw)
         else:
-            world.robot.command_gripper(OPEN)
+            world.robot.command_gripper(GRIPPER_OPEN)
         self._move_joints(PARK_JOINTS)
         self.done = name == target or self.attempts >= self.max_attempts
         return AttemptResult(reward, name, name == target, on_target, outcome)

@@ -18,7 +18,7 @@ from scipy.stats import chi2
 
 from ..interfaces import TagEstimate
 
-__all__ = ["FusedEstimate", "fuse_estimates", "MoveTest", "moved_with_tool"]
+__all__ = ["FusedEstimate", "fuse_with_scatter", "MoveTest", "moved_with_tool"]
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class FusedEstimate:
     reads: int
 
 
-def fuse_estimates(estimates: list[TagEstimate]) -> FusedEstimate:
+def fuse_with_scatter(estimates: list[TagEstimate]) -> FusedEstimate:
     """Information-weighted fusion of several reads, widened by their sample scatter."""
     if not estimates:
         raise ValueError("no RF estimates to fuse")

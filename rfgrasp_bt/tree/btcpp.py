@@ -268,7 +268,8 @@ def _subtree_model(tree_id: str, document: TreeDocument) -> ET.Element:
 def _skill_model(cls: type[Skill]) -> ET.Element:
     element = ET.Element("Action", {"ID": cls.NAME})
     for name, port in cls.PORTS.items():
-        element.append(_port(port.direction, name, describe_type(port.type), port.doc, port.default))
+        default = Ref(port.key) if port.key else port.default  # BT.CPP's default remapping
+        element.append(_port(port.direction, name, describe_type(port.type), port.doc, default))
     doc = (cls.__doc__ or "").strip()
     _metadata(element, description=" ".join(doc.split()))
     return element

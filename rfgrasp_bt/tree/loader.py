@@ -484,6 +484,15 @@ class _Loader:
                 )
         params: dict[str, Any] = {}
         for pname, port in ports.items():
+            if pname not in body and port.key:
+                ref = Ref(port.key)
+                what = f"port '{type_name}.{pname}', unbound"
+                if port.direction == "output":
+                    scope.writes.setdefault(ref.key, (port.type, type_source))
+                else:
+                    scope.reads.append(_Read(ref, type_source, port.type, loop_vars, what))
+                params[pname] = ref
+                continue
             if pname not in body:
                 if port.required or port.direction == "output":
                     doc = f" ({describe_type(port.type)}: {port.doc})" if port.doc else f" ({describe_type(port.type)})"
@@ -514,6 +523,16 @@ class _Loader:
 
     # References ---------------------------------------------------------------------------------
 
+    def writers_hint(self, key: str) -> str:
+        """Which skills write ``{key}`` when their output is left unbound: what a missing wiring lacks."""
+        writers = [
+            f"{name}.{pname}"
+            for name in self.registry
+            for pname, port in self.registry.get(name).PORTS.items()
+            if port.direction == "output" and port.key == key
+        ]
+        return f"; {' or '.join(writers)} writes it (add one to this file, or bind the port)" if writers else ""
+
     def check_references(self, scope: _FileScope) -> None:
         for read in scope.reads:
             key = read.ref.key
@@ -532,7 +551,7 @@ class _Loader:
                 self.problem(
                     read.source,
                     f"'{{{key}}}' ({read.what}) is not provided by anything: not a parameter of this tree, "
-                    f"not written by an output port or subtree, not a for_each variable{hint}",
+                    f"not written by an output port or subtree, not a for_each variable{hint}{self.writers_hint(key)}",
                 )
                 continue
             if not compatible(provided_type, read.expected):

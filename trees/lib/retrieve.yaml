@@ -8,6 +8,7 @@ parameters:
   exploration_budget: {type: float, default: 5.0, doc: "exploration travel (m) for the whole task, as in Sec. VI"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
+  items_set_aside: {type: int, default: 0, doc: "items set aside so far (the caller's count, so that items spread out)"}
 root:
   retry:
     name: until the target is in the gripper
@@ -19,12 +20,12 @@ root:
         children:
           - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
           - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
-          - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}"}
+          - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}", report: "{grasp_report}"}
           - fallback:
               name: target, or set it aside
               memory: true
               children:
-                - verify_rfid_moved: {tag: "{target}"}
+                - verify_rfid_moved: {tag: "{target}", report: "{grasp_report}"}
                 - success_is_failure:
                     child:
-                      set_aside: {away_from: "{target_estimate}", place: nearby}
+                      set_aside: {away_from: "{target_estimate}", place: nearby, items_set_aside: "{items_set_aside}"}

@@ -30,27 +30,17 @@ import numpy as np
 
 from ..interfaces import Robot
 from ..kinematics import UR5E, ArmModel
+from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
+from .moves import move_straight_or_joint
+from .poses import joint_step, top_down_pose, yaw_near
 
-__all__ = ["GraspOutcome", "GraspPrimitive", "top_down_pose", "clearer_half_turn"]
+__all__ = ["MAX_DESCEND_JOINT_STEP", "PHASE_TIMEOUTS", "GraspOutcome", "GraspPrimitive", "clearer_half_turn"]
 
-OPEN = 0.085
 #: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``): a 12 cm
 #: descent turns the shoulder and wrist about 0.65 rad; a change of IK branch turns them 1.5 rad or more.
 MAX_DESCEND_JOINT_STEP = 1.0
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
 PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
-
-
-def top_down_pose(position: np.ndarray, yaw: float) -> np.ndarray:
-    """Tool pose pointing straight down (tool z = world -z) with the tool x axis at ``yaw`` in the table plane.
-
-    The jaws close along the tool's x axis, so ``yaw`` is the world direction of the closing motion.
-    """
-    c, s = math.cos(yaw), math.sin(yaw)
-    pose = np.eye(4)
-    pose[:3, :3] = [[c, s, 0.0], [s, -c, 0.0], [0.0, 0.0, -1.0]]
-    pose[:3, 3] = position
-    return pose
 
 
 @dataclass
@@ -79,7 +69,7 @@ class GraspPrimitive:
         control_period: float,
         approach_height: float = 0.12,
         lift_height: float = 0.15,
-        held_opening: float = 0.004,
+        held_opening: float = HELD_AFTER_LIFT,
         clearance: Callable[[np.ndarray], np.ndarray] | None = None,
         transit_height: float | None = None,
         arm: ArmModel = UR5E,
@@ -88,7 +78,7 @@ class GraspPrimitive:
         ``approach_height`` above the grasp point); None for just that."""
         self.robot = robot
         self.position = np.asarray(position, dtype=float)
-        self.yaw = _yaw_near(float(yaw), robot.tool_pose())
+        self.yaw = yaw_near(float(yaw), robot.tool_pose())
         if clearance is not None:
             self.yaw = clearer_half_turn(self.position, self.yaw, clearance, arm)
         self.approach_height = approach_height
@@ -128,7 +118,7 @@ class GraspPrimitive:
     def _command(self) -> bool:
         """Issue the current phase's command; False when the pose is unreachable."""
         if self.phase == "open":
-            self.robot.command_gripper(OPEN)
+            self.robot.command_gripper(GRIPPER_OPEN)
         elif self.phase == "rise":
             pose = self.robot.tool_pose()
             pose[2, 3] = max(float(pose[2, 3]), float(self.position[2]) + self.approach_height)
@@ -159,7 +149,7 @@ class GraspPrimitive:
         if q_above is None:
             return False
         q_line_end = self.robot.solve_ik(above)
-        same_branch = q_line_end is not None and _joint_step(q_line_end, q_above) <= MAX_DESCEND_JOINT_STEP
+        same_branch = q_line_end is not None and joint_step(q_line_end, q_above) <= MAX_DESCEND_JOINT_STEP
         if same_branch and self.robot.command_tool_pose(above, linear=True):
             return True
         self.robot.command_joints(q_above)
@@ -168,14 +158,7 @@ class GraspPrimitive:
     def _descend(self) -> bool:
         """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
         joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
-        target = self._pose(0.0)
-        if self.robot.command_tool_pose(target, linear=True):
-            return True
-        q = self.robot.solve_ik(target)
-        if q is None or _joint_step(q, self.robot.joint_positions()) > MAX_DESCEND_JOINT_STEP:
-            return False
-        self.robot.command_joints(q)
-        return True
+        return move_straight_or_joint(self.robot, self._pose(0.0), max_joint_step=MAX_DESCEND_JOINT_STEP)
 
     def tick(self) -> bool:
         """Advance by one control period's worth of decisions; True while still running."""
@@ -211,11 +194,6 @@ class GraspPrimitive:
         return True
 
 
-def _joint_step(q_a: np.ndarray, q_b: np.ndarray) -> float:
-    """The largest single-joint rotation (rad) between two configurations."""
-    return float(np.max(np.abs(np.asarray(q_a) - np.asarray(q_b))))
-
-
 def _wrist_points(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
     """World points (2, 3) of the camera mount's midpoint and the camera with the tool at ``position``, ``yaw``.
 
@@ -243,10 +221,3 @@ def clearer_half_turn(
     kept_clearance = float(np.min(clearance(_wrist_points(position, yaw, arm))))
     flipped_clearance = float(np.min(clearance(_wrist_points(position, flipped, arm))))
     return flipped if flipped_clearance > kept_clearance + tie else yaw
-
-
-def _yaw_near(yaw: float, current_tool_pose: np.ndarray) -> float:
-    """The jaw yaw equivalent to ``yaw`` (a half turn is the same grasp) closest to the tool's current one."""
-    current = math.atan2(current_tool_pose[1, 0], current_tool_pose[0, 0])
-    candidates = [yaw + k * math.pi for k in (-2, -1, 0, 1, 2)]
-    return min(candidates, key=lambda a: abs(math.atan2(math.sin(a - current), math.cos(a - current))))

@@ -1,0 +1,81 @@
+"""Carrying a held item: level, at a height that clears every occluder, round the robot's base axis.
+
+Moves are straight Cartesian lines (vertical near objects, level at :data:`CARRY_HEIGHT` when
+carrying, in segments round the base axis where the direct line would pass over it:
+:func:`carry_waypoints`); joint-space moves only where a line has no IK solution all along.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..config import WORKSPACE
+from ..interfaces import Robot
+from .gripper import GRIPPER_OPEN
+from .poses import tool_yaw
+from .script import GripperMove, Pause, Step, ToolMove
+
+__all__ = ["CARRY_HEIGHT", "MIN_CARRY_RADIUS", "ARC_STEP", "lift_steps", "carry_waypoints", "release_steps"]
+
+#: Tool height (m above the table top) for carrying items between places: clears every occluder.
+CARRY_HEIGHT = 0.38
+#: Carries keep the tool this far (m, horizontally) from the robot's base axis.
+MIN_CARRY_RADIUS = 0.30
+#: Largest bearing change (rad) of one straight segment of a carry around the base.
+ARC_STEP = 0.35
+
+
+def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
+    """Straight up from where the tool is to the carry height."""
+    x, y, z = robot.tool_pose()[:3, 3]
+    position = (float(x), float(y), max(float(z), CARRY_HEIGHT))
+    return [ToolMove(position, tool_yaw(robot.tool_pose()), linear=True, label=label)]
+
+
+def carry_waypoints(
+    start_xy: np.ndarray, goal_xy: np.ndarray, base_xy: np.ndarray, min_radius: float = MIN_CARRY_RADIUS
+) -> list[np.ndarray]:
+    """Level waypoints (x, y) from ``start_xy`` to ``goal_xy`` that keep ``min_radius`` from the robot's base.
+
+    The straight line when it stays clear; otherwise an arc about the base axis (bearing and radius
+    interpolated, the radius never under ``min_radius``), in segments of at most ``ARC_STEP`` rad, the
+    shorter way round. Near the base axis a top-down tool has no IK solution, and a joint-space
+    detour there swings the arm fast enough to fling a held item.
+    """
+    start, goal, base = (np.asarray(v, dtype=float)[:2] for v in (start_xy, goal_xy, base_xy))
+    span = goal - start
+    t = float(np.clip(np.dot(base - start, span) / max(float(np.dot(span, span)), 1e-12), 0.0, 1.0))
+    if float(np.linalg.norm(start + t * span - base)) >= min_radius:
+        return [goal]
+    r0, r1 = float(np.linalg.norm(start - base)), float(np.linalg.norm(goal - base))
+    a0 = math.atan2(start[1] - base[1], start[0] - base[0])
+    sweep = math.remainder(math.atan2(goal[1] - base[1], goal[0] - base[0]) - a0, 2 * math.pi)
+    count = max(1, math.ceil(abs(sweep) / ARC_STEP))
+    waypoints = []
+    for k in range(1, count):
+        f = k / count
+        radius, bearing = max(min_radius, (1 - f) * r0 + f * r1), a0 + f * sweep
+        waypoints.append(base + radius * np.array([math.cos(bearing), math.sin(bearing)]))
+    return [*waypoints, goal]
+
+
+def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_ticks: int) -> list[Step]:
+    """Lift, carry to above ``spot`` at carry height, lower to ``release_height``, open, settle, retreat."""
+    x, y = float(spot[0]), float(spot[1])
+    yaw = tool_yaw(robot.tool_pose())
+    route = carry_waypoints(robot.tool_pose()[:2, 3], np.array([x, y]), np.array(WORKSPACE.robot_base[:2]))
+    return [
+        *lift_steps(robot),
+        # Straight, steady segments at carry height: a joint-space move would fling the item out.
+        *(
+            ToolMove((float(wx), float(wy), CARRY_HEIGHT), yaw, linear=True, label="carry", joint_fallback=True)
+            for wx, wy in route
+        ),
+        # Lowering onto what is already there may stall: the jaws then open where the tool stopped.
+        ToolMove((x, y, release_height), yaw, linear=True, label="lower", give_up_ticks=settle_ticks * 6),
+        GripperMove(GRIPPER_OPEN, label="release"),
+        Pause(settle_ticks, label="settle"),
+        ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="retreat"),
+    ]
