@@ -8,13 +8,13 @@ is ever imported by name.
 
 from __future__ import annotations
 
-import difflib
 import importlib
 import importlib.metadata
 import pkgutil
 from collections.abc import Iterator
 from typing import TypeVar
 
+from .inputcheck import did_you_mean
 from .skill import Port, Skill
 
 __all__ = [
@@ -71,9 +71,7 @@ class SkillRegistry:
             raise RegistryError(f"unknown skill '{name}'{self.suggest(name)}") from None
 
     def suggest(self, name: str, extra: list[str] | None = None) -> str:
-        choices = sorted(self._skills) + (extra or [])
-        close = difflib.get_close_matches(name, choices, n=3, cutoff=0.5)
-        return f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        return did_you_mean(name, [*self._skills, *(extra or [])])
 
     def __contains__(self, name: object) -> bool:
         return name in self._skills

@@ -18,8 +18,9 @@ import numpy as np
 from rfgrasp_bt import bundled
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.errors import InputError, Problem
+from rfgrasp_bt.inputcheck import Checker
 from rfgrasp_bt.kinematics import UR5E
-from rfgrasp_bt.yamlpos import LocatedDict, load, location_of
+from rfgrasp_bt.yamlpos import load
 
 from .rf import RFModel
 
@@ -167,20 +168,8 @@ class ScenarioSpec:
     set_aside: AreaSpec
 
 
-class _Checker:
+class _Checker(Checker):
     """Reads typed values out of located YAML, collecting every problem instead of stopping."""
-
-    def __init__(self, source: str) -> None:
-        self.source = source
-        self.problems: list[Problem] = []
-
-    def error(self, container: Any, key: Any, message: str) -> None:
-        line, col = location_of(container, key)
-        self.problems.append(Problem(self.source, line, col, message))
-
-    def error_at(self, node: Any, message: str) -> None:
-        line, col = getattr(node, "loc", (1, 1))
-        self.problems.append(Problem(self.source, line, col, message))
 
     def mapping(self, parent: Any, key: Any, what: str, allowed: set[str]) -> dict | None:
         value = parent.get(key) if isinstance(parent, dict) else None
@@ -189,18 +178,8 @@ class _Checker:
         if not isinstance(value, dict):
             self.error(parent, key, f"{what} must be a mapping, got {type(value).__name__}")
             return None
-        self.unknown_keys(value, what, allowed)
+        self.unknown_keys(value, allowed, what)
         return value
-
-    def unknown_keys(self, mapping: dict, what: str, allowed: set[str]) -> None:
-        for key in mapping:
-            if key not in allowed:
-                line, col = mapping.where_key(key) if isinstance(mapping, LocatedDict) else (1, 1)
-                self.problems.append(
-                    Problem(
-                        self.source, line, col, f"unknown key '{key}' in {what} (allowed: {', '.join(sorted(allowed))})"
-                    )
-                )
 
     def number(
         self, m: dict, key: str, default: float | None, what: str, low: float = -math.inf, high: float = math.inf
@@ -260,7 +239,7 @@ class _Checker:
             self.error(m, key, f"{what}.{key} must be a non-empty string, got {value!r}")
             return default
         if choices and value not in choices:
-            self.error(m, key, f"{what}.{key} = '{value}' is not one of: {', '.join(choices)}")
+            self.unknown_choice(m, key, f"{what}.{key}", choices)
             return default
         return value
 
@@ -268,7 +247,7 @@ class _Checker:
         value = m.get(key, default)
         if isinstance(value, str):
             if value not in COLORS:
-                self.error(m, key, f"{what}.{key} = '{value}' is not a known colour ({', '.join(COLORS)})")
+                self.unknown_choice(m, key, f"{what}.{key} colour", list(COLORS))
                 return COLORS[default], default
             return COLORS[value], value
         rgb = self.vector(m, key, (3,), what, COLORS[default])
@@ -354,7 +333,7 @@ def _objects(c: _Checker, doc: dict, used: dict[str, str], targets: set[str]) ->
     epcs: dict[str, str] = {}
     for i, (m, name) in enumerate(zip(items, names, strict=True)):
         what = f"objects[{i}]"
-        c.unknown_keys(m, what, _OBJECT_KEYS)
+        c.unknown_keys(m, _OBJECT_KEYS, what)
         shape = c.string(m, "shape", "box", what, SHAPES) or "box"
         size = c.vector(m, "size", (_SIZE_LENGTHS[shape],), what, positive=True)
         if size is not None and max(size) > 0.3:
@@ -400,7 +379,7 @@ def _occluders(c: _Checker, doc: dict, used: dict[str, str]) -> list[OccluderSpe
     items = c.items(doc, "occluders")
     for i, (m, name) in enumerate(zip(items, _names(c, items, "occluders", "occluder", used), strict=True)):
         what = f"occluders[{i}]"
-        c.unknown_keys(m, what, _OCCLUDER_KEYS)
+        c.unknown_keys(m, _OCCLUDER_KEYS, what)
         kind = c.string(m, "kind", "box", what, ("box", "divider")) or "box"
         default = (0.02, 0.30, 0.25) if kind == "divider" else None
         size = c.vector(m, "size", (3,), what, default, positive=True)
@@ -418,7 +397,7 @@ def _covers(c: _Checker, doc: dict, used: dict[str, str]) -> list[CoverSpec]:
     items = c.items(doc, "covers")
     for i, (m, name) in enumerate(zip(items, _names(c, items, "covers", "cover", used), strict=True)):
         what = f"covers[{i}]"
-        c.unknown_keys(m, what, _COVER_KEYS)
+        c.unknown_keys(m, _COVER_KEYS, what)
         size = c.vector(m, "size", (2,), what, (0.30, 0.24), positive=True)
         pos = c.vector(m, "position", (2,), what)
         _on_table(c, m, "position", pos, what)
@@ -436,7 +415,7 @@ def _piles(c: _Checker, doc: dict, used: dict[str, str], object_names: set[str])
     items = c.items(doc, "piles")
     for i, (m, name) in enumerate(zip(items, _names(c, items, "piles", "pile", used), strict=True)):
         what = f"piles[{i}]"
-        c.unknown_keys(m, what, _PILE_KEYS)
+        c.unknown_keys(m, _PILE_KEYS, what)
         around = c.string(m, "around", "", what) or None
         center = c.vector(m, "center", (2,), what, () if around else None)
         if around is not None and around not in object_names:
@@ -474,7 +453,7 @@ def _bins(c: _Checker, doc: dict, used: dict[str, str]) -> list[BinSpec]:
     items = c.items(doc, "bins")
     for i, (m, name) in enumerate(zip(items, _names(c, items, "bins", "bin", used), strict=True)):
         what = f"bins[{i}]"
-        c.unknown_keys(m, what, _BIN_KEYS)
+        c.unknown_keys(m, _BIN_KEYS, what)
         size = c.vector(m, "size", (3,), what, (0.22, 0.22, 0.10), positive=True)
         pos = c.vector(m, "position", (2,), what)
         _on_table(c, m, "position", pos, what)
@@ -516,7 +495,7 @@ def parse_scenario(doc: Any, source: str = "<scenario>") -> ScenarioSpec:
     c = _Checker(source)
     if not isinstance(doc, dict):
         raise InputError(Problem(source, 1, 1, "a scenario must be a YAML mapping"))
-    c.unknown_keys(doc, "the scenario", _TOP_KEYS)
+    c.unknown_keys(doc, _TOP_KEYS, "the scenario")
     name = c.string(doc, "name", Path(source).stem, "scenario") or "scenario"
     description = doc.get("description", "")
     if not isinstance(description, str):

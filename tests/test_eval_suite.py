@@ -106,7 +106,7 @@ def test_builtin_paper_suite_is_the_papers_grid() -> None:
             "  - {name: s, generate: {occlusions: 1, distractors: 2}, systems: [a, b]}\n",
             [
                 "suite.yaml:4:13: unknown trial kind 'magic'",
-                "suite.yaml:4:20: unknown system key 'colour'",
+                "suite.yaml:4:20: system 'a' has no 'colour' (valid: kind, label, parameters, success, tree)",
                 "suite.yaml:6:71: unknown system 'b'",
             ],
         ),

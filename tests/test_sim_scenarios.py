@@ -133,10 +133,10 @@ def test_a_malformed_scenario_reports_every_problem_with_path_line_col(tmp_path)
     assert (11, 11) in where  # negative size
     assert (12, 15) in where  # off the table
     assert (13, 12) in where  # green but not a target
-    assert (15, 5) in where  # unknown key 'colour'
+    assert (15, 5) in where  # no key 'colour'
     assert (17, 12) in where  # occluder kind
     assert (18, 11) in where  # unknown target EPC
-    assert any("unknown key 'colour'" in m for m in messages)
+    assert any("has no 'colour'; did you mean 'color'? (valid: color, mass, name," in m for m in messages)
 
 
 def test_a_yaml_syntax_error_is_located(tmp_path):

@@ -42,7 +42,12 @@ def test_file_layout_problems(write_tree, registry) -> None:
         (1, 1, "a tree file is a mapping with keys tree, description, parameters, root")
     ]
     assert problems(write_tree, registry, "tre: t\nroot:\n  record: {value: 1}\n") == [
-        (1, 1, "a tree file has no 'tre'; did you mean 'tree'?"),
+        (
+            1,
+            1,
+            "a tree file has no 'tre'; did you mean 'tree'? "
+            "(valid: tree, description, scenario, parameters, outputs, root)",
+        ),
         (1, 1, "'tree:' must name the tree (a non-empty string)"),
     ]
     assert problems(write_tree, registry, "tree: t\n") == [(1, 1, "the tree file has no 'root:' node")]
@@ -197,7 +202,7 @@ root:
             "parameter 'a': unknown type 'integr'; did you mean 'int'? (types: str, int, float, bool, list, dict, any)",
         ),
         (4, 27, "parameter 'b' default: expected int, got str 'three'"),
-        (5, 18, "parameter 'c' has no 'dflt'; did you mean 'default'?"),
+        (5, 18, "parameter 'c' has no 'dflt'; did you mean 'default'? (valid: type, default, doc)"),
         (6, 6, "parameter 'd' must be a mapping {type, default, doc}"),
     ]
 
@@ -222,7 +227,7 @@ root:
         (4, 13, "'parallel.policy': expected one of 'success_on_all' | 'success_on_one', got 'success_on_most'"),
         (6, 27, "'retry.attempts' must be >= 1, got 0"),
         (7, 28, "'timeout.seconds' must be > 0, got -1.0"),
-        (8, 57, "'repeat' has no 'times'"),
+        (8, 57, "'repeat' has no 'times' (valid: count, name, child)"),
         (9, 9, "'condition' takes one comparison, got ['equals', 'less']"),
         (
             9,

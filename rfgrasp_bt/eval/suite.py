@@ -36,6 +36,7 @@ from typing import Any
 from .. import bundled, yamlpos
 from ..config import TaskLimits
 from ..errors import InputError, Problem
+from ..inputcheck import Checker
 from .spec import TrialSpec
 
 __all__ = [
@@ -174,23 +175,15 @@ def _matches(spec: TrialSpec, filters: list[tuple[str, str]]) -> bool:
     return all(fnmatch.fnmatchcase(values[key], glob) for key, glob in filters)
 
 
-class _Validator:
+class _Validator(Checker):
     """Checks one parsed suite document, collecting problems with their positions."""
 
     def __init__(self, path: Path) -> None:
+        super().__init__(str(path))
         self.path = path
-        self.problems: list[Problem] = []
 
-    def problem(self, container: Any, key: Any, message: str, *, at_key: bool = False) -> None:
-        if at_key and isinstance(container, yamlpos.LocatedDict):
-            line, col = container.where_key(key)
-        else:
-            line, col = yamlpos.location_of(container, key)
-        self.problems.append(Problem(str(self.path), line, col, message))
-
-    def at(self, node: Any, message: str) -> None:
-        line, col = getattr(node, "loc", (1, 1))
-        self.problems.append(Problem(str(self.path), line, col, message))
+    problem = Checker.error
+    at = Checker.error_at
 
     def mapping(self, container: Any, key: Any, what: str) -> dict[str, Any] | None:
         value = container.get(key)
@@ -200,13 +193,6 @@ class _Validator:
             self.problem(container, key, f"{what} must be a mapping, got {type(value).__name__}")
             return None
         return value
-
-    def unknown_keys(self, node: dict[str, Any], allowed: set[str], what: str) -> None:
-        for key in node:
-            if key not in allowed:
-                self.problem(
-                    node, key, f"unknown {what} key '{key}' (allowed: {', '.join(sorted(allowed))})", at_key=True
-                )
 
     def string(self, node: dict[str, Any], key: str, what: str, required: bool = False) -> str | None:
         if key not in node:
@@ -236,7 +222,7 @@ class _Validator:
         if not isinstance(data, dict):
             self.at(data, "a suite file must be a mapping with 'suite', 'seeds', 'systems' and 'scenarios'")
             raise InputError(self.problems)
-        self.unknown_keys(data, _TOP_KEYS, "suite")
+        self.unknown_keys(data, _TOP_KEYS, "a suite")
         name = self.string(data, "suite", "the suite", required=True) or self.path.stem
         description = self.string(data, "description", "the suite") or ""
         seeds = self.seeds(data)
@@ -268,7 +254,7 @@ class _Validator:
         node = self.mapping(data, "limits", "'limits'")
         if node is None:
             return defaults
-        self.unknown_keys(node, set(defaults), "limits")
+        self.unknown_keys(node, set(defaults), "'limits'")
         out = dict(defaults)
         for key, default in defaults.items():
             if key in node:
@@ -283,7 +269,7 @@ class _Validator:
         node = self.mapping(data, "run_limits", "'run_limits'")
         if node is None:
             return {}
-        self.unknown_keys(node, set(RUN_LIMIT_KEYS), "run_limits")
+        self.unknown_keys(node, set(RUN_LIMIT_KEYS), "'run_limits'")
         out: dict[str, Any] = {}
         for key, kind in RUN_LIMIT_KEYS.items():
             if key in node:
@@ -307,19 +293,17 @@ class _Validator:
             if not isinstance(value, dict):
                 self.problem(node, key, f"system '{key}' must be a mapping")
                 continue
-            self.unknown_keys(value, _SYSTEM_KEYS, "system")
+            self.unknown_keys(value, _SYSTEM_KEYS, f"system '{key}'")
             kind = value.get("kind", "tree")
             if kind not in TRIAL_KINDS:
-                self.problem(value, "kind", f"unknown trial kind '{kind}' (known: {', '.join(TRIAL_KINDS)})")
+                self.unknown_choice(value, "kind", "trial kind", TRIAL_KINDS)
             tree_rel = self.string(value, "tree", f"system '{key}'")
             # An unresolved tree is reported once, here, and kept so scenarios do not report it again.
             tree = (self.resolve(value, "tree", tree_rel) or tree_rel) if tree_rel else None
             params = self.mapping(value, "parameters", "'parameters'") or {}
             success = value.get("success", "target_lifted")
             if success not in SUCCESS_KINDS:
-                self.problem(
-                    value, "success", f"unknown success criterion '{success}' (known: {', '.join(SUCCESS_KINDS)})"
-                )
+                self.unknown_choice(value, "success", "success criterion", SUCCESS_KINDS)
             systems[str(key)] = SystemDef(
                 str(key), self.string(value, "label", "system") or str(key), kind, tree, dict(params), success
             )
@@ -341,7 +325,7 @@ class _Validator:
             if not isinstance(item, dict):
                 self.problem(node, i, "a scenario must be a mapping with 'name' and 'generate' or 'file'")
                 continue
-            self.unknown_keys(item, _SCENARIO_KEYS, "scenario")
+            self.unknown_keys(item, _SCENARIO_KEYS, "a scenario")
             name = self.string(item, "name", "a scenario", required=True)
             if name in names:
                 self.problem(item, "name", f"scenario name '{name}' is used twice")
@@ -352,9 +336,7 @@ class _Validator:
             params = self.mapping(item, "parameters", "'parameters'") or {}
             success = item.get("success")
             if success is not None and success not in SUCCESS_KINDS:
-                self.problem(
-                    item, "success", f"unknown success criterion '{success}' (known: {', '.join(SUCCESS_KINDS)})"
-                )
+                self.unknown_choice(item, "success", "success criterion", SUCCESS_KINDS)
             for key in runs_on:
                 system = systems.get(key)
                 if system is not None and system.kind == "tree" and key not in trees and system.tree is None:
@@ -377,12 +359,12 @@ class _Validator:
         if gen is None:
             return None
         if "stress" in gen:
-            self.unknown_keys(gen, {"stress"}, "generate (a stress scene)")
+            self.unknown_keys(gen, {"stress"}, "'generate' (a stress scene)")
             if gen["stress"] not in STRESS_KINDS:
-                self.problem(gen, "stress", f"unknown stress kind {gen['stress']!r} (known: {', '.join(STRESS_KINDS)})")
+                self.unknown_choice(gen, "stress", "stress kind", STRESS_KINDS)
                 return None
             return {"generate": {"stress": gen["stress"]}}
-        self.unknown_keys(gen, set(_GENERATE_KEYS), "generate")
+        self.unknown_keys(gen, set(_GENERATE_KEYS), "'generate'")
         out: dict[str, Any] = {}
         for key, kind in _GENERATE_KEYS.items():
             if key not in gen:
@@ -416,7 +398,7 @@ class _Validator:
             return ()
         for i, key in enumerate(value):
             if key not in systems:
-                self.problem(value, i, f"unknown system '{key}' (defined: {', '.join(systems)})")
+                self.unknown_choice(value, i, "system", list(systems))
         return tuple(k for k in value if k in systems)
 
     def scenario_trees(self, item: dict[str, Any], runs_on: tuple[str, ...]) -> dict[str, str]:
@@ -430,7 +412,7 @@ class _Validator:
             trees = {}
             for key, rel in value.items():
                 if key not in runs_on:
-                    self.problem(value, key, f"'{key}' does not run this scenario", at_key=True)
+                    self.error_at_key(value, key, f"'{key}' does not run this scenario")
                 elif not isinstance(rel, str):
                     self.problem(value, key, "a tree must be a file path")
                 elif (resolved := self.resolve(value, key, rel)) is not None:

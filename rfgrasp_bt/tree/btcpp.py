@@ -22,7 +22,6 @@ YAML gives the same tree (:func:`tree_summary` is what the round-trip test compa
 
 from __future__ import annotations
 
-import difflib
 import json
 import os
 import typing
@@ -36,6 +35,7 @@ import numpy as np
 import yaml
 
 from ..errors import InputError, Problem
+from ..inputcheck import did_you_mean
 from ..registry import SkillRegistry
 from ..skill import REQUIRED, Skill
 from ..yamlpos import load_text
@@ -438,8 +438,7 @@ class _Importer:
                 body[ours] = self.value(element, text, declared)
         else:
             builtin = sorted({*_BY_ID, *_NATIVE_IDS, "SubTree", "CheckEntry", "PolicyParallel", "SwitchN"})
-            close = difflib.get_close_matches(tag, [*builtin, *self.registry.names()], n=3, cutoff=0.6)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            hint = did_you_mean(tag, [*builtin, *self.registry.names()], show=str)
             self.problem(
                 element, f"unknown node <{tag}>{hint} (not a registered skill nor one of {', '.join(builtin)})"
             )

@@ -12,7 +12,6 @@ tree is built.
 from __future__ import annotations
 
 import copy
-import difflib
 import operator
 import re
 from collections.abc import Callable, Mapping, Sequence
@@ -23,6 +22,7 @@ import py_trees
 from py_trees.common import OneShotPolicy, ParallelPolicy
 
 from ..errors import InputError, Problem
+from ..inputcheck import did_you_mean
 from ..skill import REQUIRED, BlackboardRef
 from ..yamlpos import load_text
 from .behaviours import CompareEntries, CopyEntry, ForEach, SimSleep, SimTimeout
@@ -118,8 +118,7 @@ def resolve_parameters(
     for name in values:
         if name not in document.parameters:
             names = list(document.parameters)
-            close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
-            hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+            hint = did_you_mean(name, names)
             listed = ", ".join(names) or "none"
             problems.append(Problem(path, 1, 1, f"unknown parameter '{name}'{hint} (parameters: {listed})"))
     for name, spec in document.parameters.items():

@@ -10,7 +10,6 @@ same file, not an enclosing ``for_each`` variable), and include cycles.
 
 from __future__ import annotations
 
-import difflib
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 from .. import registry as _registry
 from ..errors import InputError, Problem
+from ..inputcheck import did_you_mean, unknown_key_message
 from ..skill import REQUIRED, Skill
 from ..yamlpos import LocatedDict, LocatedList, load, location_of
 from .nodes import ALIASES, BUILTIN_NODES, CONDITION_OPERATORS, SPECIAL_PARAMS, NodeType, canonical
@@ -100,10 +100,9 @@ class _Loader:
     def unknown_keys(self, path: str, mapping: LocatedDict, allowed: list[str], what: str) -> None:
         for key in mapping:
             if key not in allowed:
-                hint = _suggest(str(key), allowed)
-                if mapping[key] is None and not hint:
-                    hint = '; inside {...} a comma ends a value: quote a value that holds one (doc: "a, b in order")'
-                self.problem(self.at_key(path, mapping, key), f"{what} has no '{key}'{hint}")
+                comma = '; inside {...} a comma ends a value: quote a value that holds one (doc: "a, b in order")'
+                message = unknown_key_message(what, key, allowed, comma if mapping[key] is None else "")
+                self.problem(self.at_key(path, mapping, key), message)
 
     # Files --------------------------------------------------------------------------------------
 
@@ -199,7 +198,7 @@ class _Loader:
             )
             type_name = body.get("type", "any")
             if type_name not in PARAMETER_TYPES:
-                hint = _suggest(str(type_name), list(PARAMETER_TYPES))
+                hint = did_you_mean(str(type_name), list(PARAMETER_TYPES))
                 message = f"parameter '{pname}': unknown type {type_name!r}{hint} (types: {', '.join(PARAMETER_TYPES)})"
                 self.problem(self.at(path, body, "type"), message)
                 continue
@@ -254,7 +253,7 @@ class _Loader:
         if isinstance(type_name, str) and type_name in self.registry:
             return self.skill(path, type_name, name, body, type_source, scope, loop_vars)
         known = [*BUILTIN_NODES, *ALIASES, *self.registry.names()]
-        self.problem(type_source, f"unknown node type '{type_name}'{_suggest(str(type_name), known)}")
+        self.problem(type_source, f"unknown node type '{type_name}'{did_you_mean(str(type_name), known)}")
         return None
 
     def builtin(
@@ -439,7 +438,7 @@ class _Loader:
                 names = [*child.parameters, *child.outputs]
                 self.problem(
                     self.at_key(path, bindings, pname),
-                    f"subtree '{child.name}' has no parameter '{pname}'{_suggest(str(pname), names)}"
+                    f"subtree '{child.name}' has no parameter '{pname}'{did_you_mean(str(pname), names)}"
                     f" (parameters: {', '.join(names) or 'none'})",
                 )
                 continue
@@ -479,7 +478,7 @@ class _Loader:
                 names = list(ports)
                 self.problem(
                     self.at_key(path, body, key),
-                    f"skill '{type_name}' has no port '{key}'{_suggest(str(key), names)}"
+                    f"skill '{type_name}' has no port '{key}'{did_you_mean(str(key), names)}"
                     f" (ports: {', '.join(names) or 'none'})",
                 )
         params: dict[str, Any] = {}
@@ -546,8 +545,7 @@ class _Loader:
                 origin = f"'{{{key}}}' (written at line {where.line})"
             else:
                 known = sorted({*scope.parameters, *scope.writes, *read.loop_vars})
-                close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
-                hint = f"; did you mean {', '.join('{' + c + '}' for c in close)}?" if close else ""
+                hint = did_you_mean(key, known, show=lambda c: "{" + c + "}")
                 self.problem(
                     read.source,
                     f"'{{{key}}}' ({read.what}) is not provided by anything: not a parameter of this tree, "
@@ -567,7 +565,7 @@ class _Loader:
                 self.problem(
                     read.source,
                     f"{read.what} is fixed when the tree is built: it takes a literal or a tree parameter, "
-                    f"and '{{{key}}}' is not a parameter of this tree{_suggest(key, list(scope.parameters))}",
+                    f"and '{{{key}}}' is not a parameter of this tree{did_you_mean(key, list(scope.parameters))}",
                 )
             elif not compatible(parameter.type, read.expected):
                 self.problem(
@@ -583,8 +581,3 @@ def _quote_hint(value: Any) -> str:
         key = next(iter(value))
         return f'; unquoted, {{{key}}} is a YAML mapping: write "{{{key}}}" in quotes'
     return ""
-
-
-def _suggest(name: str, choices: list[str]) -> str:
-    close = difflib.get_close_matches(name, sorted(set(choices)), n=3, cutoff=0.6)
-    return f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
