@@ -24,6 +24,7 @@ demo: $(STAMP)
 lint: $(DEV_STAMP)
 	$(BIN)/ruff check rfgrasp_bt skills sim tests benchmarks
 	$(BIN)/ruff format --check rfgrasp_bt skills sim tests benchmarks
+	$(BIN)/mypy  # the files of [tool.mypy] in pyproject.toml
 
 format: $(DEV_STAMP)
 	$(BIN)/ruff format rfgrasp_bt skills sim tests benchmarks

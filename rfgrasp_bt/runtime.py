@@ -21,12 +21,13 @@ from .interfaces import World
 from .registry import SkillRegistry
 from .skill import SkillContext
 from .tree import BuiltTree, TreeDocument, build_tree, load_tree
+from .tree.paths import node_path
 from .viz.logger import NULL_LOGGER, RerunLogger
 
 if TYPE_CHECKING:
     from .viz.run_view import RunView
 
-__all__ = ["RunLimits", "NodeReport", "RunResult", "run_tree", "make_world", "WorldUnavailable", "node_path"]
+__all__ = ["RunLimits", "NodeReport", "RunResult", "run_tree", "make_world", "WorldUnavailable"]
 
 
 @dataclass(frozen=True)
@@ -215,7 +216,7 @@ def _built(
 def _run_view(built: BuiltTree, logger: RerunLogger, context: SkillContext) -> RunView | None:
     if not logger.enabled:
         return None
-    from .viz.run_view import RunView  # imports this module: deferred
+    from .viz.run_view import RunView  # rerun is imported only when a run is viewed
 
     return RunView(built.root, logger, context, blackboard=built.initial_blackboard)
 
@@ -228,16 +229,6 @@ def _limit_reached(limits: RunLimits, ticks: int, sim_time: float, wall_time: fl
     if limits.max_wall_time is not None and wall_time >= limits.max_wall_time:
         return f"max_wall_time {limits.max_wall_time:g} s reached"
     return None
-
-
-def node_path(node: py_trees.behaviour.Behaviour) -> str:
-    """The names from the root down to ``node``, joined by ``/``."""
-    names = []
-    current: py_trees.behaviour.Behaviour | None = node
-    while current is not None:
-        names.append(current.name)
-        current = current.parent
-    return "/".join(reversed(names))
 
 
 def _report(node: py_trees.behaviour.Behaviour) -> NodeReport:

@@ -20,10 +20,10 @@ from collections import deque
 import numpy as np
 import pybullet as p
 
+from rfgrasp_bt.ik import solve_ik
 from rfgrasp_bt.kinematics import UR5E, ArmModel, forward_kinematics, tool_pose
 from rfgrasp_bt.kinematics import camera_pose as fk_camera_pose
 
-from .ik import solve_ik
 from .urdf import ARM_JOINT_NAMES, FINGER_JOINT_NAMES, GRIPPER, GripperGeometry
 
 __all__ = ["SimRobot", "pose_interpolation"]

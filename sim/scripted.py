@@ -6,23 +6,13 @@ is not a skill (skills never read ground truth) and not a grasp planner.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+
+from rfgrasp_bt.motion import top_down_pose
 
 from .world import SimWorld
 
-__all__ = ["top_down_pose", "scripted_pick"]
-
-
-def top_down_pose(position: np.ndarray, closing_angle: float) -> np.ndarray:
-    """Tool pose pointing straight down, fingers closing along the world-frame angle ``closing_angle``."""
-    x = np.array([math.cos(closing_angle), math.sin(closing_angle), 0.0])
-    z = np.array([0.0, 0.0, -1.0])
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
-    T[:3, 3] = position
-    return T
+__all__ = ["scripted_pick"]
 
 
 def scripted_pick(

@@ -109,6 +109,7 @@ class AttemptGrasp(Skill):
                 self.feedback_message = "colour attention: no green blob in the height map"
                 return Status.FAILURE
         else:
+            assert target is not None  # checked above: only the colour baseline goes without one
             attention = rf_attention(heightmaps, target, config)
         try:
             policy = self._policy(kind, str(self.get("model")))

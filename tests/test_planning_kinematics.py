@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.ik import solve_pose_ik
 from rfgrasp_bt.kinematics import UR5E, camera_pose, link_frames, tool_pose
-from rfgrasp_bt.planning import SymbolicArm, solve_pose_ik
+from rfgrasp_bt.planning import SymbolicArm
 
 HOME = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from rfgrasp_bt.interfaces import Camera, CameraFrame
+from rfgrasp_bt.motion import top_down_pose
 from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.sim.scripted import top_down_pose
 
 BLOCK = {
     "name": "one_block",

@@ -7,8 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from rfgrasp_bt.motion import top_down_pose
 from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.sim.scripted import scripted_pick, top_down_pose
+from rfgrasp_bt.sim.scripted import scripted_pick
 
 TRIALS = 20
 

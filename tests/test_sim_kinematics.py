@@ -7,11 +7,11 @@ import pybullet as p
 import pytest
 
 from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.ik import flange_ik_solutions
 from rfgrasp_bt.kinematics import UR5E, link_frames, tool_pose
+from rfgrasp_bt.motion import top_down_pose
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.sim.bodies import PEDESTAL_RADIUS
-from rfgrasp_bt.sim.ik import flange_ik_solutions
-from rfgrasp_bt.sim.scripted import top_down_pose
 
 EMPTY = {"name": "empty"}
 

@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from rfgrasp_bt.interfaces import RFIDReader, TagEstimate
+from rfgrasp_bt.motion import top_down_pose
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.sim.scenarios import SCENARIO_DIR
-from rfgrasp_bt.sim.scripted import scripted_pick, top_down_pose
+from rfgrasp_bt.sim.scripted import scripted_pick
 from rfgrasp_bt.yamlpos import load
 
 EPC = "E200-0000-0001"

@@ -8,8 +8,8 @@ import pytest
 
 from rfgrasp_bt.interfaces import Robot, World
 from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.motion import top_down_pose
 from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.sim.scripted import top_down_pose
 from rfgrasp_bt.viz.logger import RerunLogger
 
 EMPTY = {"name": "empty", "bins": [{"name": "bin", "position": [-0.25, -0.42]}]}

@@ -5,11 +5,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ["top_down_pose", "tool_yaw", "yaw_near", "joint_step"]
 
 
-def top_down_pose(position: np.ndarray, yaw: float) -> np.ndarray:
+def top_down_pose(position: ArrayLike, yaw: float) -> np.ndarray:
     """Tool pose pointing straight down (tool z = world -z) with the tool x axis at ``yaw`` in the table plane.
 
     The jaws close along the tool's x axis, so ``yaw`` is the world direction of the closing motion.

@@ -7,7 +7,6 @@ __getattr__, __dir__ = lazy_exports(
     {
         "belief": ["CameraModel"],
         "gbsp": ["GBSPPlanner", "PlannerConfig", "PlanResult"],
-        "ik": ["solve_pose_ik"],
         "obstacles": ["ObstacleBox", "fit_boxes", "pedestal_box"],
         "seed": ["clear_viewpoint", "look_at_viewpoint", "over_the_top", "ranked_viewpoints", "straight_line_seed"],
         "symbolic_kinematics": ["SymbolicArm"],
@@ -22,7 +21,6 @@ __all__ = [
     "ObstacleBox",
     "fit_boxes",
     "pedestal_box",
-    "solve_pose_ik",
     "clear_viewpoint",
     "look_at_viewpoint",
     "ranked_viewpoints",

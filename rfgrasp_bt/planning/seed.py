@@ -17,8 +17,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..config import WORKSPACE
+from ..ik import solve_pose_ik
 from ..kinematics import UR5E, ArmModel, camera_pose
-from .ik import solve_pose_ik
 from .obstacles import ObstacleBox
 
 __all__ = [

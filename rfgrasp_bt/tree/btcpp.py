@@ -399,7 +399,7 @@ class _Importer:
                 file = f"{tree_id}.yaml"
             types = {
                 port.attrs.get("name"): PARAMETER_TYPES.get(port.attrs.get("type", "any"), Any)
-                for port in (self.models.get(tree_id).children if tree_id in self.models else [])
+                for port in (self.models[tree_id].children if tree_id in self.models else [])
             }
             body = {"file": file}
             if attrs:
@@ -446,10 +446,10 @@ class _Importer:
         if name is not None:
             body = {"name": name, **body}
         children = [child for child in (self.node(c) for c in element.children if c.tag != "MetadataFields") if child]
-        node_type = BUILTIN_NODES.get(kind)
-        if node_type is not None and node_type.children_key == "children":
+        builtin_type = BUILTIN_NODES.get(kind)
+        if builtin_type is not None and builtin_type.children_key == "children":
             body["children"] = children
-        elif node_type is not None and node_type.children_key == "child":
+        elif builtin_type is not None and builtin_type.children_key == "child":
             if len(children) != 1:
                 self.problem(element, f"<{tag}> takes exactly one child, got {len(children)}")
             elif children:

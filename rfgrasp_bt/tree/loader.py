@@ -484,13 +484,13 @@ class _Loader:
         params: dict[str, Any] = {}
         for pname, port in ports.items():
             if pname not in body and port.key:
-                ref = Ref(port.key)
+                default = Ref(port.key)
                 what = f"port '{type_name}.{pname}', unbound"
                 if port.direction == "output":
-                    scope.writes.setdefault(ref.key, (port.type, type_source))
+                    scope.writes.setdefault(default.key, (port.type, type_source))
                 else:
-                    scope.reads.append(_Read(ref, type_source, port.type, loop_vars, what))
-                params[pname] = ref
+                    scope.reads.append(_Read(default, type_source, port.type, loop_vars, what))
+                params[pname] = default
                 continue
             if pname not in body:
                 if port.required or port.direction == "output":

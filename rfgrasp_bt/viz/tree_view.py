@@ -29,7 +29,7 @@ import rerun as rr
 from py_trees.blackboard import ActivityType, Blackboard
 from py_trees.common import Status
 
-from ..runtime import node_path
+from ..tree.paths import node_path
 from .logger import RerunLogger
 
 __all__ = ["TreeView", "STATUS_COLORS", "MAX_ROWS", "outline_layout", "collapsed_subtrees", "panel_bounds"]

@@ -28,11 +28,11 @@ import numpy as np
 import pybullet as p
 
 from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.ik import solve_ik
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.perception import count_green_pixels
 from rfgrasp_bt.planning.seed import look_at_viewpoint
 
-from ..ik import solve_ik
 from ..scenario import DEFAULT_START_JOINTS, DISTRACTOR_COLORS, SHAPES
 
 __all__ = [

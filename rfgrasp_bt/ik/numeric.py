@@ -1,7 +1,9 @@
-"""Damped-least-squares inverse kinematics on the DH forward kinematics.
+"""Damped-least-squares inverse kinematics on the DH forward kinematics: a best effort, never None.
 
-The planner needs IK only to turn its Cartesian seed into joints, and must not depend on the
-simulator, so it solves IK itself on :mod:`rfgrasp_bt.kinematics` (the same model the sim is built from).
+The planner's seed (:mod:`rfgrasp_bt.planning.seed`) turns Cartesian via points into joints with it.
+Unlike the exact :func:`~.closed_form.solve_ik`, it always returns joints (within limits): for an
+out-of-reach pose the nearest it gets, position first, which the seed needs to bend its line round
+what the arm cannot reach.
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from rfgrasp_bt.kinematics import UR5E, ArmModel, dh_matrix, forward_kinematics, link_frames
+from ..kinematics import UR5E, ArmModel, dh_matrix, forward_kinematics, link_frames
 
 __all__ = ["flange_ik_solutions", "solve_ik", "pose_error"]
 
@@ -137,10 +137,11 @@ def solve_ik(
     seed = np.asarray(seed, dtype=float)
     best: np.ndarray | None = None
     best_cost = math.inf
-    for q in flange_ik_solutions(T06, arm, wrist_singular_q6=float(seed[5])):
-        q = _nearest_equivalent(q, seed, arm)
-        if q is None:
+    for solution in flange_ik_solutions(T06, arm, wrist_singular_q6=float(seed[5])):
+        nearest = _nearest_equivalent(solution, seed, arm)
+        if nearest is None:
             continue
+        q = nearest
         dp, dr = pose_error(forward_kinematics(q, base, arm) @ tool, pose)
         if dp > 1e-9 or dr > 1e-9:
             q = _polish(q, pose, base, tool, arm)
