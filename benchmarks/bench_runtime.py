@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
 import py_trees  # noqa: E402
-from fake_skills import FakeWorld, fake_registry  # noqa: E402
+from fake_skills import fake_registry  # noqa: E402
+from fakes import ClockWorld  # noqa: E402
 
 from rfgrasp_bt.runtime import RunLimits, run_tree  # noqa: E402
 from rfgrasp_bt.tree import build_tree, load_tree  # noqa: E402
@@ -53,7 +54,7 @@ def main() -> None:
                 logger, _sink = RerunLogger.in_memory()
                 logger.send_blueprint(default_blueprint())
             limits = RunLimits(max_ticks=args.ticks)
-            result = run_tree(document, FakeWorld(), parameters={"count": args.ticks}, limits=limits, logger=logger)
+            result = run_tree(document, ClockWorld(), parameters={"count": args.ticks}, limits=limits, logger=logger)
             logger.close()
             per_tick[label].append(result.wall_time / result.ticks)
 

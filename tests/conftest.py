@@ -7,7 +7,8 @@ from pathlib import Path
 
 import py_trees
 import pytest
-from fake_skills import FakeWorld, fake_registry
+from fake_skills import fake_registry
+from fakes import ClockWorld
 
 import rfgrasp_bt.registry
 from rfgrasp_bt.registry import SkillRegistry
@@ -37,8 +38,8 @@ def use_fake_registry(monkeypatch: pytest.MonkeyPatch, registry: SkillRegistry) 
 
 
 @pytest.fixture
-def world() -> FakeWorld:
-    return FakeWorld()
+def world() -> ClockWorld:
+    return ClockWorld()
 
 
 @pytest.fixture
@@ -65,8 +66,10 @@ def run_text(write_tree, registry: SkillRegistry):  # noqa: ANN201 - a factory f
     from rfgrasp_bt.runtime import RunLimits, run_tree
     from rfgrasp_bt.tree import load_tree
 
-    def run(text: str, parameters: dict | None = None, limits: RunLimits | None = None, world: FakeWorld | None = None):
-        world = world or FakeWorld()
+    def run(
+        text: str, parameters: dict | None = None, limits: RunLimits | None = None, world: ClockWorld | None = None
+    ):
+        world = world or ClockWorld()
         document = load_tree(write_tree(text), registry)
         result = run_tree(document, world, parameters=parameters, limits=limits or RunLimits(max_ticks=200))
         return result, world

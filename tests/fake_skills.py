@@ -1,7 +1,7 @@
-"""Small fake skills and a fake world for framework tests: deterministic, instantaneous, no simulator.
+"""Small fake skills for framework tests: deterministic, instantaneous, no simulator.
 
-The world only keeps a clock and a record of what skills saw; skills are registered in their own
-:class:`SkillRegistry` (:func:`fake_registry`), never in the project registry.
+They run in :class:`fakes.ClockWorld` and are registered in their own :class:`SkillRegistry`
+(:func:`fake_registry`), never in the project registry.
 """
 
 from __future__ import annotations
@@ -10,48 +10,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from rfgrasp_bt.interfaces import Place, TagEstimate
+from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.registry import SkillRegistry
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
-
-
-class FakeWorld:
-    """A clock and a notebook: ``records`` holds (label, value) pairs the ``record`` skill saw."""
-
-    robot: Any = None
-    camera: Any = None
-    rfid: Any = None
-
-    def __init__(self, control_period: float = 0.1, interrupt_at_tick: int | None = None) -> None:
-        self._period = control_period
-        self._time = 0.0
-        self.steps = 0
-        self.records: list[tuple[str, Any]] = []
-        self.closed = False
-        self.interrupt_at_tick = interrupt_at_tick
-
-    @property
-    def control_period(self) -> float:
-        return self._period
-
-    @property
-    def sim_time(self) -> float:
-        return self._time
-
-    def step(self) -> None:
-        self.steps += 1
-        self._time = self.steps * self._period
-        if self.interrupt_at_tick is not None and self.steps >= self.interrupt_at_tick:
-            raise KeyboardInterrupt
-
-    def places(self) -> dict[str, Place]:
-        return {}
-
-    def metrics(self) -> dict[str, float]:
-        return {"travelled_distance": 0.5 * self.steps, "collisions": 0.0}
-
-    def close(self) -> None:
-        self.closed = True
 
 
 class SucceedAfter(Skill):

@@ -10,7 +10,7 @@ import py_trees
 import pytest
 import rerun as rr
 from click.testing import CliRunner
-from fake_skills import FakeWorld
+from fakes import ClockWorld
 
 import rfgrasp_bt.cli as cli
 import rfgrasp_bt.runtime
@@ -23,12 +23,12 @@ RETRIEVE = str(EXAMPLES / "retrieve.yaml")
 
 
 @pytest.fixture
-def worlds(monkeypatch: pytest.MonkeyPatch, use_fake_registry) -> list[tuple[Path, int, FakeWorld]]:
+def worlds(monkeypatch: pytest.MonkeyPatch, use_fake_registry) -> list[tuple[Path, int, ClockWorld]]:
     """Every world `rfgrasp run` makes, as (scenario, seed, world)."""
-    made: list[tuple[Path, int, FakeWorld]] = []
+    made: list[tuple[Path, int, ClockWorld]] = []
 
     def make_world(scenario, seed, logger):
-        world = FakeWorld()
+        world = ClockWorld()
         made.append((Path(scenario), seed, world))
         return world
 
@@ -93,7 +93,7 @@ def test_run_writes_a_rerun_recording(worlds, tmp_path: Path) -> None:
 
 
 def test_ctrl_c_exits_130_and_still_closes_the_world(monkeypatch: pytest.MonkeyPatch, use_fake_registry) -> None:
-    world = FakeWorld(interrupt_at_tick=1)
+    world = ClockWorld(interrupt_at_tick=1)
     monkeypatch.setattr(rfgrasp_bt.runtime, "make_world", lambda scenario, seed, logger: world)
     result = invoke("run", RETRIEVE, "--scenario", "s.yaml")
     assert result.exit_code == 130 and "retrieve: INTERRUPTED" in result.output

@@ -6,7 +6,7 @@ import json
 import sys
 
 import pytest
-from fake_skills import FakeWorld
+from fakes import ClockWorld
 
 from rfgrasp_bt.runtime import RunLimits, WorldUnavailable, make_world, run_tree
 from rfgrasp_bt.skill import Skill, Status
@@ -16,7 +16,7 @@ RETRIEVE = "examples/retrieve.yaml"
 
 
 def test_a_successful_run_reports_ticks_times_and_merged_metrics(data_dir, registry) -> None:
-    world = FakeWorld(control_period=0.1)
+    world = ClockWorld(control_period=0.1)
     result = run_tree(load_tree(data_dir / RETRIEVE, registry), world)
     assert result.status == "SUCCESS" and result.succeeded
     # locate (1 tick), then attempt 1: 2 ticks to flaky's failure, attempt 2, attempt 3 succeeds
@@ -29,7 +29,7 @@ def test_a_successful_run_reports_ticks_times_and_merged_metrics(data_dir, regis
 
 
 def test_a_failure_names_the_deepest_failing_node_and_its_message(data_dir, registry) -> None:
-    result = run_tree(load_tree(data_dir / RETRIEVE, registry), FakeWorld(), parameters={"max_attempts": 2})
+    result = run_tree(load_tree(data_dir / RETRIEVE, registry), ClockWorld(), parameters={"max_attempts": 2})
     assert result.status == "FAILURE"
     assert result.failure is not None
     assert result.failure.path == "retrieve target/retry/attempt/flaky"
@@ -47,7 +47,7 @@ def test_a_failure_names_the_deepest_failing_node_and_its_message(data_dir, regi
 )
 def test_limits_end_the_run_and_stop_the_running_skill(write_tree, registry, limits, reason, ticks) -> None:
     document = load_tree(write_tree("tree: t\nroot:\n  wait_sim: {name: forever, seconds: 1000000.0}\n"), registry)
-    world = FakeWorld()
+    world = ClockWorld()
     result = run_tree(document, world, limits=limits)
     assert result.status == "LIMIT" and result.limit == reason
     if ticks is not None:
@@ -59,7 +59,7 @@ def test_limits_end_the_run_and_stop_the_running_skill(write_tree, registry, lim
 
 def test_ctrl_c_stops_cleanly_with_status_interrupted(write_tree, registry) -> None:
     document = load_tree(write_tree("tree: t\nroot:\n  wait_sim: {name: forever, seconds: 1000000.0}\n"), registry)
-    world = FakeWorld(interrupt_at_tick=3)
+    world = ClockWorld(interrupt_at_tick=3)
     result = run_tree(document, world)
     assert result.status == "INTERRUPTED"
     assert result.ticks == 3 and result.stopped_at is not None
@@ -82,7 +82,7 @@ root:
       - record: {value: "{estimate}"}
 """
     built = build_tree(load_tree(write_tree(text), registry))
-    first, second = FakeWorld(), FakeWorld()
+    first, second = ClockWorld(), ClockWorld()
     assert run_tree(built, first).status == "SUCCESS"
     assert run_tree(built, second, parameters={"tag": "b"}).status == "SUCCESS"
     assert first.records == [("value", "estimate-of-a")]
@@ -92,14 +92,14 @@ root:
 def test_a_path_is_loaded_and_a_bad_file_raises_before_anything_runs(data_dir, write_tree, registry) -> None:
     from rfgrasp_bt.errors import InputError
 
-    world = FakeWorld()
+    world = ClockWorld()
     assert run_tree(data_dir / RETRIEVE, world, registry=registry).status == "SUCCESS"
     with pytest.raises(InputError):
         run_tree(write_tree("tree: t\nroot:\n  nope: {}\n"), world, registry=registry)
 
 
 def test_results_serialise_to_json(data_dir, registry) -> None:
-    result = run_tree(load_tree(data_dir / RETRIEVE, registry), FakeWorld(), parameters={"max_attempts": 1})
+    result = run_tree(load_tree(data_dir / RETRIEVE, registry), ClockWorld(), parameters={"max_attempts": 1})
     data = json.loads(json.dumps(result.to_dict()))
     assert data["status"] == "FAILURE" and data["failure"]["path"].endswith("/flaky")
 
@@ -128,7 +128,7 @@ class Boom(Skill):
 def test_a_skill_that_raises_is_a_failure_with_its_reason_and_the_running_nodes_stop(write_tree, registry) -> None:
     registry.register(Boom)
     text = "tree: t\nroot:\n  parallel:\n    children:\n      - wait_sim: {name: w, seconds: 100.0}\n      - boom: {}\n"
-    world = FakeWorld()
+    world = ClockWorld()
     result = run_tree(load_tree(write_tree(text), registry), world)
     assert result.status == "FAILURE" and result.ticks == 3
     assert result.failure is not None and result.failure.path.endswith("/boom")
@@ -147,7 +147,7 @@ root:
       - boom: {}
       - record: {value: recovered}
 """
-    world = FakeWorld()
+    world = ClockWorld()
     result = run_tree(load_tree(write_tree(text), registry), world)
     assert result.status == "SUCCESS"
     assert world.records == [("value", "recovered")]

@@ -1,22 +1,15 @@
-"""Fast tests of the task skills (rfid.py, manipulation.py) against a small kinematic test double.
-
-The double implements the interfaces with boxes: the tool moves a bounded distance per tick toward
-its target, closing jaws hold the box between them, a released box falls onto what is below, the
-RF reader reads box centres with Gaussian noise, and the camera renders top faces straight down.
-It is a test double for skill logic only; the end-to-end tests use the pybullet world.
-"""
+"""Fast tests of the task skills (rfid.py, manipulation.py) against the box world of :mod:`fakes`."""
 
 from __future__ import annotations
-
-from dataclasses import dataclass, field
 
 import numpy as np
 import py_trees
 import pytest
+from fakes import Box, BoxWorld
 from ticking import tick_until_done
 
 from rfgrasp_bt.grasping.top_surface import find_top_surface_grasp
-from rfgrasp_bt.interfaces import CameraFrame, Place, TagEstimate, TagInfo
+from rfgrasp_bt.interfaces import Place, TagEstimate
 from rfgrasp_bt.motion import (
     CARRY_HEIGHT,
     MIN_CARRY_RADIUS,
@@ -32,175 +25,6 @@ from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
 from rfgrasp_bt.skills.manipulation import MoveHome, PlaceInBin, RemoveCover, SetAside
 from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagsInPlace
 
-SPEED = 0.03  # m per tick
-
-
-@dataclass
-class Box:
-    name: str
-    center: np.ndarray
-    half: np.ndarray
-    epc: str | None = None
-    attributes: dict = field(default_factory=dict)
-
-    @property
-    def top(self) -> float:
-        return float(self.center[2] + self.half[2])
-
-
-class FakeRobot:
-    joint_names = ("j1", "j2", "j3", "j4", "j5", "j6")
-
-    def __init__(self, world: FakeWorld) -> None:
-        self.world = world
-        self.pose = np.eye(4)
-        self.pose[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        self.pose[:3, 3] = (0.0, 0.0, 0.45)
-        self.target = self.pose.copy()
-        self.opening = 0.085
-        self.opening_target = 0.085
-        self.held: Box | None = None
-        self.reachable = True
-
-    def joint_positions(self) -> np.ndarray:
-        return np.zeros(6)
-
-    def tool_pose(self) -> np.ndarray:
-        return self.pose.copy()
-
-    def command_joints(self, q_target: np.ndarray) -> None:
-        """Joint moves are not modelled: the fake moves only in Cartesian space."""
-
-    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
-        if not self.reachable:
-            return False
-        self.target = np.array(pose, dtype=float)
-        return True
-
-    def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray | None:
-        return np.zeros(6) if self.reachable else None
-
-    def motion_done(self) -> bool:
-        return bool(np.allclose(self.pose, self.target, atol=1e-6) and self.opening == self.opening_target)
-
-    def command_gripper(self, opening: float) -> None:
-        self.opening_target = float(opening)
-        if opening > self.opening and self.held is not None:
-            self.world.drop(self.held)
-            self.held = None
-
-    def gripper_opening(self) -> float:
-        return self.opening
-
-    def stop(self) -> None:
-        self.target = self.pose.copy()
-
-    def step(self) -> None:
-        start = self.pose[:3, 3].copy()
-        delta = self.target[:3, 3] - start
-        distance = float(np.linalg.norm(delta))
-        self.pose[:3, :3] = self.target[:3, :3]
-        self.pose[:3, 3] = self.target[:3, 3] if distance <= SPEED else start + delta * SPEED / distance
-        self.world.travelled += float(np.linalg.norm(self.pose[:3, 3] - start))
-        if self.opening_target < self.opening and self.held is None:
-            self.held = self.world.box_between_jaws(self.pose[:3, 3])
-        if self.held is not None and self.opening_target < self.opening:
-            self.opening = float(2 * min(self.held.half[:2]))
-            self.opening_target = self.opening
-        else:
-            self.opening = self.opening_target
-        if self.held is not None:
-            self.held.center = self.pose[:3, 3] + np.array([0.0, 0.0, 0.0])
-
-
-class FakeRFID:
-    def __init__(self, world: FakeWorld, noise: float = 0.005) -> None:
-        self.world = world
-        self.noise = noise
-        self.rng = np.random.default_rng(0)
-        self.silent: set[str] = set()
-
-    def inventory(self) -> list[TagInfo]:
-        return [TagInfo(b.epc, b.attributes) for b in self.world.boxes if b.epc and b.epc not in self.silent]
-
-    def locate(self, epc: str) -> TagEstimate | None:
-        for box in self.world.boxes:
-            if box.epc == epc and epc not in self.silent:
-                position = box.center + self.rng.normal(0.0, self.noise, 3)
-                return TagEstimate(epc, position, np.eye(3) * self.noise**2, antennas_used=4)
-        return None
-
-
-class FakeCamera:
-    intrinsics = np.array([[60.0, 0.0, 40.0], [0.0, 60.0, 30.0], [0.0, 0.0, 1.0]])
-
-    def __init__(self, world: FakeWorld) -> None:
-        self.world = world
-
-    def capture(self) -> CameraFrame:
-        """Top faces of every box and the table, seen straight down from above the tool."""
-        eye = self.world.robot.pose[:3, 3] + np.array([0.0, 0.0, 0.105])
-        K = self.intrinsics
-        v, u = np.mgrid[0:60, 0:80]
-        rx, ry = (u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1]
-        depth = np.full((60, 80), eye[2], dtype=np.float64)  # the table top at z = 0
-        for box in sorted(self.world.boxes, key=lambda b: b.top):
-            d = eye[2] - box.top
-            if d <= 0:
-                continue
-            x, y = eye[0] + rx * d, eye[1] - ry * d
-            inside = (np.abs(x - box.center[0]) <= box.half[0]) & (np.abs(y - box.center[1]) <= box.half[1])
-            depth[inside] = np.minimum(depth[inside], d)
-        T = np.eye(4)
-        T[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        T[:3, 3] = eye
-        return CameraFrame(np.zeros((60, 80, 3), np.uint8), depth.astype(np.float32), K, T)
-
-
-class FakeWorld:
-    control_period = 0.05
-
-    def __init__(self, boxes: list[Box], places: dict[str, Place] | None = None) -> None:
-        self.boxes = boxes
-        self._places = places or {}
-        self.travelled = 0.0
-        self.sim_time = 0.0
-        self.robot = FakeRobot(self)
-        self.rfid = FakeRFID(self)
-        self.camera = FakeCamera(self)
-
-    def step(self) -> None:
-        self.robot.step()
-        self.sim_time += self.control_period
-
-    def places(self) -> dict[str, Place]:
-        return dict(self._places)
-
-    def metrics(self) -> dict[str, float]:
-        return {"travelled_distance": self.travelled}
-
-    def close(self) -> None:
-        """Nothing to release."""
-
-    def box_between_jaws(self, tip: np.ndarray) -> Box | None:
-        for box in sorted(self.boxes, key=lambda b: -b.top):
-            inside_xy = np.all(np.abs(tip[:2] - box.center[:2]) <= box.half[:2])
-            if inside_xy and box.center[2] - box.half[2] <= tip[2] <= box.top:
-                return box
-        return None
-
-    def drop(self, box: Box) -> None:
-        """The released box falls onto the highest surface under it (a bin floor, another box, the table)."""
-        floor = 0.0
-        for place in self._places.values():
-            if place.contains(np.array([*box.center[:2], place.center[2]])):
-                floor = max(0.0, float(place.center[2] - 2 * place.half_extents[2]))
-        for other in self.boxes:
-            overlaps = np.all(np.abs(box.center[:2] - other.center[:2]) <= box.half[:2] + other.half[:2])
-            if other is not box and overlaps and other.top <= box.center[2]:
-                floor = max(floor, other.top)
-        box.center = np.array([box.center[0], box.center[1], floor + box.half[2]])
-
 
 def _block(name: str, xy: tuple[float, float], half: float = 0.025, z0: float = 0.0, **tag) -> Box:
     center = np.array([xy[0], xy[1], z0 + half])
@@ -211,7 +35,7 @@ BIN = Place("bin", np.array([0.2, -0.45, 0.10]), np.array([0.08, 0.08, 0.05]))
 SET_ASIDE = Place("set_aside", np.array([0.2, 0.5, 0.0]), np.array([0.1, 0.08, 0.02]))
 
 
-def run_skill(skill: py_trees.behaviour.Behaviour, world: FakeWorld, max_ticks: int = 2000) -> Status:
+def run_skill(skill: py_trees.behaviour.Behaviour, world: BoxWorld, max_ticks: int = 2000) -> Status:
     """Tick one skill with the world stepping between ticks, as the runtime does."""
     skill.setup(context=SkillContext(world))
     return tick_until_done(skill, world, max_ticks)
@@ -239,7 +63,7 @@ def test_fused_estimate_is_tighter_than_each_read() -> None:
 
 
 def test_locate_rfid_fuses_reads_into_the_blackboard() -> None:
-    world = FakeWorld([_block("target", (0.1, 0.1), epc="target-0")])
+    world = BoxWorld([_block("target", (0.1, 0.1), epc="target-0")])
     skill = LocateRFID("locate", {"tag": "target-0", "estimate": BlackboardRef("/estimate")})
     assert run_skill(skill, world) == Status.SUCCESS
     estimate = blackboard().get("estimate")
@@ -248,7 +72,7 @@ def test_locate_rfid_fuses_reads_into_the_blackboard() -> None:
 
 
 def test_locate_rfid_fails_with_the_tags_it_did_see() -> None:
-    world = FakeWorld([_block("other", (0.1, 0.1), epc="other-1")])
+    world = BoxWorld([_block("other", (0.1, 0.1), epc="other-1")])
     skill = LocateRFID("locate", {"tag": "target-0", "estimate": BlackboardRef("/estimate"), "max_rounds": 4})
     assert run_skill(skill, world) == Status.FAILURE
     assert "'target-0' was not read in 4 localisation rounds" in skill.feedback_message
@@ -271,20 +95,20 @@ def test_select_targets_lists_matching_tags_sorted() -> None:
         _block("c", (0.2, 0.1), epc="b-1", attributes={"category": "bottle"}),
     ]
     skill = SelectTargets("select", {"query": {"category": "bottle"}, "targets": BlackboardRef("/targets")})
-    assert run_skill(skill, FakeWorld(boxes)) == Status.SUCCESS
+    assert run_skill(skill, BoxWorld(boxes)) == Status.SUCCESS
     assert blackboard().get("targets") == ["b-1", "b-2"]
 
 
 def test_select_targets_fails_when_nothing_matches() -> None:
     boxes = [_block("b", (0.1, 0.1), epc="c-1", attributes={"category": "can"})]
     skill = SelectTargets("select", {"query": {"category": "bottle"}, "targets": BlackboardRef("/targets")})
-    assert run_skill(skill, FakeWorld(boxes)) == Status.FAILURE
+    assert run_skill(skill, BoxWorld(boxes)) == Status.FAILURE
     assert "0 tag(s) match {'category': 'bottle'}" in skill.feedback_message
     assert "c-1 {'category': 'can'}" in skill.feedback_message
 
 
 def test_motion_script_reports_unreachable_poses() -> None:
-    world = FakeWorld([])
+    world = BoxWorld([])
     world.robot.reachable = False
     script = MotionScript(world.robot, [ToolMove((0.9, 0.0, 0.2), label="far")])
     assert script.advance() == Status.FAILURE
@@ -292,7 +116,7 @@ def test_motion_script_reports_unreachable_poses() -> None:
 
 
 def test_move_home_lifts_first_then_goes_home() -> None:
-    world = FakeWorld([])
+    world = BoxWorld([])
     world.robot.pose[:3, 3] = (0.2, 0.2, 0.05)
     world.robot.target = world.robot.pose.copy()
     path = []
@@ -310,7 +134,7 @@ def test_move_home_lifts_first_then_goes_home() -> None:
     assert low and all(np.allclose(p[:2], (0.2, 0.2)) for p in low)  # straight up before moving across
 
 
-def _holding(world: FakeWorld, box: Box) -> None:
+def _holding(world: BoxWorld, box: Box) -> None:
     world.robot.held = box
     world.robot.opening = world.robot.opening_target = 0.05
     world.robot.pose[:3, 3] = box.center
@@ -318,7 +142,7 @@ def _holding(world: FakeWorld, box: Box) -> None:
 
 def test_place_in_bin_succeeds_when_the_tag_reads_inside() -> None:
     item = _block("item", (0.0, 0.0), epc="b-1")
-    world = FakeWorld([item], {"bin": BIN})
+    world = BoxWorld([item], {"bin": BIN})
     _holding(world, item)
     skill = PlaceInBin("place", {"tag": "b-1", "place": "bin"})
     assert run_skill(skill, world) == Status.SUCCESS, skill.feedback_message
@@ -327,14 +151,14 @@ def test_place_in_bin_succeeds_when_the_tag_reads_inside() -> None:
 
 
 def test_place_in_bin_names_unknown_places() -> None:
-    world = FakeWorld([], {"bin": BIN})
+    world = BoxWorld([], {"bin": BIN})
     skill = PlaceInBin("place", {"tag": "b-1", "place": "crate"})
     assert run_skill(skill, world) == Status.FAILURE
     assert skill.feedback_message == "no place 'crate'; the work cell has: bin"
 
 
 def test_set_aside_fails_when_nothing_is_held() -> None:
-    world = FakeWorld([], {"set_aside": SET_ASIDE})
+    world = BoxWorld([], {"set_aside": SET_ASIDE})
     world.robot.opening = world.robot.opening_target = 0.0
     skill = SetAside("aside", {})
     assert run_skill(skill, world) == Status.FAILURE
@@ -343,7 +167,7 @@ def test_set_aside_fails_when_nothing_is_held() -> None:
 
 def test_set_aside_puts_the_item_in_the_set_aside_place() -> None:
     item = _block("cover", (0.1, 0.0))
-    world = FakeWorld([item], {"set_aside": SET_ASIDE})
+    world = BoxWorld([item], {"set_aside": SET_ASIDE})
     _holding(world, item)
     assert run_skill(SetAside("aside", {}), world) == Status.SUCCESS
     assert np.linalg.norm(item.center[:2] - SET_ASIDE.center[:2]) < 0.05
@@ -358,7 +182,7 @@ def test_set_aside_without_a_place_goes_far_from_the_target() -> None:
 def test_top_surface_grasp_finds_the_item_on_top_and_turns_across_it() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
     cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.02, 0.01]))
-    world = FakeWorld([target, cover])
+    world = BoxWorld([target, cover])
     world.robot.pose[:3, 3] = (0.1, 0.0, 0.42)
     grasp = find_top_surface_grasp(world.camera.capture(), target.center, 0.08)
     assert grasp is not None
@@ -370,7 +194,7 @@ def test_top_surface_grasp_finds_the_item_on_top_and_turns_across_it() -> None:
 def test_remove_cover_sets_the_cover_aside_and_leaves_the_target() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
     cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.02, 0.01]))
-    world = FakeWorld([target, cover], {"set_aside": SET_ASIDE})
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
     estimate = TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4)
     client = blackboard()
     client.set("estimate", estimate)
@@ -382,7 +206,7 @@ def test_remove_cover_sets_the_cover_aside_and_leaves_the_target() -> None:
 
 def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
-    world = FakeWorld([target], {"set_aside": SET_ASIDE})
+    world = BoxWorld([target], {"set_aside": SET_ASIDE})
     blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
     skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
     assert run_skill(skill, world) == Status.FAILURE
@@ -394,7 +218,7 @@ def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:
 def test_tags_in_place_names_the_tags_outside() -> None:
     inside = _block("in", (0.2, -0.45), z0=0.05, epc="b-1")
     outside = _block("out", (0.0, 0.0), epc="b-2")
-    world = FakeWorld([inside, outside], {"bin": BIN})
+    world = BoxWorld([inside, outside], {"bin": BIN})
     skill = TagsInPlace("all", {"tags": ["b-1", "b-2"], "place": "bin"})
     assert run_skill(skill, world) == Status.FAILURE
     assert skill.feedback_message.startswith("not in 'bin': b-2 at (")
@@ -411,7 +235,7 @@ def test_top_surface_grasp_picks_one_of_two_ridges_not_the_gap_between() -> None
         Box(f"ridge{i}", np.array([0.1 + dx, 0.0, 0.066]), np.array([0.006, 0.07, 0.012]))
         for i, dx in enumerate((-0.04, 0.04))
     ]
-    world = FakeWorld([target, plate, *ridges])
+    world = BoxWorld([target, plate, *ridges])
     world.robot.pose[:3, 3] = (0.1, 0.0, 0.42)
     grasp = find_top_surface_grasp(world.camera.capture(), target.center, 0.08)
     assert grasp is not None
@@ -464,7 +288,7 @@ def test_carries_go_straight_when_clear_and_round_the_base_when_not() -> None:
 
 def test_a_carry_fails_as_soon_as_the_item_slips_out() -> None:
     item = _block("item", (0.0, 0.2), epc="b-1")
-    world = FakeWorld([item], {"bin": BIN})
+    world = BoxWorld([item], {"bin": BIN})
     _holding(world, item)
     skill = PlaceInBin("place", {"tag": "b-1", "place": "bin"})
     skill.setup(context=SkillContext(world))

@@ -146,9 +146,9 @@ def test_a_subtree_output_must_be_bound_to_a_key(write_tree, registry) -> None:
 
 
 def test_run_json_reports_the_final_outputs(monkeypatch: pytest.MonkeyPatch, use_fake_registry) -> None:
-    from fake_skills import FakeWorld
+    from fakes import ClockWorld
 
-    monkeypatch.setattr(rfgrasp_bt.runtime, "make_world", lambda scenario, seed, logger: FakeWorld())
+    monkeypatch.setattr(rfgrasp_bt.runtime, "make_world", lambda scenario, seed, logger: ClockWorld())
     result = CliRunner().invoke(cli.main, ["run", str(EXAMPLES / "control.yaml"), "--scenario", "s.yaml", "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["outputs"] == {"plan": "sort every item"}

@@ -6,7 +6,7 @@ import re
 from pathlib import Path
 
 import pytest
-from fake_skills import FakeWorld
+from fakes import ClockWorld
 
 from rfgrasp_bt.runtime import run_tree
 from rfgrasp_bt.tree import BUILTIN_NODES, load_tree, validate_tree
@@ -38,7 +38,7 @@ def test_every_example_validates_and_succeeds(path: Path, registry) -> None:
     assert validate_tree(path, registry) == []
     document = load_tree(path, registry)
     required = {name: "x" for name, spec in document.parameters.items() if spec.required}  # pick.yaml's
-    assert run_tree(document, FakeWorld(), parameters=required).status == "SUCCESS"
+    assert run_tree(document, ClockWorld(), parameters=required).status == "SUCCESS"
 
 
 def test_the_documented_validation_output_is_what_the_validator_says(registry, monkeypatch) -> None:

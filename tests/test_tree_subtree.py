@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import py_trees
 import pytest
-from fake_skills import FakeWorld
+from fakes import ClockWorld
 
 from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.runtime import run_tree
@@ -12,7 +12,7 @@ from rfgrasp_bt.tree import build_tree, load_tree
 
 
 def test_subtree_reads_remapped_inputs_and_writes_remapped_outputs(data_dir, registry) -> None:
-    world = FakeWorld()
+    world = ClockWorld()
     result = run_tree(load_tree(data_dir / "examples" / "sort_all.yaml", registry), world)
     assert result.status == "SUCCESS"
     assert world.records == [
@@ -25,7 +25,7 @@ def test_subtree_reads_remapped_inputs_and_writes_remapped_outputs(data_dir, reg
 
 
 def test_subtree_keys_live_in_their_own_namespace(data_dir, registry) -> None:
-    run_tree(load_tree(data_dir / "examples" / "sort_all.yaml", registry), FakeWorld())
+    run_tree(load_tree(data_dir / "examples" / "sort_all.yaml", registry), ClockWorld())
     storage = py_trees.blackboard.Blackboard.storage
     assert storage["/pick/estimate"] == "estimate-of-t1"
     assert "/estimate" not in storage
@@ -51,7 +51,7 @@ root:
       - subtree: {file: lib/leaf.yaml, with: {tag: b}}
 """
     )
-    run_tree(load_tree(main, registry), FakeWorld())
+    run_tree(load_tree(main, registry), ClockWorld())
     storage = py_trees.blackboard.Blackboard.storage
     assert storage["/leaf/e"] == "estimate-of-a"
     assert storage["/leaf_2/e"] == "estimate-of-b"
@@ -61,7 +61,7 @@ def test_subtree_paths_resolve_from_the_including_file(write_tree, registry) -> 
     write_tree("tree: inner\nroot:\n  record: {value: inner}\n", "a/b/inner.yaml")
     write_tree("tree: middle\nroot:\n  subtree: {file: b/inner.yaml}\n", "a/middle.yaml")
     main = write_tree("tree: main\nroot:\n  subtree: {file: a/middle.yaml}\n")
-    world = FakeWorld()
+    world = ClockWorld()
     assert run_tree(load_tree(main, registry), world).status == "SUCCESS"
     assert world.records == [("value", "inner")]
 
@@ -77,8 +77,8 @@ def test_decorator_parameters_follow_remapped_tree_parameters(write_tree, regist
         "  subtree: {file: inner.yaml, with: {n: '{tries}'}}\n"
     )
     document = load_tree(main, registry)
-    assert run_tree(document, FakeWorld()).status == "SUCCESS"
-    assert run_tree(document, FakeWorld(), parameters={"tries": 2}).status == "FAILURE"
+    assert run_tree(document, ClockWorld()).status == "SUCCESS"
+    assert run_tree(document, ClockWorld(), parameters={"tries": 2}).status == "FAILURE"
 
 
 def test_decorator_parameter_remapped_to_a_runtime_value_is_rejected_when_built(write_tree, registry) -> None:

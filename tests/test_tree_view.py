@@ -8,7 +8,7 @@ from pathlib import Path
 
 import py_trees
 import pytest
-from fake_skills import FakeWorld
+from fakes import ClockWorld
 
 from rfgrasp_bt.runtime import run_tree
 from rfgrasp_bt.tree import load_tree
@@ -31,7 +31,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("rrd") / "run.rrd"
     logger = RerunLogger.to_file(path, default_blueprint())
     document = load_tree(Path(__file__).parent / "data" / "examples" / "sort_all.yaml", fake_registry())
-    result = run_tree(document, FakeWorld(), logger=logger)
+    result = run_tree(document, ClockWorld(), logger=logger)
     logger.close()
     assert result.status == "SUCCESS"
     return path
@@ -68,6 +68,6 @@ def test_blackboard_writes_and_statuses_are_on_the_tick_timeline(recording: Path
 
 def test_the_view_turns_the_activity_stream_off_again(data_dir, registry) -> None:
     logger, _sink = RerunLogger.in_memory()
-    run_tree(load_tree(data_dir / "examples" / "retrieve.yaml", registry), FakeWorld(), logger=logger)
+    run_tree(load_tree(data_dir / "examples" / "retrieve.yaml", registry), ClockWorld(), logger=logger)
     logger.close()
     assert py_trees.blackboard.Blackboard.activity_stream is None
