@@ -30,7 +30,7 @@ import contextlib
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
@@ -131,6 +131,96 @@ class _Problem:
     block: int  # constraints per time step
 
 
+@dataclass(frozen=True)
+class _Parameters:
+    """The problem's numeric parameters for one plan() call; :meth:`vector` adds the visibility slope."""
+
+    q0: np.ndarray  # (6,)
+    means: np.ndarray  # (3, M) region means (padding regions far below the table)
+    lam0: np.ndarray  # (3, M) eigenvalues of the region covariances
+    betas: np.ndarray  # (M, T) weights beta_t^m
+    boxes: np.ndarray  # boxes_matrix(boxes, B)
+    skip: np.ndarray  # (M, B) 1 where a region lies inside a box (not an occlusion)
+
+    def vector(self, slope: float) -> np.ndarray:
+        """The parameter vector at ``slope``, in casadi's column-major vec() order."""
+        return np.concatenate(
+            [
+                self.q0,
+                self.means.ravel(order="F"),
+                self.lam0.ravel(order="F"),
+                self.betas.ravel(order="F"),
+                self.boxes.ravel(order="F"),
+                self.skip.ravel(order="F"),
+                [slope],
+            ]
+        )
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """What one plan() call solves: the problem, its parameters and bounds, and the seed to fall back on."""
+
+    problem: _Problem
+    solver: ca.Function
+    key: tuple[int, int]  # (regions, boxes): the problem shape
+    params: _Parameters
+    bounds: tuple[np.ndarray, np.ndarray]  # (lbg, ubg), relaxed where the start breaks them
+    relaxed: int  # bounds the start breaks, relaxed to no-worse-than-now
+    seed: np.ndarray  # (T + 1, 6) seed trajectory
+    seed_x: np.ndarray  # the seed's controls, flattened
+    fallback_x: np.ndarray  # the seed clipped to the constraints
+    order: list[int]  # the caller's region index of each planned region
+    n_regions: int  # regions the caller gave
+    target_index: int | None
+
+
+@dataclass(frozen=True)
+class _Start:
+    """Where a slope continuation starts: a guess, its multipliers (None: cold) and the slopes to go through."""
+
+    x: np.ndarray
+    lam_g: np.ndarray | None
+    lam_x: np.ndarray | None
+    slopes: list[float]
+
+
+@dataclass
+class _Stage:
+    """Where a slope continuation got to: the last feasible iterate (None: none) and its multipliers."""
+
+    x: np.ndarray | None
+    slope: float
+    status: str = "not run"
+    iterations: int = 0
+    failure: str = ""
+    lam_g: np.ndarray | None = None
+    lam_x: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class _WarmStart:
+    """The previous plan, kept so the next solve can start from it shifted by the executed steps."""
+
+    controls: np.ndarray  # (T, 6)
+    lam_g: np.ndarray | None
+    lam_x: np.ndarray | None
+    key: tuple[int, int]
+    slope: float
+
+
+@dataclass(frozen=True)
+class _Choice:
+    """The trajectory plan() returns (the optimised one, or the clipped seed) and what to say about it."""
+
+    x: np.ndarray
+    used_fallback: bool
+    message: str
+    status: str
+    iterations: int
+    slope: float
+
+
 class _Memoised:
     """A casadi function that evaluates each distinct numeric input once.
 
@@ -170,7 +260,7 @@ class GBSPPlanner:
         self.arm = arm
         self.base = WORKSPACE.base_pose() if base is None else np.asarray(base, dtype=float)
         self._arm_sym = SymbolicArm(arm, self.base)
-        self._previous: dict[str, Any] | None = None
+        self._previous: _WarmStart | None = None
         self._solvers: dict[tuple[int, int], ca.Function] = {}
         self.lower = arm.lower_limits + self.config.joint_limit_margin
         self.upper = arm.upper_limits - self.config.joint_limit_margin
@@ -323,11 +413,25 @@ class GBSPPlanner:
         the previous solution shifted by that much warm-starts this one (None: no warm start).
         """
         started = time.perf_counter()
-        cfg, T = self.config, self.config.horizon
         q0 = np.asarray(q0, dtype=float)
         if rf_bias and tag_estimate is None:
             raise ValueError("rf_bias=True needs a tag estimate")
-        order, target_index = self._select_regions(regions, tag_estimate if rf_bias else None)
+        setup = self._setup(q0, regions, tag_estimate if rf_bias else None, tag_estimate, obstacles, elapsed_steps)
+        stage = self._solve(setup, self._initial_guess(setup, executed_steps))
+        return self._result(setup, self._choose(setup, stage), q0, started)
+
+    def _setup(
+        self,
+        q0: np.ndarray,
+        regions: Sequence[RegionLike],
+        rf_tag: TagEstimate | None,
+        tag_estimate: TagEstimate | None,
+        obstacles: Sequence[ObstacleBox],
+        elapsed_steps: int,
+    ) -> _Setup:
+        """The problem for these regions and boxes, its parameters, bounds and seed (``rf_tag``: RF on)."""
+        cfg, T = self.config, self.config.horizon
+        order, target_index = self._select_regions(regions, rf_tag)
         chosen = [regions[i] for i in order]
         M = cfg.max_regions  # padded with weightless regions: one problem shape serves every map
         boxes = self._select_boxes(obstacles, q0, chosen, tag_estimate)
@@ -341,138 +445,116 @@ class GBSPPlanner:
         for m, region in enumerate(chosen):
             means[:, m] = region.mean
             lam0[:, m] = np.clip(np.linalg.eigvalsh(np.asarray(region.covariance, dtype=float)), 0.0, None)
-        betas = self._betas(M, rf_bias and target_index is not None, elapsed_steps)
+        betas = self._betas(M, rf_tag is not None and target_index is not None, elapsed_steps)
         betas[len(chosen) :] = 0.0
-        box_mat = boxes_matrix(boxes, B)
         skip = np.zeros((M, B))  # a region inside a box is hidden by it by construction: not an occlusion
         for m, region in enumerate(chosen):
             for b, box in enumerate(boxes):
                 skip[m, b] = float(box.distance(region.mean) < 0.0)
-
-        # casadi's vec() is column-major: the parameter vector follows that order.
-        def pvec(slope: float) -> np.ndarray:
-            return np.concatenate(
-                [
-                    q0,
-                    means.ravel(order="F"),
-                    lam0.ravel(order="F"),
-                    betas.ravel(order="F"),
-                    box_mat.ravel(order="F"),
-                    skip.ravel(order="F"),
-                    [slope],
-                ]
-            )
+        params = _Parameters(q0, means, lam0, betas, boxes_matrix(boxes, B), skip)
 
         # A start that already breaks a bound (the map grew a box next to the camera, a joint sits in its
         # margin) would make every trajectory infeasible: such a bound is relaxed to "no worse than now".
-        g_start = np.asarray(problem.evaluate(np.zeros(T * self.arm.dof), pvec(cfg.slopes[0]))[3]).ravel()
+        g_start = np.asarray(problem.evaluate(np.zeros(T * self.arm.dof), params.vector(cfg.slopes[0]))[3]).ravel()
         bounds = (np.minimum(problem.lbg, g_start - 1e-4), np.maximum(problem.ubg, g_start + 1e-4))
         relaxed = int(np.count_nonzero(bounds[0] < problem.lbg) + np.count_nonzero(bounds[1] > problem.ubg)) // T
 
-        seed = self._seed(q0, chosen, tag_estimate if rf_bias else None, boxes)
-        seed_u = np.diff(seed, axis=0)
-        seed_x = seed_u.ravel()
+        seed = self._seed(q0, chosen, rf_tag, boxes)
+        fallback_x = self._clip_to_constraints(problem, seed, params.vector(cfg.slopes[-1]), bounds)
+        seed_x = np.diff(seed, axis=0).ravel()
+        return _Setup(
+            problem=problem,
+            solver=solver,
+            key=(M, B),
+            params=params,
+            bounds=bounds,
+            relaxed=relaxed,
+            seed=seed,
+            seed_x=seed_x,
+            fallback_x=fallback_x,
+            order=order,
+            n_regions=len(regions),
+            target_index=target_index,
+        )
 
-        # Start the solver from a feasible guess: the seed clipped to the constraints (the raw seed when
-        # clipping leaves nothing of it), or the previous plan shifted by the executed steps when that
-        # still moves, is feasible and is cheaper (warm start at the previous slope). A plan that holds
-        # still is not continued: the next solve restarts the slope continuation, where gradients exist.
-        fallback_x = self._clip_to_constraints(problem, seed, pvec(cfg.slopes[-1]), bounds)
-        x_init = fallback_x if np.any(fallback_x) else seed_x
-        lam_g, lam_x, slopes = None, None, list(cfg.slopes)
-        warm = self._previous is not None and executed_steps is not None and self._previous["key"] == (M, B)
-        if warm:
-            prev_u = self._previous["U"]
-            k = min(executed_steps, T)
-            candidate = np.vstack([prev_u[k:], np.zeros((k, prev_u.shape[1]))]).ravel()
-            final = pvec(cfg.slopes[-1])
-            moves = np.max(np.abs(candidate), initial=0.0) > 1e-3
-            if (
-                moves
-                and self._feasible(problem, candidate, final, bounds)
-                and self._cost(problem, candidate, final) < self._cost(problem, fallback_x, final)
-            ):
-                x_init = candidate
-                lam_g = _shift_blocks(self._previous["lam_g"], k, problem.block)
-                lam_x = _shift_blocks(self._previous["lam_x"], k, self.arm.dof)
-                slopes = [self._previous["slope"]]
+    def _initial_guess(self, setup: _Setup, executed_steps: int | None) -> _Start:
+        """Where the solver starts: a feasible guess.
 
-        run = self._continuation(solver, problem, x_init, lam_g, lam_x, slopes, pvec, bounds)
-        if run["x"] is None and np.any(x_init):
+        The seed clipped to the constraints (the raw seed when clipping leaves nothing of it), or the
+        previous plan shifted by the executed steps when that still moves, is feasible and is cheaper
+        (warm start at the previous slope). A plan that holds still is not continued: the next solve
+        restarts the slope continuation, where gradients exist.
+        """
+        cfg, T, problem = self.config, self.config.horizon, setup.problem
+        x_init = setup.fallback_x if np.any(setup.fallback_x) else setup.seed_x
+        previous = self._previous
+        cold = _Start(x_init, None, None, list(cfg.slopes))
+        if previous is None or executed_steps is None or previous.key != setup.key:
+            return cold
+        k = min(executed_steps, T)
+        prev_u = previous.controls
+        candidate = np.vstack([prev_u[k:], np.zeros((k, prev_u.shape[1]))]).ravel()
+        final = setup.params.vector(cfg.slopes[-1])
+        moves = np.max(np.abs(candidate), initial=0.0) > 1e-3
+        if (
+            moves
+            and self._feasible(problem, candidate, final, setup.bounds)
+            and self._cost(problem, candidate, final) < self._cost(problem, setup.fallback_x, final)
+        ):
+            lam_g = _shift_blocks(previous.lam_g, k, problem.block)
+            lam_x = _shift_blocks(previous.lam_x, k, self.arm.dof)
+            return _Start(candidate, lam_g, lam_x, [previous.slope])
+        return cold
+
+    def _solve(self, setup: _Setup, start: _Start) -> _Stage:
+        """The slope continuation from the initial guess; when it never gets feasible, once more from rest."""
+        stage = self._continuation(setup, start)
+        if stage.x is None and np.any(start.x):
             # The solver could not get feasible from the seed: once more from holding still (feasible),
             # where the soft slopes still give a direction to move in.
-            retry = self._continuation(
-                solver, problem, np.zeros_like(x_init), None, None, list(cfg.slopes), pvec, bounds
-            )
-            retry["iterations"] += run["iterations"]
-            if retry["x"] is None:
-                retry["failure"] = run["failure"]
-            run = retry
-        x_opt, slope_done, status, iterations = run["x"], run["slope"], run["status"], run["iterations"]
-        failure, lam_g, lam_x = run["failure"], run["lam_g"], run["lam_x"]
+            rest = _Start(np.zeros_like(start.x), None, None, list(self.config.slopes))
+            retry = self._continuation(setup, rest)
+            retry.iterations += stage.iterations
+            if retry.x is None:
+                retry.failure = stage.failure
+            stage = retry
+        return stage
 
-        final_p = pvec(slope_done)
-        if x_opt is None:
-            chosen_x, used_fallback, message = fallback_x, True, f"{failure}; fell back to the clipped seed"
+    def _choose(self, setup: _Setup, stage: _Stage) -> _Choice:
+        """The optimised trajectory unless it failed or costs more than the clipped seed; remembers it."""
+        problem, fallback_x = setup.problem, setup.fallback_x
+        final_p = setup.params.vector(stage.slope)
+        if stage.x is None:
+            chosen_x, used_fallback, message = fallback_x, True, f"{stage.failure}; fell back to the clipped seed"
             self._previous = None
         else:
-            self._previous = {
-                "U": x_opt.reshape(T, -1),
-                "lam_g": lam_g,
-                "lam_x": lam_x,
-                "key": (M, B),
-                "slope": slope_done,
-            }
-            if self._cost(problem, x_opt, final_p) > self._cost(problem, fallback_x, final_p) + 1e-9:
+            self._previous = _WarmStart(
+                stage.x.reshape(self.config.horizon, -1), stage.lam_g, stage.lam_x, setup.key, stage.slope
+            )
+            if self._cost(problem, stage.x, final_p) > self._cost(problem, fallback_x, final_p) + 1e-9:
                 chosen_x, used_fallback = fallback_x, True
-                message = f"optimised trajectory ({status}) costlier than the clipped seed; kept the seed"
+                message = f"optimised trajectory ({stage.status}) costlier than the clipped seed; kept the seed"
             else:
-                chosen_x, used_fallback = x_opt, False
-                message = f"optimised ({status}, {iterations} iterations, slope {slope_done:g})"
-                if failure:
-                    message += f"; a sharper stage failed: {failure}"
-        if relaxed:
-            message += f"; {relaxed} bound(s) the start breaks relaxed to no-worse-than-now"
-        return self._result(
-            problem,
-            chosen_x,
-            seed_x,
-            seed,
-            final_p,
-            pvec(_HARD_SLOPE),
-            q0,
-            order,
-            len(regions),
-            target_index,
-            status,
-            iterations,
-            started,
-            used_fallback,
-            message,
-            slope_done,
-        )
+                chosen_x, used_fallback = stage.x, False
+                message = f"optimised ({stage.status}, {stage.iterations} iterations, slope {stage.slope:g})"
+                if stage.failure:
+                    message += f"; a sharper stage failed: {stage.failure}"
+        if setup.relaxed:
+            message += f"; {setup.relaxed} bound(s) the start breaks relaxed to no-worse-than-now"
+        return _Choice(chosen_x, used_fallback, message, stage.status, stage.iterations, stage.slope)
 
     # Helpers ----------------------------------------------------------------------------------------
 
-    def _continuation(
-        self,
-        solver: ca.Function,
-        problem: _Problem,
-        x_init: np.ndarray,
-        lam_g: np.ndarray | None,
-        lam_x: np.ndarray | None,
-        slopes: list[float],
-        pvec: Callable[[float], np.ndarray],
-        bounds: tuple[np.ndarray, np.ndarray],
-    ) -> dict[str, Any]:
+    def _continuation(self, setup: _Setup, start: _Start) -> _Stage:
         """Solve at each slope in turn, warm-starting each stage, until the soft model is sharp enough."""
-        cfg = self.config
-        out: dict[str, Any] = {"x": None, "slope": slopes[0], "status": "not run", "iterations": 0, "failure": ""}
-        out["lam_g"], out["lam_x"] = lam_g, lam_x
-        for slope in slopes:
+        cfg, problem, solver, bounds = self.config, setup.problem, setup.solver, setup.bounds
+        x_init, lam_g, lam_x = start.x, start.lam_g, start.lam_x
+        stage = _Stage(x=None, slope=start.slopes[0], lam_g=lam_g, lam_x=lam_x)
+        for slope in start.slopes:
+            p = setup.params.vector(slope)
             args: dict[str, Any] = {
                 "x0": x_init / cfg.step_limit,
-                "p": pvec(slope),
+                "p": p,
                 "lbg": bounds[0],
                 "ubg": bounds[1],
                 "lbx": -1.0,
@@ -483,23 +565,23 @@ class GBSPPlanner:
             try:
                 sol = solver(**args)
             except RuntimeError as exc:  # casadi raises on evaluation errors (NaN, solver crash)
-                out["status"], out["failure"] = "exception", f"solver {cfg.solver} raised: {exc}"
+                stage.status, stage.failure = "exception", f"solver {cfg.solver} raised: {exc}"
                 break
             stats = solver.stats()
-            out["status"] = status = str(stats.get("return_status", "unknown"))
-            out["iterations"] += int(stats.get("iter_count", 0))
+            stage.status = status = str(stats.get("return_status", "unknown"))
+            stage.iterations += int(stats.get("iter_count", 0))
             x = np.asarray(sol["x"]).ravel() * cfg.step_limit
             # An unconverged but feasible iterate is still a usable plan in a receding horizon (it is
             # compared with the seed by the caller); an infeasible or non-finite one is a failure.
-            if not np.all(np.isfinite(x)) or not self._feasible(problem, x, pvec(slope), bounds):
-                out["failure"] = f"solver {cfg.solver} returned an infeasible trajectory ({status})"
+            if not np.all(np.isfinite(x)) or not self._feasible(problem, x, p, bounds):
+                stage.failure = f"solver {cfg.solver} returned an infeasible trajectory ({status})"
                 break
             lam_g, lam_x = np.asarray(sol["lam_g"]).ravel(), np.asarray(sol["lam_x"]).ravel()
-            out.update(x=x, slope=slope, lam_g=lam_g, lam_x=lam_x)
+            stage.x, stage.slope, stage.lam_g, stage.lam_x = x, slope, lam_g, lam_x
             x_init = x
-            if self._sharp_enough(problem, x, pvec(slope), pvec(_HARD_SLOPE)):
+            if self._sharp_enough(problem, x, p, setup.params.vector(_HARD_SLOPE)):
                 break
-        return out
+        return stage
 
     def _select_regions(self, regions: Sequence[RegionLike], tag: TagEstimate | None) -> tuple[list[int], int | None]:
         """Region indices to plan for (the tag's first), and the tag's region index."""
@@ -595,26 +677,10 @@ class GBSPPlanner:
             u[bad[0] :] = 0.0
         return u.ravel()
 
-    def _result(
-        self,
-        problem: _Problem,
-        x: np.ndarray,
-        seed_x: np.ndarray,
-        seed: np.ndarray,
-        p: np.ndarray,
-        p_hard: np.ndarray,
-        q0: np.ndarray,
-        order: list[int],
-        n_regions: int,
-        target_index: int | None,
-        status: str,
-        iterations: int,
-        started: float,
-        used_fallback: bool,
-        message: str,
-        slope: float,
-    ) -> PlanResult:
+    def _result(self, setup: _Setup, choice: _Choice, q0: np.ndarray, started: float) -> PlanResult:
         T, n = self.config.horizon, self.arm.dof
+        problem, x = setup.problem, choice.x
+        p, p_hard = setup.params.vector(choice.slope), setup.params.vector(_HARD_SLOPE)
         U = x.reshape(T, n)
         controls = np.vstack([U, np.zeros((1, n))])
         trajectory = q0 + np.vstack([np.zeros((1, n)), np.cumsum(U, axis=0)])
@@ -622,8 +688,8 @@ class GBSPPlanner:
 
         def traces(xx: np.ndarray) -> np.ndarray:
             tr = np.asarray(problem.evaluate(xx, p_hard)[2]).reshape(T + 1, -1)
-            out = np.full((T + 1, n_regions), np.nan)
-            for m, i in enumerate(order):
+            out = np.full((T + 1, setup.n_regions), np.nan)
+            for m, i in enumerate(setup.order):
                 out[:, i] = tr[:, m]
             return out
 
@@ -632,19 +698,19 @@ class GBSPPlanner:
             joint_trajectory=trajectory,
             controls=controls,
             cost=float(control) + float(uncertainty),
-            seed_cost=self._cost(problem, seed_x, p),
+            seed_cost=self._cost(problem, setup.seed_x, p),
             cost_terms={"control": float(control), "uncertainty": float(uncertainty)},
             predicted_traces=traces(x),
-            seed_traces=traces(seed_x),
-            seed_trajectory=seed,
+            seed_traces=traces(setup.seed_x),
+            seed_trajectory=setup.seed,
             camera_path=cams,
-            status=status,
-            iterations=iterations,
+            status=choice.status,
+            iterations=choice.iterations,
             solve_time=time.perf_counter() - started,
-            used_fallback=used_fallback,
-            message=message,
-            slope=slope,
-            target_index=target_index,
+            used_fallback=choice.used_fallback,
+            message=choice.message,
+            slope=choice.slope,
+            target_index=setup.target_index,
         )
 
 
