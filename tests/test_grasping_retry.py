@@ -8,6 +8,7 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 import torch
+from py_trees.blackboard import Blackboard
 from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
@@ -15,12 +16,13 @@ from ticking import tick_until_done
 from rfgrasp_bt.grasping.clearance import fingers_clear, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
-from rfgrasp_bt.grasping.primitive import OPEN, GraspPrimitive, _wrist_points, clearer_half_turn, top_down_pose
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
+from rfgrasp_bt.motion.grasp import _wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import LAST_REPORT, AttemptGrasp, tried_grasps_key
+from rfgrasp_bt.skills.grasping import GRASP_REPORT, AttemptGrasp
 
 torch.set_num_threads(1)
 
@@ -96,8 +98,8 @@ def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
         skill = AttemptGrasp(f"grasp{attempt}", {"target": empty_table, "policy": "heuristic"})
         skill.setup(context=ctx)
         assert tick_until_done(skill, world) == Status.FAILURE
-        decisions.append(ctx.resources[LAST_REPORT].decision)
-    assert len(ctx.resources[tried_grasps_key(TARGET)]) == 2
+        decisions.append(Blackboard.get(f"/{GRASP_REPORT}").decision)
+    assert len(Blackboard.get("/tried_grasps")[TARGET]) == 2, "the tried port remembers both failures"
     first, second = decisions
     assert (first.rotation, first.row, first.col) != (second.rotation, second.row, second.col)
 
@@ -348,7 +350,7 @@ def test_a_lift_that_does_not_rise_holds_nothing_and_lets_go() -> None:
         pass
     assert primitive.outcome is not None and not primitive.outcome.holding
     assert primitive.outcome.reason == "the lift stalled: the jaws hold something fixed"
-    assert robot.gripper_commands[-1] == OPEN, "the jaws open again"
+    assert robot.gripper_commands[-1] == GRIPPER_OPEN, "the jaws open again"
 
 
 def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:

@@ -16,9 +16,9 @@ import numpy as np
 
 from ..interfaces import Robot
 from ..kinematics import GRIPPER, UR5E, GripperGeometry
-from .primitive import top_down_pose
+from ..motion.poses import top_down_pose
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # scipy is imported when a map is built, not when this module loads
     from ..perception.heightmap import HeightMaps
     from .policy import GraspDecision
 

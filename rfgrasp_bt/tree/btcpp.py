@@ -22,7 +22,6 @@ YAML gives the same tree (:func:`tree_summary` is what the round-trip test compa
 
 from __future__ import annotations
 
-import difflib
 import json
 import os
 import typing
@@ -36,6 +35,7 @@ import numpy as np
 import yaml
 
 from ..errors import InputError, Problem
+from ..inputcheck import did_you_mean
 from ..registry import SkillRegistry
 from ..skill import REQUIRED, Skill
 from ..yamlpos import load_text
@@ -268,7 +268,8 @@ def _subtree_model(tree_id: str, document: TreeDocument) -> ET.Element:
 def _skill_model(cls: type[Skill]) -> ET.Element:
     element = ET.Element("Action", {"ID": cls.NAME})
     for name, port in cls.PORTS.items():
-        element.append(_port(port.direction, name, describe_type(port.type), port.doc, port.default))
+        default = Ref(port.key) if port.key else port.default  # BT.CPP's default remapping
+        element.append(_port(port.direction, name, describe_type(port.type), port.doc, default))
     doc = (cls.__doc__ or "").strip()
     _metadata(element, description=" ".join(doc.split()))
     return element
@@ -398,7 +399,7 @@ class _Importer:
                 file = f"{tree_id}.yaml"
             types = {
                 port.attrs.get("name"): PARAMETER_TYPES.get(port.attrs.get("type", "any"), Any)
-                for port in (self.models.get(tree_id).children if tree_id in self.models else [])
+                for port in (self.models[tree_id].children if tree_id in self.models else [])
             }
             body = {"file": file}
             if attrs:
@@ -437,8 +438,7 @@ class _Importer:
                 body[ours] = self.value(element, text, declared)
         else:
             builtin = sorted({*_BY_ID, *_NATIVE_IDS, "SubTree", "CheckEntry", "PolicyParallel", "SwitchN"})
-            close = difflib.get_close_matches(tag, [*builtin, *self.registry.names()], n=3, cutoff=0.6)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            hint = did_you_mean(tag, [*builtin, *self.registry.names()], show=str)
             self.problem(
                 element, f"unknown node <{tag}>{hint} (not a registered skill nor one of {', '.join(builtin)})"
             )
@@ -446,10 +446,10 @@ class _Importer:
         if name is not None:
             body = {"name": name, **body}
         children = [child for child in (self.node(c) for c in element.children if c.tag != "MetadataFields") if child]
-        node_type = BUILTIN_NODES.get(kind)
-        if node_type is not None and node_type.children_key == "children":
+        builtin_type = BUILTIN_NODES.get(kind)
+        if builtin_type is not None and builtin_type.children_key == "children":
             body["children"] = children
-        elif node_type is not None and node_type.children_key == "child":
+        elif builtin_type is not None and builtin_type.children_key == "child":
             if len(children) != 1:
                 self.problem(element, f"<{tag}> takes exactly one child, got {len(children)}")
             elif children:

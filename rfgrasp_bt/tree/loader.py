@@ -10,7 +10,6 @@ same file, not an enclosing ``for_each`` variable), and include cycles.
 
 from __future__ import annotations
 
-import difflib
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 from .. import registry as _registry
 from ..errors import InputError, Problem
+from ..inputcheck import did_you_mean, unknown_key_message
 from ..skill import REQUIRED, Skill
 from ..yamlpos import LocatedDict, LocatedList, load, location_of
 from .nodes import ALIASES, BUILTIN_NODES, CONDITION_OPERATORS, SPECIAL_PARAMS, NodeType, canonical
@@ -100,10 +100,9 @@ class _Loader:
     def unknown_keys(self, path: str, mapping: LocatedDict, allowed: list[str], what: str) -> None:
         for key in mapping:
             if key not in allowed:
-                hint = _suggest(str(key), allowed)
-                if mapping[key] is None and not hint:
-                    hint = '; inside {...} a comma ends a value: quote a value that holds one (doc: "a, b in order")'
-                self.problem(self.at_key(path, mapping, key), f"{what} has no '{key}'{hint}")
+                comma = '; inside {...} a comma ends a value: quote a value that holds one (doc: "a, b in order")'
+                message = unknown_key_message(what, key, allowed, comma if mapping[key] is None else "")
+                self.problem(self.at_key(path, mapping, key), message)
 
     # Files --------------------------------------------------------------------------------------
 
@@ -199,7 +198,7 @@ class _Loader:
             )
             type_name = body.get("type", "any")
             if type_name not in PARAMETER_TYPES:
-                hint = _suggest(str(type_name), list(PARAMETER_TYPES))
+                hint = did_you_mean(str(type_name), list(PARAMETER_TYPES))
                 message = f"parameter '{pname}': unknown type {type_name!r}{hint} (types: {', '.join(PARAMETER_TYPES)})"
                 self.problem(self.at(path, body, "type"), message)
                 continue
@@ -254,7 +253,7 @@ class _Loader:
         if isinstance(type_name, str) and type_name in self.registry:
             return self.skill(path, type_name, name, body, type_source, scope, loop_vars)
         known = [*BUILTIN_NODES, *ALIASES, *self.registry.names()]
-        self.problem(type_source, f"unknown node type '{type_name}'{_suggest(str(type_name), known)}")
+        self.problem(type_source, f"unknown node type '{type_name}'{did_you_mean(str(type_name), known)}")
         return None
 
     def builtin(
@@ -439,7 +438,7 @@ class _Loader:
                 names = [*child.parameters, *child.outputs]
                 self.problem(
                     self.at_key(path, bindings, pname),
-                    f"subtree '{child.name}' has no parameter '{pname}'{_suggest(str(pname), names)}"
+                    f"subtree '{child.name}' has no parameter '{pname}'{did_you_mean(str(pname), names)}"
                     f" (parameters: {', '.join(names) or 'none'})",
                 )
                 continue
@@ -479,11 +478,20 @@ class _Loader:
                 names = list(ports)
                 self.problem(
                     self.at_key(path, body, key),
-                    f"skill '{type_name}' has no port '{key}'{_suggest(str(key), names)}"
+                    f"skill '{type_name}' has no port '{key}'{did_you_mean(str(key), names)}"
                     f" (ports: {', '.join(names) or 'none'})",
                 )
         params: dict[str, Any] = {}
         for pname, port in ports.items():
+            if pname not in body and port.key:
+                default = Ref(port.key)
+                what = f"port '{type_name}.{pname}', unbound"
+                if port.direction == "output":
+                    scope.writes.setdefault(default.key, (port.type, type_source))
+                else:
+                    scope.reads.append(_Read(default, type_source, port.type, loop_vars, what))
+                params[pname] = default
+                continue
             if pname not in body:
                 if port.required or port.direction == "output":
                     doc = f" ({describe_type(port.type)}: {port.doc})" if port.doc else f" ({describe_type(port.type)})"
@@ -514,6 +522,16 @@ class _Loader:
 
     # References ---------------------------------------------------------------------------------
 
+    def writers_hint(self, key: str) -> str:
+        """Which skills write ``{key}`` when their output is left unbound: what a missing wiring lacks."""
+        writers = [
+            f"{name}.{pname}"
+            for name in self.registry
+            for pname, port in self.registry.get(name).PORTS.items()
+            if port.direction == "output" and port.key == key
+        ]
+        return f"; {' or '.join(writers)} writes it (add one to this file, or bind the port)" if writers else ""
+
     def check_references(self, scope: _FileScope) -> None:
         for read in scope.reads:
             key = read.ref.key
@@ -527,12 +545,11 @@ class _Loader:
                 origin = f"'{{{key}}}' (written at line {where.line})"
             else:
                 known = sorted({*scope.parameters, *scope.writes, *read.loop_vars})
-                close = difflib.get_close_matches(key, known, n=3, cutoff=0.6)
-                hint = f"; did you mean {', '.join('{' + c + '}' for c in close)}?" if close else ""
+                hint = did_you_mean(key, known, show=lambda c: "{" + c + "}")
                 self.problem(
                     read.source,
                     f"'{{{key}}}' ({read.what}) is not provided by anything: not a parameter of this tree, "
-                    f"not written by an output port or subtree, not a for_each variable{hint}",
+                    f"not written by an output port or subtree, not a for_each variable{hint}{self.writers_hint(key)}",
                 )
                 continue
             if not compatible(provided_type, read.expected):
@@ -548,7 +565,7 @@ class _Loader:
                 self.problem(
                     read.source,
                     f"{read.what} is fixed when the tree is built: it takes a literal or a tree parameter, "
-                    f"and '{{{key}}}' is not a parameter of this tree{_suggest(key, list(scope.parameters))}",
+                    f"and '{{{key}}}' is not a parameter of this tree{did_you_mean(key, list(scope.parameters))}",
                 )
             elif not compatible(parameter.type, read.expected):
                 self.problem(
@@ -564,8 +581,3 @@ def _quote_hint(value: Any) -> str:
         key = next(iter(value))
         return f'; unquoted, {{{key}}} is a YAML mapping: write "{{{key}}}" in quotes'
     return ""
-
-
-def _suggest(name: str, choices: list[str]) -> str:
-    close = difflib.get_close_matches(name, sorted(set(choices)), n=3, cutoff=0.6)
-    return f"; did you mean {', '.join(repr(c) for c in close)}?" if close else ""
