@@ -52,13 +52,13 @@ def test_every_problem_of_a_cell_file_is_reported_at_its_position(tmp_path):
     messages = [str(p) for p in caught.value.problems]
     assert f"{bad}:3:16: robot.joint_speed = 9.0 is outside [0.01, 3.14159]" in messages
     assert any(
-        m.startswith(f"{bad}:4:19: robot.gripper.type = 'vacuum' is not one of: robotiq_socket, tool_io")
+        m.startswith(f"{bad}:4:19: unknown robot.gripper.type 'vacuum' (valid: robotiq_socket, tool_io)")
         for m in messages
     )
     assert any(m.startswith(f"{bad}:8:25: rfid.antennas[0].position must be a list of 3 numbers") for m in messages)
     assert f"{bad}:8:5: rfid.antennas: a 3D position needs at least 4 antennas" in messages
     assert any(m.startswith(f"{bad}:9:21: rfid.tags.cup.epc must be an EPC-96") for m in messages)
-    assert any(m.startswith(f"{bad}:10:1: unknown key 'colour' in the cell") for m in messages)
+    assert any(m.startswith(f"{bad}:10:1: the cell has no 'colour' (valid: camera,") for m in messages)
 
 
 def test_the_run_command_checks_world_options_with_exit_code_2(tmp_path):

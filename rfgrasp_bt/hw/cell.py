@@ -165,7 +165,7 @@ def _rfid(c: _Checker, doc: dict) -> RFIDCell:
         c.error(doc, "rfid", "missing required 'rfid'")
     antennas: list[AntennaCell] = []
     for i, a in enumerate(c.items(m, "antennas")):
-        c.unknown_keys(a, f"rfid.antennas[{i}]", {"id", "position", "range_offset"})
+        c.unknown_keys(a, {"id", "position", "range_offset"}, f"rfid.antennas[{i}]")
         antennas.append(
             AntennaCell(
                 id=c.integer(a, "id", i + 1, f"rfid.antennas[{i}]", 1, 65535),
@@ -205,7 +205,7 @@ def parse_cell(doc: Any, source: str = "<cell>") -> CellConfig:
     if not isinstance(doc, dict):
         raise InputError(Problem(source, 1, 1, "a cell file must be a YAML mapping"))
     c = _Checker(source)
-    c.unknown_keys(doc, "the cell", _TOP)
+    c.unknown_keys(doc, _TOP, "the cell")
     robot, camera, rfid = _robot(c, doc), _camera(c, doc), _rfid(c, doc)
     ws = c.mapping(doc, "workspace", "workspace", {"low", "high"}) or {}
     low = c.vector(ws, "low", (3,), "workspace", (-0.45, -0.65, 0.0))
@@ -218,7 +218,7 @@ def parse_cell(doc: Any, source: str = "<cell>") -> CellConfig:
         if not isinstance(p, dict):
             c.error(raw_places, name, f"places.{name} must be a mapping with center and half_extents")
             continue
-        c.unknown_keys(p, f"places.{name}", {"center", "half_extents"})
+        c.unknown_keys(p, {"center", "half_extents"}, f"places.{name}")
         center = c.vector(p, "center", (3,), f"places.{name}")
         half = c.vector(p, "half_extents", (3,), f"places.{name}", positive=True)
         if center and half:
