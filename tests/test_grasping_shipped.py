@@ -30,11 +30,30 @@ def test_shipped_model_loads_and_says_how_it_was_made(attention: str) -> None:
     assert path.stat().st_size < 5_000_000
 
 
+#: (scene family, observation, attempts, least success): the shipped RF model measured 29/30 and 9/20 here.
+HELD_OUT = {
+    "piles-overhead": ("piles", "overhead", 30, 0.80),
+    "search-wrist": ("search", "wrist", 20, 0.35),
+}
+
+
 @pytest.mark.slow
-def test_shipped_rf_model_grasps_the_target_or_what_covers_it_on_held_out_scenes() -> None:
-    result = evaluate_policy(load_policy("rf"), attempts=30, first_seed=HELD_OUT_SEED)
-    print(
-        f"shipped rf model: grasp success {result.success_rate:.1%} over {result.attempts} attempts {result.as_dict()}"
+@pytest.mark.parametrize("case", list(HELD_OUT))
+def test_shipped_rf_model_grasps_the_target_or_what_covers_it_on_held_out_scenes(case: str) -> None:
+    scenes, observation, attempts, least = HELD_OUT[case]
+    result = evaluate_policy(
+        load_policy("rf"), attempts=attempts, first_seed=HELD_OUT_SEED, scenes=scenes, observation=observation
     )
-    assert result.attempts == 30
-    assert result.success_rate >= 0.70
+    print(f"shipped rf model, {case}: grasp success {result.success_rate:.1%} {result.as_dict()}")
+    assert result.attempts == attempts
+    assert result.success_rate >= least
+
+
+def test_the_shipped_models_were_fine_tuned_on_the_search_scenes_from_a_recorded_first_stage() -> None:
+    for attention in ("rf", "color"):
+        info = json.loads(shipped_model_path(attention).with_suffix(".json").read_text())
+        assert (info["scene_family"], info["observation"]) == ("search", "wrist")
+        first = info["fine_tuned_from"]
+        assert first["command"].startswith(f"rfgrasp train-grasp --attention {attention}")
+        assert len(first["sha256"]) == 64
+        assert shipped_model_path(attention).with_name(f"grasp_{attention}_piles_training.csv").is_file()
