@@ -1,4 +1,5 @@
-"""``rfgrasp train-grasp``: train the grasp Q network in the pybullet world and export the model."""
+"""``rfgrasp train-grasp`` and ``rfgrasp eval-grasp``: train the grasp Q network in the pybullet world, export
+the model, and measure a model on held-out scenes."""
 
 from __future__ import annotations
 
@@ -8,14 +9,16 @@ import shlex
 import shutil
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
 
 from ..config import GraspingConfig
+from .scenes import SCENE_FAMILIES
 
-__all__ = ["train_grasp", "export_model"]
+__all__ = ["train_grasp", "eval_grasp", "export_model"]
 
 
 def export_model(run: Any, model_path: Path, command: str) -> None:
@@ -62,6 +65,28 @@ def export_model(run: Any, model_path: Path, command: str) -> None:
     os.replace(tmp, model_path.with_suffix(".json"))
 
 
+def _scenes_option(default: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """``--scenes``: a family of :data:`rfgrasp_bt.grasping.scenes.SCENE_FAMILIES`."""
+    return click.option(
+        "--scenes",
+        type=click.Choice(list(SCENE_FAMILIES)),
+        default=default,
+        show_default=True,
+        help="piles: a target in a heap; search: the search suites' layouts (boxes, dividers, piles)",
+    )
+
+
+def _observation_option(default: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    """``--observation``: where the height maps come from (:data:`rfgrasp_bt.grasping.environment.OBSERVATIONS`)."""
+    return click.option(
+        "--observation",
+        type=click.Choice(["overhead", "wrist"]),
+        default=default,
+        show_default=True,
+        help="height maps from a fixed overhead camera, or fused from wrist-camera views as at run time",
+    )
+
+
 @click.command("train-grasp")
 @click.option(
     "--attention",
@@ -97,20 +122,8 @@ def export_model(run: Any, model_path: Path, command: str) -> None:
 @click.option("--epsilon-decay", type=float, default=0.995, show_default=True)
 @click.option("--threads", type=click.IntRange(1), default=1, show_default=True, help="torch CPU threads")
 @click.option("--rerun", "rerun_path", default=None, help="record loss and success to this .rrd (or 'spawn')")
-@click.option(
-    "--scenes",
-    type=click.Choice(["piles", "search"]),
-    default="piles",
-    show_default=True,
-    help="piles: a target in a heap; search: the search suites' layouts (boxes, dividers, piles)",
-)
-@click.option(
-    "--observation",
-    type=click.Choice(["overhead", "wrist"]),
-    default="overhead",
-    show_default=True,
-    help="height maps from a fixed overhead camera, or fused from wrist-camera views as at run time",
-)
+@_scenes_option("piles")
+@_observation_option("overhead")
 @click.option(
     "--init-model",
     type=click.Path(exists=True, dir_okay=False, path_type=Path),
@@ -203,8 +216,8 @@ def train_grasp(
     help="checkpoint to evaluate (default: the shipped model of the policy)",
 )
 @click.option("--attempts", type=click.IntRange(1), default=30, show_default=True)
-@click.option("--scenes", type=click.Choice(["piles", "search"]), default="search", show_default=True)
-@click.option("--observation", type=click.Choice(["overhead", "wrist"]), default="wrist", show_default=True)
+@_scenes_option("search")
+@_observation_option("wrist")
 @click.option("--max-attempts", type=click.IntRange(1), default=5, show_default=True, help="grasps per scene")
 @click.option("--json", "as_json", is_flag=True, help="print the figures as one JSON object")
 def eval_grasp(
