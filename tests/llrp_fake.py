@@ -10,6 +10,7 @@ independently of sllurp (which the client uses to decode), tests the client agai
 
 from __future__ import annotations
 
+import abc
 import contextlib
 import math
 import socket
@@ -55,7 +56,7 @@ def tag_report(epc: str, antenna: int, channel: int, phase: float, rssi: float) 
     return tlv(240, body)
 
 
-class LoopbackServer:
+class LoopbackServer(abc.ABC):
     """A TCP server on 127.0.0.1 (a free port) running ``_session(client)`` for each client, one thread each."""
 
     def __init__(self) -> None:
@@ -77,8 +78,9 @@ class LoopbackServer:
         with client, contextlib.suppress(OSError):  # OSError: the client went away
             self._session(client)
 
+    @abc.abstractmethod
     def _session(self, client: socket.socket) -> None:
-        raise NotImplementedError
+        """What the server does with one client's connection (the protocol the fake speaks)."""
 
     def close(self) -> None:
         with contextlib.suppress(OSError):

@@ -85,6 +85,7 @@ class GraspEnvironment:
         self.scenes = scenes
         self.observation = observation
         self.target_epc = ""
+        self._views = np.random.default_rng(0)  # reseeded per scene by reset()
         self.config = config
         self.max_attempts = max_attempts
         self.overhead_size = overhead_size
@@ -136,20 +137,19 @@ class GraspEnvironment:
         return None if self.tag is None else rf_attention(self.heightmaps, self.tag, self.config)
 
     def _wrist_heightmaps(self) -> HeightMaps:
-        """Height maps fused from wrist-camera frames looking at the RF estimate (see the module docstring)."""
+        """Height maps fused from wrist-camera frames looking at the RF estimate (see the module docstring);
+        without an estimate, the one frame from wherever the arm is."""
         from ..perception.workspace_map import WorkspaceMap
         from ..planning.seed import look_at_viewpoint
 
         robot = self.world.robot
-        look_at = self.tag.position if self.tag is not None else self.world.ground_truth.tag_position(self.target_epc)
         workspace_map = WorkspaceMap(heightmap_resolution=self.config.heightmap_resolution)
-        views = 0
-        for _ in range(6 * WRIST_VIEWS):
-            if views == WRIST_VIEWS:
-                break
+        views, draws = 0, 0
+        while self.tag is not None and views < WRIST_VIEWS and draws < 6 * WRIST_VIEWS:
+            draws += 1
             turn = float(self._views.uniform(-np.pi, np.pi))
             standoff, lean = float(self._views.uniform(0.28, 0.42)), float(self._views.uniform(0.0, 0.8))
-            camera = look_at_viewpoint(look_at, robot.camera_pose(), standoff, lean, robot.base_pose, turn)
+            camera = look_at_viewpoint(self.tag.position, robot.camera_pose(), standoff, lean, robot.base_pose, turn)
             tool = camera @ np.linalg.inv(robot.arm.flange_to_camera) @ robot.arm.flange_to_tool
             q = robot.solve_ik(tool)
             if camera[2, 3] < 0.15 or q is None:
@@ -157,7 +157,7 @@ class GraspEnvironment:
             self._move_joints(q)
             workspace_map.integrate(self.world.camera.capture())
             views += 1
-        if views == 0:  # nothing reachable looks at it: the view from wherever the arm is
+        if views == 0:  # no estimate, or nothing reachable looks at it
             workspace_map.integrate(self.world.camera.capture())
         return workspace_map.heightmaps()
 

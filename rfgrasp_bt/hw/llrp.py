@@ -14,6 +14,7 @@ timeouts are this module's, so a reader that stops answering is a
 
 from __future__ import annotations
 
+import contextlib
 import math
 import socket
 import struct
@@ -195,8 +196,7 @@ class LLRPReader:
 
     def close(self) -> None:
         try:
-            self._request({"CLOSE_CONNECTION": {}}, "CLOSE_CONNECTION_RESPONSE")
-        except HardwareFault:
-            pass
+            with contextlib.suppress(HardwareFault):  # a reader that went away is closed all the same
+                self._request({"CLOSE_CONNECTION": {}}, "CLOSE_CONNECTION_RESPONSE")
         finally:
             self._sock.close()
