@@ -102,7 +102,7 @@ def test_depth_noise_grows_with_the_square_of_depth():
 
 
 def test_overhead_camera_sees_the_whole_table_top_down(world):
-    frame = world.render_overhead(320, 240)
+    frame = world.render_overhead(320, 240, include_robot=False)  # wherever earlier tests left the arm
     assert frame.T_world_camera[2, 3] == pytest.approx(1.5)
     for corner in [(-0.4, -0.6, 0.0), (0.4, 0.6, 0.0), (0.4, -0.6, 0.0), (-0.4, 0.6, 0.0)]:
         u, v, z = _project(frame, np.array(corner))
