@@ -85,10 +85,14 @@ def bench_solves(comparison: baseline.Comparison, scenes: int, region_counts: li
     print(f"GBSP planner, T = {HORIZON}, {scenes} scenes, {WARM_REPLANS} warm re-solves each; seconds")
     print("(cpu = process time of the same calls, which other processes on a shared machine do not inflate)")
     if with_base:
-        print("(x) = ratio to the baseline commit in this same run; cost diff = largest |cost / baseline cost - 1|")
+        print(
+            "(x) = ratio to the baseline commit in this same run; cost / base = the plans' predicted cost over the "
+            "baseline's, median [min, max], first solves (the same problems) and warm re-solves (each from its own "
+            "executed steps)"
+        )
     print(
         f"{'M':>3} {'build':>6} {'first med':>9} {'max':>6} {'cpu med':>14} {'it':>4} {'warm med':>9} {'max':>6} "
-        f"{'cpu med':>14} {'it':>4} {'cost cut':>8} {'fallback':>8}" + (f" {'cost diff':>9}" if with_base else "")
+        f"{'cpu med':>14} {'it':>4} {'cost cut':>8} {'fallback':>8}"
     )
     for regions in region_counts:
         built = comparison.run("build", regions)
@@ -103,15 +107,21 @@ def bench_solves(comparison: baseline.Comparison, scenes: int, region_counts: li
             f"{warm_cpu:>7.3f}{baseline.ratio(warm_cpu, b and med(b['warm_cpu'])):>7} {med(r['warm_it']):>4.0f} "
             f"{med(r['gain']):>8.0%} {sum(r['fallbacks']):>8.0f}"
         )
-        if b is not None:
-            diff = max(abs(now / base - 1.0) for now, base in zip(r["costs"], b["costs"], strict=True))
-            line += f" {diff:>9.2%}"
         print(line, flush=True)
         if b is not None:
+            ratios = np.array(r["costs"]) / np.array(b["costs"])
+            first = ratios[:: WARM_REPLANS + 1]
+            warm = np.delete(ratios, np.s_[:: WARM_REPLANS + 1])
             print(
                 f"    baseline: first cpu med {med(b['first_cpu']):.3f}, warm cpu med {med(b['warm_cpu']):.3f}, "
                 f"first wall med {med(b['first']):.3f}, warm wall med {med(b['warm']):.3f}, "
-                f"build {built['base']['build']:.2f}",
+                f"build {built['base']['build']:.2f}, cost cut {med(b['gain']):.0%}, iterations first "
+                f"{med(b['first_it']):.0f} warm {med(b['warm_it']):.0f}",
+                flush=True,
+            )
+            print(
+                f"    cost / base: first {np.median(first):.3f} [{first.min():.3f}, {first.max():.3f}], "
+                f"warm {np.median(warm):.3f} [{warm.min():.3f}, {warm.max():.3f}]",
                 flush=True,
             )
 

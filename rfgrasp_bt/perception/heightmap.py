@@ -112,40 +112,43 @@ class HeightMapFusion:
 
     def integrate(self, frame: CameraFrame) -> None:
         points, valid = world_image(frame)
-        table_z = np.float32(self.workspace.z_range[0])
+        # Integer indices of the valid pixels, one channel at a time: numpy's boolean indexing of
+        # (H, W, 3) arrays is several times slower than this.
+        pixels = np.flatnonzero(valid)
+        xyz, rgb = points.reshape(-1, 3), np.asarray(frame.rgb).reshape(-1, 3)
         inverse = np.float32(1.0 / self.resolution)
-        rows = np.floor((points[..., 0] - np.float32(self.origin[0])) * inverse).astype(np.int32)
-        cols = np.floor((points[..., 1] - np.float32(self.origin[1])) * inverse).astype(np.int32)
-        heights = points[..., 2] - table_z
+        rows = np.floor((xyz[pixels, 0] - np.float32(self.origin[0])) * inverse).astype(np.int32)
+        cols = np.floor((xyz[pixels, 1] - np.float32(self.origin[1])) * inverse).astype(np.int32)
+        heights = xyz[pixels, 2] - np.float32(self.workspace.z_range[0])
         # Points a little below the table top are depth noise on the table; far below is the floor.
-        keep = valid & (heights >= -0.01) & (heights <= np.float32(self.workspace.size[2]))
+        keep = (heights >= -0.01) & (heights <= np.float32(self.workspace.size[2]))
         keep &= (rows >= 0) & (rows < self.shape[0]) & (cols >= 0) & (cols < self.shape[1])
-        if not keep.any():
+        kept = np.flatnonzero(keep)
+        if not len(kept):
             return
-        rc = np.stack([rows[keep], cols[keep]], axis=1)
-        heights = heights[keep]
-        colors = np.asarray(frame.rgb)[keep]
+        rows, cols, pixels = rows[kept], cols[kept], pixels[kept]
         # One key per point orders by height (10 um steps) and carries the point's colour along, so a
         # single maximum gives each cell its highest point and that point's colour.
-        quantised = np.round(np.maximum(heights, 0.0) * _HEIGHT_STEPS_PER_M).astype(np.int64)
-        colors = colors.astype(np.int64)
-        keys = (quantised << 24) | (colors[:, 0] << 16) | (colors[:, 1] << 8) | colors[:, 2]
+        keys = np.round(np.maximum(heights[kept], 0.0) * _HEIGHT_STEPS_PER_M).astype(np.int64) << 24
+        for channel, shift in ((0, 16), (1, 8), (2, 0)):
+            keys |= rgb[pixels, channel].astype(np.int64) << shift
+        rc = np.array([[rows.min(), cols.min()], [rows.max(), cols.max()]])
         pad = self.fill_radius
-        low = np.maximum(rc.min(axis=0) - pad, 0)
-        high = np.minimum(rc.max(axis=0) + pad + 1, np.array(self.shape))
+        low = np.maximum(rc[0] - pad, 0)
+        high = np.minimum(rc[1] + pad + 1, np.array(self.shape))
         window = np.full(tuple(high - low), -1, dtype=np.int64)
-        local = rc - low
-        np.maximum.at(window.reshape(-1), local[:, 0] * window.shape[1] + local[:, 1], keys)
+        np.maximum.at(window.reshape(-1), (rows - low[0]) * window.shape[1] + (cols - low[1]), keys)
         if pad > 0:
             # Holes between this frame's pixels take the highest neighbour within fill_radius cells.
             neighbours = ndimage.maximum_filter(window, size=2 * pad + 1, mode="constant", cval=-1)
             window = np.where(window >= 0, window, neighbours)
         seen = window >= 0
         target = (slice(low[0], high[0]), slice(low[1], high[1]))
-        key = window[seen]
-        self._height[target][seen] = (key >> 24).astype(np.float32) / _HEIGHT_STEPS_PER_M
-        self._color[target][seen] = np.stack([(key >> 16) & 255, (key >> 8) & 255, key & 255], axis=1).astype(np.uint8)
-        self._observed[target][seen] = True
+        np.copyto(self._height[target], (window >> 24).astype(np.float32) / _HEIGHT_STEPS_PER_M, where=seen)
+        color = self._color[target]
+        for channel, shift in ((0, 16), (1, 8), (2, 0)):
+            np.copyto(color[..., channel], ((window >> shift) & 255).astype(np.uint8), where=seen)
+        self._observed[target] |= seen
 
     def maps(self) -> HeightMaps:
         return HeightMaps(
