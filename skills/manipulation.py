@@ -197,7 +197,9 @@ class RemoveCover(Skill):
     lifts, and asks the RF reader whether the target came up too. If the target tag follows the
     gripper, what was grasped is the target itself, not a cover: FAILURE, still holding it, so a tree
     can fall back to ``tag_in_gripper``. Otherwise the item goes to the set-aside place and the skill
-    succeeds. FAILURE too when the jaws close on nothing. Counts a grasp attempt.
+    succeeds. FAILURE too when the jaws close on nothing or a motion fails. Counts a grasp attempt. Only
+    the first failure sets ``lifted_target``: a tree checks it before asking whether the target is held,
+    so a failed motion never leads to a "held" verdict read off a stray RF estimate.
     """
 
     NAME = "remove_cover"
@@ -209,11 +211,18 @@ class RemoveCover(Skill):
         "place": InputPort(str, "set_aside", doc="where the cover goes: a place name, or 'nearby' (free table)"),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
         "items_set_aside": _set_aside_count_port(),
+        "lifted_target": OutputPort(
+            bool,
+            doc="true when it failed because the grasped item is the target itself (still held): the one "
+            "failure after which a tree may check tag_in_gripper; false otherwise",
+            key="cover_lifted_target",
+        ),
     }
 
     def initialise(self) -> None:
         target: TagEstimate = self.get("target")
         self._target = target
+        self.set("lifted_target", False)
         x, y = float(target.position[0]), float(target.position[1])
         self._phase = "look down"
         self._script = MotionScript(
@@ -289,8 +298,11 @@ class RemoveCover(Skill):
             return Status.RUNNING
         fused = self._readings.fused()
         robot = self.ctx.robot
-        if fused is not None and tag_follows_tool(fused, robot.tool_pose()[:3, 3], reach=0.12, min_lift=0.08):
+        if fused is not None and tag_follows_tool(
+            fused, robot.tool_pose()[:3, 3], reach=0.12, min_lift=0.08, before=self._target
+        ):
             self.feedback_message = f"the grasped item is the target '{fused.epc}' itself, not a cover"
+            self.set("lifted_target", True)
             return Status.FAILURE
         count = _count(self, "items_set_aside")
         spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position, count)

@@ -173,7 +173,8 @@ class TagsInPlace(Skill):
 class TagInGripper(Skill):
     """Condition: the tag's fused RF estimate is at the gripper and off the table, i.e. the item is held.
 
-    Stateless (no before/after comparison), so it can follow any skill that lifted something.
+    Without ``before`` stateless, so it can follow any skill that lifted something; with it (the
+    estimate from before the lift) the tag must also have risen, which a biased estimate cannot fake.
     """
 
     NAME = "tag_in_gripper"
@@ -182,6 +183,10 @@ class TagInGripper(Skill):
         "reads": InputPort(int, 3, doc="reads fused"),
         "reach": InputPort(float, 0.12, doc="largest tag-to-tool distance of a held item (m)"),
         "min_lift": InputPort(float, 0.08, doc="lowest tag height above the table of a held item (m)"),
+        "before": InputPort(
+            TagEstimate | None, None, doc="the tag's estimate before the lift, e.g. {target_estimate}: it must rise"
+        ),
+        "min_rise": InputPort(float, 0.05, doc="how far the tag must have risen since 'before' (m)"),
     }
 
     def initialise(self) -> None:
@@ -197,8 +202,13 @@ class TagInGripper(Skill):
             self.feedback_message = self._readings.describe_miss()
             return Status.FAILURE
         tool = self.ctx.robot.tool_pose()[:3, 3]
-        held = tag_follows_tool(fused, tool, float(self.get("reach")), float(self.get("min_lift")))
+        before: TagEstimate | None = self.get("before")
+        held = tag_follows_tool(
+            fused, tool, float(self.get("reach")), float(self.get("min_lift")), before, float(self.get("min_rise"))
+        )
         distance = float(np.linalg.norm(fused.position - tool))
         state = "in the gripper" if held else "not in the gripper"
         self.feedback_message = f"'{fused.epc}' {state}: {100 * distance:.0f} cm from the tool"
+        if before is not None:
+            self.feedback_message += f", risen {100 * float(fused.position[2] - before.position[2]):.0f} cm"
         return Status.SUCCESS if held else Status.FAILURE

@@ -145,6 +145,8 @@ class FakeRFID:
         self.noise = noise
         self.rng = np.random.default_rng(0)
         self.silent: set[str] = set()
+        #: added to every estimate: a reader whose fix a multipath reflection pulls aside
+        self.bias = np.zeros(3)
 
     def inventory(self) -> list[TagInfo]:
         return [TagInfo(b.epc, b.attributes) for b in self.world.boxes if b.epc and b.epc not in self.silent]
@@ -152,7 +154,7 @@ class FakeRFID:
     def locate(self, epc: str) -> TagEstimate | None:
         for box in self.world.boxes:
             if box.epc == epc and epc not in self.silent:
-                position = box.center + self.rng.normal(0.0, self.noise, 3)
+                position = box.center + self.bias + self.rng.normal(0.0, self.noise, 3)
                 return TagEstimate(epc, position, np.eye(3) * self.noise**2, antennas_used=4)
         return None
 

@@ -20,7 +20,7 @@ from rfgrasp_bt.motion import (
     set_aside_spot,
 )
 from rfgrasp_bt.perception.heightmap import HeightMaps
-from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads
+from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads, tag_follows_tool
 from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
 from rfgrasp_bt.skills.manipulation import MoveHome, PlaceInBin, RemoveCover, SetAside
 from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagsInPlace
@@ -211,8 +211,52 @@ def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:
     skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
     assert run_skill(skill, world) == Status.FAILURE
     assert skill.feedback_message == "the grasped item is the target 't' itself, not a cover"
+    assert py_trees.blackboard.Blackboard.get("/cover_lifted_target") is True
     assert world.robot.held is target
     assert run_skill(TagInGripper("held", {"tag": "t"}), world) == Status.SUCCESS
+
+
+def test_remove_cover_that_fails_otherwise_does_not_say_it_lifted_the_target() -> None:
+    target = _block("target", (0.1, 0.0), epc="t")
+    world = BoxWorld([target], {"set_aside": SET_ASIDE})
+    world.robot.reachable = False
+    blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
+    skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
+    assert run_skill(skill, world) == Status.FAILURE
+    assert py_trees.blackboard.Blackboard.get("/cover_lifted_target") is False
+
+
+def test_tag_in_gripper_needs_the_tag_to_have_risen_when_told_where_it_was() -> None:
+    """A multipath fix 15 cm above a tag lying on the table, next to a tool that lifted nothing (stress
+    suite, soft_cover seed 0): the estimate alone says "held"; the rise since the start says no."""
+    target = _block("target", (0.1, 0.0), epc="t")
+    world = BoxWorld([target])
+    world.rfid.bias = np.array([0.0, 0.0, 0.15])
+    world.robot.pose[:3, 3] = world.robot.target[:3, 3] = (0.1, 0.0, 0.25)
+    before = world.rfid.locate("t")
+    assert run_skill(TagInGripper("held", {"tag": "t"}), world) == Status.SUCCESS
+    skill = TagInGripper("held", {"tag": "t", "before": before})
+    assert run_skill(skill, world) == Status.FAILURE
+    assert skill.feedback_message.startswith("'t' not in the gripper: 8 cm from the tool, risen ")
+
+
+def test_tag_in_gripper_confirms_a_lifted_tag_that_rose() -> None:
+    target = _block("target", (0.1, 0.0), epc="t")
+    world = BoxWorld([target])
+    before = world.rfid.locate("t")
+    world.robot.held = target  # the fake carries a held box at the tool
+    world.robot.pose[:3, 3] = world.robot.target[:3, 3] = (0.1, 0.0, 0.25)
+    skill = TagInGripper("held", {"tag": "t", "before": before})
+    assert run_skill(skill, world) == Status.SUCCESS
+    assert skill.feedback_message.startswith("'t' in the gripper: ") and "risen 22 cm" in skill.feedback_message
+
+
+def test_an_uncertain_estimate_does_not_confirm_a_hold() -> None:
+    """Spread makes a confirmation harder, not easier: 19 cm from the tool is out of a 12 cm reach
+    however wide the estimate (the old test added three standard deviations to the reach)."""
+    estimate = TagEstimate("t", np.array([0.0, 0.0, 0.18]), np.eye(3) * 0.025**2)
+    assert not tag_follows_tool(estimate, np.array([0.0, 0.19, 0.18]), reach=0.12, min_lift=0.08)
+    assert tag_follows_tool(estimate, np.array([0.0, 0.10, 0.18]), reach=0.12, min_lift=0.08)
 
 
 def test_tags_in_place_names_the_tags_outside() -> None:

@@ -28,6 +28,11 @@ root:
                 - sequence:
                     memory: true
                     children:
-                      - remove_cover: {target: "{target_estimate}", items_set_aside: "{items_set_aside}"}
+                      - remove_cover: {target: "{target_estimate}", items_set_aside: "{items_set_aside}", lifted_target: "{cover_lifted_target}"}
                       - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}", items_set_aside: "{items_set_aside}"}}
-                - tag_in_gripper: {tag: "{target}"}   # what came up with the cover was the target itself
+                - sequence:
+                    name: the target came up with the cover
+                    memory: true
+                    children:
+                      - condition: {key: "{cover_lifted_target}", equals: true}
+                      - tag_in_gripper: {tag: "{target}", before: "{target_estimate}"}

@@ -127,8 +127,23 @@ def attributes_match(attributes: dict[str, Any], query: dict[str, Any], toleranc
     return True
 
 
-def tag_follows_tool(estimate: TagEstimate, tool_position: np.ndarray, reach: float, min_lift: float) -> bool:
-    """Whether an RF estimate says the tag hangs in the gripper: close to the tool and off the table."""
-    slack = 3.0 * float(estimate.std.max())
-    near = float(np.linalg.norm(estimate.position - tool_position)) <= reach + slack
-    return near and float(estimate.position[2]) >= min_lift - slack
+def tag_follows_tool(
+    estimate: TagEstimate,
+    tool_position: np.ndarray,
+    reach: float,
+    min_lift: float,
+    before: TagEstimate | None = None,
+    min_rise: float = 0.05,
+) -> bool:
+    """Whether an RF estimate says the tag hangs in the gripper: close to the tool and off the table.
+
+    A confirmation, so noise makes it harder, not easier: the estimate must lie within ``reach`` of the
+    tool and ``min_lift`` above the table with nothing added for its spread. An estimate's position can
+    be biased (a multipath outlier put one 15 cm above a tag lying on the table, next to a tool that had
+    lifted nothing), and a bias moves with the geometry, not with the tag: with ``before`` (the tag's
+    estimate before the lift) the tag must also have risen by ``min_rise`` since.
+    """
+    near = float(np.linalg.norm(estimate.position - tool_position)) <= reach
+    lifted = float(estimate.position[2]) >= min_lift
+    rose = before is None or float(estimate.position[2] - before.position[2]) >= min_rise
+    return near and lifted and rose
