@@ -102,11 +102,15 @@ class Place:
     center: np.ndarray  # (3,) world frame: centre of the opening at rim height
     half_extents: np.ndarray  # (3,) inner half sizes
 
-    def contains(self, point: np.ndarray, margin: float = 0.0) -> bool:
-        """Whether a point lies inside the place's box (below the rim, inside the walls)."""
+    def contains(self, point: np.ndarray, margin: float = 0.0, below_floor: bool = False) -> bool:
+        """Whether a point lies inside the place's box (below the rim, inside the walls).
+
+        ``below_floor``: a point under the floor, inside the walls, counts too. For an RF fix in a place
+        that stands on the table: nothing inside its walls lies below its floor, and height is the
+        reader's weakest axis (a stress-suite fix read a tag in a bin 9 cm too low)."""
         low = self.center - self.half_extents - margin
         high = self.center + self.half_extents + margin
-        low[2] = self.center[2] - 2 * self.half_extents[2] - margin
+        low[2] = -np.inf if below_floor else self.center[2] - 2 * self.half_extents[2] - margin
         high[2] = self.center[2] + margin
         return bool(np.all(point >= low) and np.all(point <= high))
 

@@ -14,7 +14,7 @@ from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.motion import (
     CARRY_HEIGHT,
     STILL_HOLDING,
-    GripperMove,
+    GraspPrimitive,
     MotionScript,
     Step,
     ToolMove,
@@ -134,6 +134,9 @@ class PlaceInBin(Skill):
         "release_height": InputPort(float, 0.14, doc="tool height above the bin's rim when the jaws open (m)"),
         "reads": InputPort(int, 5, doc="RF reads fused for the final check"),
         "margin": InputPort(float, 0.02, doc="tolerance around the bin's box for RF noise (m)"),
+        "on_table": InputPort(
+            bool, True, doc="the place stands on the table: a fix below its floor, inside its walls, is inside"
+        ),
         "items_placed": OutputPort(
             int, doc="items placed so far (read back, written one higher): they spread over the bin", key="items_placed"
         ),
@@ -179,7 +182,7 @@ class PlaceInBin(Skill):
             return Status.FAILURE
         p = fused.position
         where = f"'{fused.epc}' reads at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})"
-        if self._place.contains(p, float(self.get("margin"))):
+        if self._place.contains(p, float(self.get("margin")), below_floor=bool(self.get("on_table"))):
             self.ctx.metrics.add("items_placed")
             self.set("items_placed", _count(self, "items_placed") + 1)
             self.feedback_message = f"{where}: inside '{self._place.name}'"
@@ -230,6 +233,7 @@ class RemoveCover(Skill):
             [*lift_steps(self.ctx.robot), ToolMove((x, y, float(self.get("view_height"))), label="look down")],
         )
         self._readings: TagReadings | None = None
+        self._grasp: GraspPrimitive | None = None
 
     def update(self) -> Status:
         if self._phase == "grasp":
@@ -256,16 +260,15 @@ class RemoveCover(Skill):
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
         grip_z = max(top - float(self.get("grip_depth")), 0.01)
-        ticks = settle_ticks(self.ctx.world.control_period, 3.0)
-        self._script = MotionScript(
+        self._grasp = GraspPrimitive(
             self.ctx.robot,
-            [
-                GripperMove(float(self.get("pre_opening")), label="pre-shape"),
-                ToolMove((x, y, top + 0.10), grasp.yaw, label="approach"),
-                ToolMove((x, y, grip_z), grasp.yaw, linear=True, label="descend", give_up_ticks=ticks),
-                GripperMove(0.0, label="close", give_up_ticks=ticks),
-                ToolMove((x, y, top + 0.15), grasp.yaw, linear=True, label="lift"),
-            ],
+            np.array([x, y, grip_z]),
+            grasp.yaw,
+            self.ctx.world.control_period,
+            approach_height=top + 0.10 - grip_z,
+            lift_height=top + 0.15 - grip_z,
+            held_opening=STILL_HOLDING,  # a cover pinched at its fold keeps the jaws only a few mm apart
+            opening=float(self.get("pre_opening")),
         )
         self._phase = "grasp"
         self.feedback_message = (
@@ -274,16 +277,20 @@ class RemoveCover(Skill):
         return Status.RUNNING
 
     def _advance_grasp(self) -> Status:
-        status = self._script.advance()
-        if status == Status.RUNNING:
-            self.feedback_message = f"grasp: {self._script.current}"
-            return status
-        if status == Status.FAILURE:
-            self.feedback_message = f"grasp: {self._script.error}"
-            return status
+        """The grasp primitive (which takes the IK branch the descent can use, and the half turn of the
+        wrist where the first has none); then whether the jaws hold something."""
+        assert self._grasp is not None
+        if self._grasp.tick():
+            self.feedback_message = f"grasp: {self._grasp.phase}"
+            return Status.RUNNING
+        outcome = self._grasp.outcome
+        assert outcome is not None
+        if outcome.reason.startswith("no IK solution"):
+            self.feedback_message = f"grasp: {outcome.reason}"
+            return Status.FAILURE
         self.ctx.metrics.add("grasp_attempts")
-        if self.ctx.robot.gripper_opening() < STILL_HOLDING:
-            self.feedback_message = "the jaws closed on nothing: the top surface slipped or was missed"
+        if not outcome.holding:
+            self.feedback_message = f"the jaws closed on nothing ({outcome.reason}): the top surface was missed"
             return Status.FAILURE
         self.ctx.metrics.add("grasp_successes")
         self._phase = "check"
@@ -313,3 +320,7 @@ class RemoveCover(Skill):
         self.ctx.metrics.add("items_set_aside")
         self.set("items_set_aside", count + 1)
         return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self._grasp is not None and self._grasp.running:
+            self.ctx.robot.stop()

@@ -132,6 +132,9 @@ class TagsInPlace(Skill):
         "place": InputPort(str, doc="name of a place from world.places(), e.g. 'bin'"),
         "reads": InputPort(int, 3, doc="reads fused per tag"),
         "margin": InputPort(float, 0.02, doc="tolerance around the place's box (m), for RF noise"),
+        "on_table": InputPort(
+            bool, True, doc="the place stands on the table: a fix below its floor, inside its walls, is inside"
+        ),
     }
 
     def initialise(self) -> None:
@@ -159,7 +162,7 @@ class TagsInPlace(Skill):
             fused = readings.fused()
             if fused is None:
                 outside.append(f"{readings.epc} (not read)")
-            elif not place.contains(fused.position, margin):
+            elif not place.contains(fused.position, margin, below_floor=bool(self.get("on_table"))):
                 p = fused.position
                 outside.append(f"{readings.epc} at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f})")
         if outside:

@@ -226,6 +226,20 @@ def test_remove_cover_that_fails_otherwise_does_not_say_it_lifted_the_target() -
     assert py_trees.blackboard.Blackboard.get("/cover_lifted_target") is False
 
 
+def test_tags_in_place_takes_a_fix_below_the_bin_floor_as_inside() -> None:
+    """Stress suite, sorting seed 5: the item lay in the bin, its final fix read 9 cm below the floor."""
+    inside = _block("in", (0.2, -0.45), z0=0.05, epc="b-1")
+    world = BoxWorld([inside], {"bin": BIN})
+    world.rfid.bias = np.array([0.0, 0.0, -0.12])
+    assert run_skill(TagsInPlace("all", {"tags": ["b-1"], "place": "bin"}), world) == Status.SUCCESS
+    skill = TagsInPlace("all", {"tags": ["b-1"], "place": "bin", "on_table": False})
+    assert run_skill(skill, world) == Status.FAILURE
+    world.rfid.bias = np.array([0.15, 0.0, 0.0])  # beside the bin: outside, whatever its height
+    skill = TagsInPlace("all", {"tags": ["b-1"], "place": "bin"})
+    assert run_skill(skill, world) == Status.FAILURE
+    assert skill.feedback_message.startswith("not in 'bin': b-1 at (")
+
+
 def test_tag_in_gripper_needs_the_tag_to_have_risen_when_told_where_it_was() -> None:
     """A multipath fix 15 cm above a tag lying on the table, next to a tool that lifted nothing (stress
     suite, soft_cover seed 0): the estimate alone says "held"; the rise since the start says no."""

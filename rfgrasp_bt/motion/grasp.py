@@ -73,9 +73,11 @@ class GraspPrimitive:
         clearance: Callable[[np.ndarray], np.ndarray] | None = None,
         transit_height: float | None = None,
         arm: ArmModel = UR5E,
+        opening: float = GRIPPER_OPEN,
     ) -> None:
         """``transit_height``: the world z the tool keeps while it moves across to the grasp (at least
-        ``approach_height`` above the grasp point); None for just that."""
+        ``approach_height`` above the grasp point); None for just that. ``opening``: the jaw opening on the
+        way down (narrower than full to pass between the folds of a cover)."""
         self.robot = robot
         self.position = np.asarray(position, dtype=float)
         self.yaw = yaw_near(float(yaw), robot.tool_pose())
@@ -86,6 +88,7 @@ class GraspPrimitive:
             self.approach_height = max(approach_height, transit_height - float(self.position[2]))
         self.lift_height = lift_height
         self.held_opening = held_opening
+        self.opening = opening
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
         self.phase = "open"
         self._phase_ticks = 0
@@ -124,7 +127,7 @@ class GraspPrimitive:
     def _command(self) -> bool:
         """Issue the current phase's command; False when the pose is unreachable."""
         if self.phase == "open":
-            self.robot.command_gripper(GRIPPER_OPEN)
+            self.robot.command_gripper(self.opening)
         elif self.phase == "rise":
             pose = self.robot.tool_pose()
             pose[2, 3] = max(float(pose[2, 3]), float(self.position[2]) + self.approach_height)
