@@ -19,7 +19,7 @@ from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
-from rfgrasp_bt.motion.grasp import _wrist_points
+from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, _wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
 from rfgrasp_bt.skills.grasping import GRASP_REPORT, AttemptGrasp
@@ -224,13 +224,16 @@ class _NoStraightDescent(_RecordingRobot):
         return super().command_tool_pose(pose, linear)
 
     def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray:
+        self._solved_pose = np.array(pose)
         return self.joints + self.joint_step
 
     def joint_positions(self) -> np.ndarray:
         return self.joints
 
     def command_joints(self, q: np.ndarray) -> None:
+        """A joint move ends at the pose last solved for."""
         self.joint_commands.append(np.array(q))
+        self._pose = self._solved_pose
 
 
 class _FoldedBranch(_RecordingRobot):
@@ -351,6 +354,53 @@ def test_a_lift_that_does_not_rise_holds_nothing_and_lets_go() -> None:
     assert primitive.outcome is not None and not primitive.outcome.holding
     assert primitive.outcome.reason == "the lift stalled: the jaws hold something fixed"
     assert robot.gripper_commands[-1] == GRIPPER_OPEN, "the jaws open again"
+
+
+class _BlockedDescent(_RecordingRobot):
+    """A box top 8 cm above the grasp point stops the descent: the tool stays there, never settling."""
+
+    blocked = False
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        pose = np.array(pose)
+        self.blocked = float(pose[2, 3]) < 0.27
+        pose[2, 3] = max(float(pose[2, 3]), 0.27)
+        return super().command_tool_pose(pose, linear)
+
+    def motion_done(self) -> bool:
+        return not self.blocked
+
+    def command_gripper(self, opening: float) -> None:
+        super().command_gripper(opening)
+        self.gripper_commands = [*getattr(self, "gripper_commands", []), opening]
+
+
+def test_a_descent_stopped_above_the_grasp_does_not_close_there() -> None:
+    robot = _BlockedDescent(np.array([0.2, 0.0, 0.35]))
+    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
+    ticks = 0
+    while primitive.tick():
+        ticks += 1
+    assert primitive.outcome is not None and not primitive.outcome.holding
+    assert primitive.outcome.reason == "the descent stopped 8 cm above the grasp: something is in the way"
+    assert 0.0 not in robot.gripper_commands, "the jaws never closed"
+    assert ticks < PHASE_TIMEOUTS["descend"] / 0.05 / 2, "it stopped pressing once the tool stopped going down"
+
+
+class _ForcedApart(_RecordingRobot):
+    """Fingers that straddle a divider: after the close the jaws read wider than fully open."""
+
+    def gripper_opening(self) -> float:
+        return 0.109
+
+
+def test_jaws_forced_wider_than_open_hold_nothing() -> None:
+    robot = _ForcedApart(np.array([0.2, 0.0, 0.3]))
+    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    assert primitive.outcome is not None and not primitive.outcome.holding
+    assert primitive.outcome.reason == "the jaws are forced 109 mm apart: they closed on a wall, not an item"
 
 
 def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:

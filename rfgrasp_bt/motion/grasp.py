@@ -34,11 +34,27 @@ from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
 from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
 
-__all__ = ["MAX_DESCEND_JOINT_STEP", "PHASE_TIMEOUTS", "GraspOutcome", "GraspPrimitive", "clearer_half_turn"]
+__all__ = [
+    "DESCENT_BLOCKED",
+    "JAWS_FORCED",
+    "MAX_DESCEND_JOINT_STEP",
+    "PHASE_TIMEOUTS",
+    "GraspOutcome",
+    "GraspPrimitive",
+    "clearer_half_turn",
+]
 
 #: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``): a 12 cm
 #: descent turns the shoulder and wrist about 0.65 rad; a change of IK branch turns them 1.5 rad or more.
 MAX_DESCEND_JOINT_STEP = 1.0
+#: A descent that ends this far (m) above the grasp point was stopped by something in the way (a box top,
+#: a divider under a finger): closing there grasps nothing and pressing on strikes it again.
+DESCENT_BLOCKED = 0.03
+#: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
+STALL_DROP = 0.002
+STALL_SECONDS = 0.4
+#: Jaws that end wider than fully open (m, beyond GRIPPER_OPEN) are forced apart by a wall between them.
+JAWS_FORCED = 0.002
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
 PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
 
@@ -90,6 +106,8 @@ class GraspPrimitive:
         self.held_opening = held_opening
         self.opening = opening
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
+        self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
+        self._heights: list[float] = []
         self.phase = "open"
         self._phase_ticks = 0
         self._commanded = False
@@ -110,8 +128,20 @@ class GraspPrimitive:
         start, goal = float(self._lift_start[2]), float(self.position[2]) + self.lift_height
         return float(self.robot.tool_pose()[2, 3]) < start + 0.5 * (goal - start)
 
+    def _descent_stalled(self) -> bool:
+        """Whether a descent has stopped going down (a finger on a box top): over the last
+        :data:`STALL_SECONDS` the tool fell less than :data:`STALL_DROP`. Pressing on until the phase
+        timeout only strikes the obstacle again."""
+        if self.phase != "descend":
+            return False
+        self._heights.append(float(self.robot.tool_pose()[2, 3]))
+        window = self._stall_ticks
+        return len(self._heights) > window and self._heights[-1 - window] - self._heights[-1] < STALL_DROP
+
     def _finish(self, reason: str) -> None:
         opening = float(self.robot.gripper_opening())
+        if reason == "lifted" and opening > GRIPPER_OPEN + JAWS_FORCED:
+            reason = f"the jaws are forced {1000 * opening:.0f} mm apart: they closed on a wall, not an item"
         holding = reason == "lifted" and opening > self.held_opening
         self.outcome = GraspOutcome(
             holding=holding,
@@ -188,12 +218,17 @@ class GraspPrimitive:
             return True
         self._phase_ticks += 1
         settled = self.robot.motion_done()
-        if not settled and self._phase_ticks < self.max_phase_ticks[self.phase]:
+        if not settled and self._phase_ticks < self.max_phase_ticks[self.phase] and not self._descent_stalled():
             return True
         if not settled and self.phase in ("open", "rise", "approach", "descend"):
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
             # the fingers where they are, which would stop them squeezing what they hold.
             self.robot.stop()
+        if self.phase == "descend":
+            above = float(self.robot.tool_pose()[2, 3] - self.position[2])
+            if above > DESCENT_BLOCKED:
+                self._finish(f"the descent stopped {100 * above:.0f} cm above the grasp: something is in the way")
+                return False
         following = self.PHASES[self.PHASES.index(self.phase) + 1]
         if following == "done":
             if self._lift_stalled():
