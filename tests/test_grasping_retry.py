@@ -346,13 +346,19 @@ class _FixedInTheJaws(_RecordingRobot):
         return not self.closed
 
 
+def _failed_grasp(robot: object) -> tuple[str, int]:
+    """Run a grasp at (0.2, 0, 0.19) that must end holding nothing: its reason and the ticks it took."""
+    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
+    ticks = 0
+    while primitive.tick():
+        ticks += 1
+    assert primitive.outcome is not None and not primitive.outcome.holding
+    return primitive.outcome.reason, ticks
+
+
 def test_a_lift_that_does_not_rise_holds_nothing_and_lets_go() -> None:
     robot = _FixedInTheJaws(np.array([0.2, 0.0, 0.3]))
-    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
-    assert primitive.outcome is not None and not primitive.outcome.holding
-    assert primitive.outcome.reason == "the lift stalled: the jaws hold something fixed"
+    assert _failed_grasp(robot)[0] == "the lift stalled: the jaws hold something fixed"
     assert robot.gripper_commands[-1] == GRIPPER_OPEN, "the jaws open again"
 
 
@@ -377,12 +383,8 @@ class _BlockedDescent(_RecordingRobot):
 
 def test_a_descent_stopped_above_the_grasp_does_not_close_there() -> None:
     robot = _BlockedDescent(np.array([0.2, 0.0, 0.35]))
-    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
-    ticks = 0
-    while primitive.tick():
-        ticks += 1
-    assert primitive.outcome is not None and not primitive.outcome.holding
-    assert primitive.outcome.reason == "the descent stopped 8 cm above the grasp: something is in the way"
+    reason, ticks = _failed_grasp(robot)
+    assert reason == "the descent stopped 8 cm above the grasp: something is in the way"
     assert 0.0 not in robot.gripper_commands, "the jaws never closed"
     assert ticks < PHASE_TIMEOUTS["descend"] / 0.05 / 2, "it stopped pressing once the tool stopped going down"
 
@@ -395,12 +397,8 @@ class _ForcedApart(_RecordingRobot):
 
 
 def test_jaws_forced_wider_than_open_hold_nothing() -> None:
-    robot = _ForcedApart(np.array([0.2, 0.0, 0.3]))
-    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
-    assert primitive.outcome is not None and not primitive.outcome.holding
-    assert primitive.outcome.reason == "the jaws are forced 109 mm apart: they closed on a wall, not an item"
+    reason, _ = _failed_grasp(_ForcedApart(np.array([0.2, 0.0, 0.3])))
+    assert reason == "the jaws are forced 109 mm apart: they closed on a wall, not an item"
 
 
 def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:
