@@ -130,7 +130,9 @@ class TagsInPlace(Skill):
     PORTS = {
         "tags": InputPort(list[str], doc="EPCs that must all be inside the place"),
         "place": InputPort(str, doc="name of a place from world.places(), e.g. 'bin'"),
-        "reads": InputPort(int, 3, doc="reads fused per tag"),
+        "reads": InputPort(
+            int, 8, doc="reads fused per tag: enough for the outlier gate to drop a multipath read (3 were not)"
+        ),
         "margin": InputPort(float, 0.02, doc="tolerance around the place's box (m), for RF noise"),
         "on_table": InputPort(
             bool, True, doc="the place stands on the table: a fix below its floor, inside its walls, is inside"

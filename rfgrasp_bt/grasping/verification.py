@@ -17,6 +17,7 @@ import numpy as np
 from scipy.stats import chi2
 
 from ..interfaces import TagEstimate
+from ..perception.rf_reads import fuse_reads
 
 __all__ = ["FusedEstimate", "fuse_with_scatter", "MoveTest", "moved_with_tool"]
 
@@ -29,16 +30,21 @@ class FusedEstimate:
 
 
 def fuse_with_scatter(estimates: list[TagEstimate]) -> FusedEstimate:
-    """Information-weighted fusion of several reads, widened by their sample scatter."""
+    """Information-weighted fusion of several reads, widened by their sample scatter, after the reads a
+    multipath reflection biased are dropped (:func:`~rfgrasp_bt.perception.rf_reads.fuse_reads`' gate).
+
+    Without the gate, reads taken after a lift that multipath pushed upward (four of the six antennas sit
+    below the table, and multipath only lengthens paths) moved the mean 14 cm up with the tool while the
+    tag lay still (stress suite, multi_pile seed 22), and the test took a neighbour for the target.
+    """
     if not estimates:
         raise ValueError("no RF estimates to fuse")
-    informations = [np.linalg.inv(e.covariance + 1e-12 * np.eye(3)) for e in estimates]
-    covariance = np.linalg.inv(sum(informations))
-    position = covariance @ sum(info @ e.position for info, e in zip(informations, estimates, strict=True))
+    gated = fuse_reads(estimates)
+    covariance = gated.covariance
     if len(estimates) >= 3:
         scatter = np.cov(np.stack([e.position for e in estimates]).T) / len(estimates)
         covariance = covariance + scatter
-    return FusedEstimate(np.asarray(position, float), covariance, len(estimates))
+    return FusedEstimate(np.asarray(gated.position, float), covariance, len(estimates))
 
 
 @dataclass(frozen=True)
