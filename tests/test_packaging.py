@@ -14,6 +14,9 @@ import pytest
 from rfgrasp_bt import bundled
 
 ROOT = Path(__file__).resolve().parents[1]
+#: One worker builds the wheel: two concurrent builds of one source tree share its build/ and egg-info and
+#: fail (seen under pytest-xdist when the module's tests landed on both workers).
+pytestmark = pytest.mark.xdist_group("packaging")
 
 
 @pytest.fixture(scope="module")
