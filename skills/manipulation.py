@@ -27,6 +27,7 @@ from rfgrasp_bt.motion import (
 from rfgrasp_bt.perception.rf_reads import TagReadings, tag_follows_tool
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Port, Skill, Status
+from rfgrasp_bt.skills.rfid import ON_TABLE
 
 __all__ = ["MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
 
@@ -134,9 +135,7 @@ class PlaceInBin(Skill):
         "release_height": InputPort(float, 0.14, doc="tool height above the bin's rim when the jaws open (m)"),
         "reads": InputPort(int, 5, doc="RF reads fused for the final check"),
         "margin": InputPort(float, 0.02, doc="tolerance around the bin's box for RF noise (m)"),
-        "on_table": InputPort(
-            bool, True, doc="the place stands on the table: a fix below its floor, inside its walls, is inside"
-        ),
+        "on_table": ON_TABLE,
         "items_placed": OutputPort(
             int, doc="items placed so far (read back, written one higher): they spread over the bin", key="items_placed"
         ),

@@ -16,6 +16,9 @@ from rfgrasp_bt.perception.rf_reads import TagReadings, attributes_match, tag_fo
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
 
+#: The port of the skills that check an RF fix against a place (``tags_in_place``, ``place_in_bin``).
+ON_TABLE = InputPort(bool, True, doc="the place stands on the table: a fix under its floor, within its walls, is in")
+
 __all__ = [
     "LocateRFID",
     "SelectTargets",
@@ -134,9 +137,7 @@ class TagsInPlace(Skill):
             int, 8, doc="reads fused per tag: enough for the outlier gate to drop a multipath read (3 were not)"
         ),
         "margin": InputPort(float, 0.02, doc="tolerance around the place's box (m), for RF noise"),
-        "on_table": InputPort(
-            bool, True, doc="the place stands on the table: a fix below its floor, inside its walls, is inside"
-        ),
+        "on_table": ON_TABLE,
     }
 
     def initialise(self) -> None:

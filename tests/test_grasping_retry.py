@@ -150,6 +150,7 @@ class _RecordingRobot(_ToolAt):
     def __init__(self, start: np.ndarray) -> None:
         self._pose = top_down_pose(start, 0.0)
         self.commands: list[tuple[np.ndarray, bool]] = []
+        self.gripper_commands: list[float] = []
 
     def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
         self.commands.append((pose[:3, 3].copy(), linear))
@@ -165,6 +166,7 @@ class _RecordingRobot(_ToolAt):
 
     def command_gripper(self, opening: float) -> None:
         self.opening = opening
+        self.gripper_commands.append(opening)
 
     def gripper_opening(self) -> float:
         return 0.02
@@ -329,7 +331,6 @@ class _FixedInTheJaws(_RecordingRobot):
 
     def __init__(self, start: np.ndarray) -> None:
         super().__init__(start)
-        self.gripper_commands: list[float] = []
         self.closed = False
 
     def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
@@ -339,7 +340,7 @@ class _FixedInTheJaws(_RecordingRobot):
         return super().command_tool_pose(pose, linear)
 
     def command_gripper(self, opening: float) -> None:
-        self.gripper_commands.append(opening)
+        super().command_gripper(opening)
         self.closed = opening == 0.0
 
     def motion_done(self) -> bool:
@@ -375,10 +376,6 @@ class _BlockedDescent(_RecordingRobot):
 
     def motion_done(self) -> bool:
         return not self.blocked
-
-    def command_gripper(self, opening: float) -> None:
-        super().command_gripper(opening)
-        self.gripper_commands = [*getattr(self, "gripper_commands", []), opening]
 
 
 def test_a_descent_stopped_above_the_grasp_does_not_close_there() -> None:

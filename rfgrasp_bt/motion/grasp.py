@@ -107,7 +107,7 @@ class GraspPrimitive:
         self.opening = opening
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
         self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
-        self._heights: list[float] = []
+        self._heights: list[float] = []  # tool heights of the current descent, one per tick
         self.phase = "open"
         self._phase_ticks = 0
         self._commanded = False
@@ -215,6 +215,7 @@ class GraspPrimitive:
                 return False
             self._commanded = True
             self._phase_ticks = 0
+            self._heights.clear()
             return True
         self._phase_ticks += 1
         settled = self.robot.motion_done()
