@@ -10,8 +10,11 @@ RUNNING). Printed per run: outcome, exploration and total tool travel, simulated
 real-time runs the tick latency (wall time of one tick: tree tick and logging, from the end of one
 world advance to the start of the next) at p50 / p99 / max over all ticks and over the ticks while a
 solve was running in the worker, the ticks that overran the 50 ms period, and the periods the
-simulator skipped (a tick longer than ten periods: the world pauses for the rest). Capture, map fusion,
-grasp inference and RF reads still run inside their ticks: the long ticks are theirs.
+simulator skipped (a tick longer than ten periods: the world pauses for the rest), and the nodes
+(and their feedback) that own the three longest ticks. The GBSP solve, the planner's construction and
+the grasp network run in the worker; frame capture with map fusion, the simulated controller's
+straight-line IK (a real arm's controller does that itself), the grasp's IK checks and RF reads run
+inside their ticks.
 """
 
 from __future__ import annotations
@@ -36,14 +39,18 @@ TREE = ROOT / "trees" / "single_target.yaml"
 LIMITS = RunLimits(max_sim_time=600.0)
 
 
-def _planning_ticks() -> tuple[list[bool], object]:
+def _tick_watch() -> tuple[list[bool], list[str], object]:
+    """Per tick: whether the servo was planning in the worker, and which node the tick ended in."""
     flags: list[bool] = []
+    owners: list[str] = []
 
     def on_tick(root, tick) -> None:
         servo = next((n for n in root.iterate() if isinstance(n, RFVisualServo)), None)
         flags.append(servo is not None and getattr(servo, "_phase", None) == "planning")
+        tip = root.tip()
+        owners.append("-" if tip is None else f"{tip.name} ({tip.feedback_message[:32]})")
 
-    return flags, on_tick
+    return flags, owners, on_tick
 
 
 def _ms(values: list[float]) -> str:
@@ -57,15 +64,18 @@ def run(scene: dict, seed: int, realtime: bool) -> dict:
     world = load_world(scene, seed=seed)
     started = time.perf_counter()
     try:
+        slowest: list[str] = []
         if not realtime:
             result = run_tree(TREE, world, limits=LIMITS)
             latencies, planning = [], []
         else:
-            flags, on_tick = _planning_ticks()
+            flags, owners, on_tick = _tick_watch()
             pacer = Pacer(world)
             result = run_tree_realtime(TREE, world, limits=LIMITS, on_tick=on_tick, pacer=pacer)
-            latencies = pacer.stats.latencies
-            planning = [t for t, busy in zip(latencies, flags, strict=False) if busy]
+            latencies = pacer.stats.latencies  # from the second tick on
+            planning = [t for t, busy in zip(latencies, flags[1:], strict=False) if busy]
+            ranked = sorted(zip(latencies, owners[1:], strict=False), key=lambda pair: pair[0], reverse=True)
+            slowest = [f"{t * 1e3:.0f} ms {owner}" for t, owner in ranked[:3]]
     finally:
         world.close()
     m = result.metrics
@@ -81,6 +91,7 @@ def run(scene: dict, seed: int, realtime: bool) -> dict:
         "planning": _ms(planning),
         "overruns": m.get("tick_overruns", 0.0),
         "skipped": m.get("skipped_periods", 0.0),
+        "slowest": slowest,
     }
 
 
@@ -106,6 +117,7 @@ def main() -> None:
             )
             if realtime:
                 line += f"  {r['all']:>24}  {r['planning']:>16}  {r['overruns']:>8.0f} {r['skipped']:>7.0f}"
+                line += "".join(f"\n       longest tick: {entry}" for entry in r["slowest"])
             print(line, flush=True)
 
 

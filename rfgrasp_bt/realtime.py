@@ -8,13 +8,15 @@ costs no simulated time. A real arm does not wait. :func:`run_tree_realtime` run
   ``max_catch_up`` per tick; a hardware world's clock is the wall clock already) and sleeps to the
   next tick's deadline. It records every tick's latency (tree tick and logging, from the end of one
   advance to the start of the next; from the second tick on, the first one's start being unknown);
-- an :class:`Offload` worker as the skills' ``offload`` resource: a skill that finds it submits its
-  long computation (``rf_visual_servo``: the GBSP solve) and stays RUNNING, polling the future, and
-  can be halted meanwhile (the result is then dropped). Without it (lock-step) skills compute in the
-  tick, so lock-step results are unchanged.
+- an :class:`Offload` worker as the skills' ``offload`` resource: :meth:`SkillContext.compute
+  <rfgrasp_bt.skill.SkillContext.compute>` submits a skill's long computation to it (``rf_visual_servo``:
+  the planner's construction, the GBSP solve, the reseed's viewpoint search; ``attempt_grasp``: loading
+  the model, the grasp decision) and the node stays RUNNING, polling the future, and can be halted
+  meanwhile (the result is then dropped). Without it (lock-step) skills compute in the tick, so
+  lock-step results are unchanged.
 
-casadi/IPOPT release the GIL while they solve, so a worker thread suffices (``benchmarks/bench_realtime.py``
-measures the tick latency while a solve runs).
+casadi/IPOPT and torch release the GIL while they compute, so a worker thread suffices
+(``benchmarks/bench_realtime.py`` measures the tick latency and which node's ticks are long).
 """
 
 from __future__ import annotations
@@ -30,12 +32,10 @@ import numpy as np
 
 from .interfaces import World
 from .runtime import RunResult, run_tree
+from .skill import OFFLOAD
 from .tree import BuiltTree, TreeDocument
 
-__all__ = ["OFFLOAD", "Offload", "Pacer", "TickStats", "run_tree_realtime"]
-
-#: The :class:`~rfgrasp_bt.skill.SkillContext` resource under which the real-time runtime offers its worker.
-OFFLOAD = "offload"
+__all__ = ["Offload", "Pacer", "TickStats", "run_tree_realtime"]
 
 
 class Offload:

@@ -34,13 +34,22 @@ amount of work and returns RUNNING while a motion is under way.
 An exception raised by a skill's ``initialise`` or ``update`` is that node's FAILURE, never a crashed
 run: the exception becomes the node's feedback message, the ``skill_exceptions`` metric counts it and
 the recording's feedback log shows it, so the tree can react (a ``retry``, a ``fallback``) like to any other failure.
+
+A computation longer than a tick (a GBSP solve, a grasp decision) goes through
+:meth:`SkillContext.compute`, which returns a future: in the real-time runtime it runs in a worker
+thread while the node stays RUNNING and polls it; in lock-step mode it runs at once, so the node
+goes on in the same tick and lock-step runs do not change. Such a computation gets its inputs as
+arguments (a frame, the joint positions) and must not touch the world: the simulator and the
+device clients belong to the ticking thread.
 """
 
 from __future__ import annotations
 
+import importlib
 import inspect
 import typing
 from collections.abc import Callable, Iterator
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -60,7 +69,11 @@ __all__ = [
     "SkillContext",
     "Metrics",
     "Status",
+    "OFFLOAD",
 ]
+
+#: The :class:`SkillContext` resource under which a runtime offers its compute worker (an executor's ``submit``).
+OFFLOAD = "offload"
 
 
 class _Required:
@@ -150,12 +163,33 @@ class SkillContext:
             self.resources[name] = factory()
         return self.resources[name]
 
+    def compute(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Future[Any]:
+        """``fn(*args, **kwargs)`` in the runtime's worker if it offers one (real-time), else here and now.
+
+        The future of a computation run here is already done (its result, or the exception it raised,
+        which ``result()`` raises again: the node's FAILURE).
+        """
+        offload = self.resources.get(OFFLOAD)
+        if offload is not None:
+            future: Future[Any] = offload.submit(fn, *args, **kwargs)
+            return future
+        future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except Exception as exc:  # noqa: BLE001 - handed to the caller through the future, as a worker would
+            future.set_exception(exc)
+        return future
+
 
 class Skill(py_trees.behaviour.Behaviour):
     """Base class of every registered skill."""
 
     NAME: ClassVar[str] = ""
     PORTS: ClassVar[dict[str, Port]] = {}
+    #: Modules a skill imports lazily (torch, casadi, scipy: seconds each) that a real-time run imports
+    #: at setup, before its clock starts: imported in a tick, or in the worker (which holds the
+    #: interpreter meanwhile), they would stall the tree. Lock-step runs and ``validate`` stay lazy.
+    PRELOAD: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, name: str, bindings: dict[str, Any] | None = None) -> None:
         super().__init__(name=name)
@@ -207,6 +241,9 @@ class Skill(py_trees.behaviour.Behaviour):
         context = kwargs.get("context")
         if context is not None:
             self.context = context
+            if OFFLOAD in context.resources:
+                for module in self.PRELOAD:
+                    importlib.import_module(module)
 
     @property
     def ctx(self) -> SkillContext:

@@ -22,7 +22,8 @@ is chosen to keep the wrist camera clear of the fused map (see ``clearer_half_tu
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from concurrent.futures import Future
+from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
 
@@ -38,6 +39,11 @@ from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
 if TYPE_CHECKING:  # torch, scipy and rerun are imported when a grasp is attempted, not when registered
     from rfgrasp_bt.grasping.observation import AttentionCrop
     from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp
+    from rfgrasp_bt.perception.heightmap import HeightMaps
+    from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
+    #: What the worker hands back: the policy, the attention crop and its Q maps.
+    _Evaluation: TypeAlias = tuple[GraspPolicy, AttentionCrop, np.ndarray]
 
 __all__ = ["AttemptGrasp", "VerifyRFIDMoved", "GRASP_REPORT", "tried_key"]
 
@@ -70,12 +76,21 @@ class AttemptGrasp(Skill):
             key="tried_grasps",
         ),
     }
+    PRELOAD = (
+        "rfgrasp_bt.grasping.observation",
+        "rfgrasp_bt.grasping.policy",
+        "rfgrasp_bt.grasping.rerun_log",
+        "rfgrasp_bt.perception.workspace_map",
+    )
 
     def initialise(self) -> None:
         self._primitive: GraspPrimitive | None = None
         self._decision: GraspDecision | None = None
         self._reads: list[TagEstimate] = []
         self._epc: str | None = None
+        self._job: Future[_Evaluation | str] | None = None
+        self._map: WorkspaceMap | None = None
+        self._heightmaps: HeightMaps | None = None
 
     def _policy(self, kind: str, model: str) -> GraspPolicy:
         from rfgrasp_bt.grasping.policy import load_policy
@@ -83,9 +98,8 @@ class AttemptGrasp(Skill):
         return self.ctx.resource(f"grasp/policy/{kind}/{model}", lambda: load_policy(kind, model or None))
 
     def _start(self) -> Status:
-        from rfgrasp_bt.grasping.observation import color_attention, rf_attention
+        """Fuse a fresh frame, then attend and evaluate the network (in the real-time runtime's worker)."""
         from rfgrasp_bt.grasping.policy import POLICIES
-        from rfgrasp_bt.grasping.rerun_log import log_decision
         from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 
         kind = str(self.get("policy"))
@@ -96,26 +110,49 @@ class AttemptGrasp(Skill):
         if kind != "color" and target is None:
             self.feedback_message = f"policy {kind!r} needs a target tag estimate"
             return Status.FAILURE
+        self._map = self.ctx.resource("workspace_map", WorkspaceMap)
+        self._map.integrate(self.ctx.camera.capture())
+        self._heightmaps = self._map.heightmaps()
+        self._epc = target.epc if target is not None else None
+        self._job = self.ctx.compute(self._evaluate, kind, str(self.get("model")), self._heightmaps, target)
+        return self._await_evaluation()
+
+    def _evaluate(self, kind: str, model: str, heightmaps: HeightMaps, target: TagEstimate | None) -> _Evaluation | str:
+        """The attention crop and the network's Q maps over it, or why there are none (no world access)."""
+        from rfgrasp_bt.grasping.observation import color_attention, rf_attention
+
         config = GraspingConfig()
-        workspace_map = self.ctx.resource("workspace_map", WorkspaceMap)
-        workspace_map.integrate(self.ctx.camera.capture())
-        heightmaps = workspace_map.heightmaps()
         attention: AttentionCrop | None
         if kind == "color":
             attention = color_attention(heightmaps, config)
             if attention is None:
-                self.feedback_message = "colour attention: no green blob in the height map"
-                return Status.FAILURE
+                return "colour attention: no green blob in the height map"
         else:
-            assert target is not None  # checked above: only the colour baseline goes without one
+            assert target is not None  # checked in _start: only the colour baseline goes without one
             attention = rf_attention(heightmaps, target, config)
         try:
-            policy = self._policy(kind, str(self.get("model")))
+            policy = self._policy(kind, model)
         except (InputError, ValueError) as exc:
-            self.feedback_message = f"cannot load the {kind} grasp model: {exc}"
+            return f"cannot load the {kind} grasp model: {exc}"
+        return policy, attention, policy.q_maps(attention)
+
+    def _await_evaluation(self) -> Status:
+        """RUNNING until the Q maps are in; then the best feasible grasp (IK runs here) and its primitive."""
+        from rfgrasp_bt.grasping.rerun_log import log_decision
+
+        assert self._job is not None and self._map is not None and self._heightmaps is not None
+        if not self._job.done():
+            self.feedback_message = "deciding the grasp (in the worker)"
+            return Status.RUNNING
+        job, self._job = self._job, None
+        evaluation = job.result()
+        if isinstance(evaluation, str):
+            self.feedback_message = evaluation
             return Status.FAILURE
-        self._epc = target.epc if target is not None else None
-        self._decision = policy.decide(attention, tried=self._tried(), feasible=feasibility(heightmaps, self.ctx.robot))
+        policy, attention, q_maps = evaluation
+        heightmaps = self._heightmaps
+        feasible = feasibility(heightmaps, self.ctx.robot)
+        self._decision = policy.decide(attention, tried=self._tried(), feasible=feasible, q_maps=q_maps)
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         tool_xy = self.ctx.robot.tool_pose()[:2, 3]
         self._primitive = GraspPrimitive(
@@ -123,7 +160,7 @@ class AttemptGrasp(Skill):
             self._decision.position,
             self._decision.yaw,
             self.ctx.world.control_period,
-            clearance=workspace_map.obstacle_distance,
+            clearance=self._map.obstacle_distance,
             transit_height=transit_height(heightmaps, tool_xy, self._decision.position),
         )
         self.feedback_message = (
@@ -138,7 +175,7 @@ class AttemptGrasp(Skill):
 
     def update(self) -> Status:
         if self._primitive is None:
-            return self._start()
+            return self._start() if self._job is None else self._await_evaluation()
         primitive = self._primitive
         if primitive.phase == "close" and self._epc and len(self._reads) < int(self.get("reads")):
             estimate = self.ctx.rfid.locate(self._epc)
@@ -175,6 +212,10 @@ class AttemptGrasp(Skill):
         return Status.FAILURE
 
     def terminate(self, new_status: Status) -> None:
+        job = getattr(self, "_job", None)
+        if job is not None:  # halted while the worker evaluates: its result is dropped
+            job.cancel()
+            self._job = None
         if new_status == Status.INVALID and self._primitive is not None and self._primitive.running:
             self.ctx.robot.stop()
 
@@ -191,6 +232,7 @@ class VerifyRFIDMoved(Skill):
         "confidence": InputPort(float, 0.99, doc="chi-square confidence of the test"),
         "report": InputPort(GraspReport, doc="the grasp attempt to verify (attempt_grasp's report)", key=GRASP_REPORT),
     }
+    PRELOAD = ("rfgrasp_bt.grasping.verification",)
 
     def initialise(self) -> None:
         self._reads: list[TagEstimate] = []

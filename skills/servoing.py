@@ -10,8 +10,9 @@
    a cold first solve of a search takes 0.2-0.5 s, a warm re-solve about 0.1 s (see
    ``benchmarks/bench_planning.py``); the first plan of a search also builds fresh solvers (about
    0.5 s per problem shape), and the first use of a shape in a process builds it (seconds). In
-   real-time mode (:mod:`rfgrasp_bt.realtime`) the solve runs in the runtime's worker instead, the
-   node RUNNING meanwhile (phase ``planning``); halted then, it drops the plan and stops the arm;
+   real-time mode (:mod:`rfgrasp_bt.realtime`) the build and the solve run in the runtime's worker
+   instead (:meth:`~rfgrasp_bt.skill.SkillContext.compute`), the node RUNNING meanwhile (phase
+   ``planning``); halted then, it drops the plan and stops the arm;
 3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
    ``motion_done`` (RUNNING meanwhile), then observe again.
 
@@ -39,7 +40,6 @@ from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.motion import move_straight_or_joint
 from rfgrasp_bt.perception.color import count_green_pixels
 from rfgrasp_bt.perception.rf_reads import fuse_reads
-from rfgrasp_bt.realtime import OFFLOAD
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 
@@ -126,6 +126,13 @@ class RFVisualServo(Skill):
         "execute_steps": InputPort(int, 3, doc="plan steps executed before the next frame and replan"),
         "max_replans": InputPort(int, 100, doc="give up after this many replans without meeting the criterion"),
     }
+    PRELOAD = (
+        "rfgrasp_bt.perception.workspace_map",
+        "rfgrasp_bt.planning.gbsp",
+        "rfgrasp_bt.planning.obstacles",
+        "rfgrasp_bt.planning.seed",
+        "rfgrasp_bt.planning.viz",
+    )
 
     @property
     def estimate(self) -> TagEstimate | None:
@@ -150,7 +157,7 @@ class RFVisualServo(Skill):
         self._replans = 0
         self._recent_cameras: list[np.ndarray] = []
         self._route: list[np.ndarray] = []
-        self._job: Future[PlanResult] | None = None
+        self._job: Future[tuple[GBSPPlanner, PlanResult]] | None = None
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -275,32 +282,37 @@ class RFVisualServo(Skill):
         from rfgrasp_bt.planning import CameraModel, fit_boxes, pedestal_box
 
         world_map = shared_map(self.ctx)
-        if self._planner is None:
-            frame = self._frame
-            camera = CameraModel.from_intrinsics(frame.intrinsics, frame.width, frame.height, frame.depth_range)
-            self._planner = _planner(camera, int(self.get("horizon")))
-            self._planner.reset()
+        frame = self._frame
+        camera = CameraModel.from_intrinsics(frame.intrinsics, frame.width, frame.height, frame.depth_range)
         tag = self._tag if rf_bias else None
         regions = world_map.occluded_regions(None if tag is None else tag.position)
         boxes = [*fit_boxes(world_map.occupied_points(), world_map.voxel_size), pedestal_box()]
         q = self.ctx.robot.joint_positions()
-        args = (q, regions, tag, boxes)
         options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": self._executed}
-        offload = self.ctx.resources.get(OFFLOAD)  # the real-time runtime's worker: plan while ticking on
-        if offload is not None:
-            self._job = offload.submit(self._planner.plan, *args, **options)
-            self._job_shape = (q, len(regions), len(boxes))
-            self._phase = "planning"
-            return Status.RUNNING
-        return self._start_plan(self._planner.plan(*args, **options), q, len(regions), len(boxes))
+        self._job = self.ctx.compute(self._solve, camera, int(self.get("horizon")), (q, regions, tag, boxes), options)
+        self._job_shape = (q, len(regions), len(boxes))
+        self._phase = "planning"
+        return self._await_plan()
+
+    def _solve(
+        self, camera: CameraModel, horizon: int, args: tuple[Any, ...], options: dict[str, Any]
+    ) -> tuple[GBSPPlanner, PlanResult]:
+        """Build this search's planner on its first plan (seconds, once per shape), then solve (no world access)."""
+        planner = self._planner
+        if planner is None:
+            planner = _planner(camera, horizon)
+            planner.reset()
+        return planner, planner.plan(*args, **options)
 
     def _await_plan(self) -> Status:
-        """Real-time mode: RUNNING until the worker's solve is done, then its plan replaces the old one."""
+        """RUNNING until the solve is done (real-time: in the worker); then its plan replaces the old one."""
+        assert self._job is not None
         if not self._job.done():
             self.feedback_message = "planning (in the worker)"
             return Status.RUNNING
         job, self._job = self._job, None
-        return self._start_plan(job.result(), *self._job_shape)  # a solver error: this node's FAILURE
+        self._planner, result = job.result()  # a solver error: this node's FAILURE
+        return self._start_plan(result, *self._job_shape)
 
     def _start_plan(self, result: PlanResult, q: np.ndarray, regions: int, boxes: int) -> Status:
         self._replans += 1

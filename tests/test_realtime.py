@@ -6,6 +6,7 @@ No timing is asserted beyond "the tree kept ticking while the worker computed" (
 
 from __future__ import annotations
 
+import sys
 import time
 
 import numpy as np
@@ -13,11 +14,12 @@ import pytest
 from hw_fakes import BEHIND_BOX, fake_cell_world, servo_tree
 from py_trees.common import Status
 
-from rfgrasp_bt.realtime import OFFLOAD, Pacer, run_tree_realtime
+from rfgrasp_bt.realtime import Pacer, run_tree_realtime
 from rfgrasp_bt.registry import SkillRegistry
-from rfgrasp_bt.runtime import RunLimits
+from rfgrasp_bt.runtime import RunLimits, run_tree
 from rfgrasp_bt.sim import load_world
-from rfgrasp_bt.skill import Skill
+from rfgrasp_bt.skill import OFFLOAD, Skill, SkillContext
+from rfgrasp_bt.skills.grasping import AttemptGrasp
 from rfgrasp_bt.skills.servoing import RFVisualServo
 
 
@@ -122,3 +124,101 @@ def test_halting_a_running_servo_stops_the_arm(tmp_path):
         assert np.allclose(world.robot.joint_positions(), held, atol=2e-3)
     finally:
         world.close()
+
+
+def test_compute_without_a_worker_runs_at_once_and_hands_back_errors():
+    context = SkillContext(world=ClockWorld())
+    assert context.compute(divmod, 7, 2).result() == (3, 1)
+    failed = context.compute(divmod, 1, 0)
+    assert failed.done()
+    with pytest.raises(ZeroDivisionError):
+        failed.result()
+
+
+GRASP_TREE = (
+    "tree: grasp\nparameters:\n  target: {type: str, default: E200-0000-0001}\nroot:\n  sequence:\n"
+    "    memory: true\n    children:\n"
+    '      - locate_rfid: {tag: "{target}", estimate: "{estimate}"}\n'
+    '      - attempt_grasp: {target: "{estimate}", report: "{grasp_report}"}\n'
+)
+
+
+def _grasp_feedback(tmp_path, realtime: bool, halt_when: str | None = None) -> tuple[str, list[str], list[str]]:
+    """Run locate_rfid then attempt_grasp; return the status, the grasp node's feedback per tick, and
+    the arm's motion commands (halting when its feedback starts with ``halt_when``, else once the grasp
+    primitive runs)."""
+    tree = tmp_path / "grasp.yaml"
+    tree.write_text(GRASP_TREE)
+    world = load_world(BEHIND_BOX, seed=0)
+    feedback: list[str] = []
+    commands: list[str] = []
+    for name in ("command_joints", "command_tool_pose", "command_gripper"):
+        command = getattr(world.robot, name)
+
+        def recording(*args, _command=command, _name=name, **kwargs):
+            commands.append(_name)
+            return _command(*args, **kwargs)
+
+        setattr(world.robot, name, recording)
+
+    def on_tick(root, tick) -> None:
+        grasp = next(n for n in root.iterate() if isinstance(n, AttemptGrasp))
+        feedback.append(grasp.feedback_message)
+        if halt_when and grasp.feedback_message.startswith(halt_when):
+            raise KeyboardInterrupt
+        if grasp.feedback_message.startswith("grasp: "):  # the primitive runs: the decision is made
+            raise KeyboardInterrupt
+
+    try:
+        run = run_tree_realtime if realtime else run_tree
+        result = run(tree, world, limits=RunLimits(max_ticks=400), on_tick=on_tick)
+    finally:
+        world.close()
+    return result.status, feedback, commands
+
+
+def test_the_grasp_decision_runs_in_the_worker_in_real_time_mode(tmp_path):
+    status, feedback, commands = _grasp_feedback(tmp_path, realtime=True)
+    deciding = [f for f in feedback if f == "deciding the grasp (in the worker)"]
+    assert status == "INTERRUPTED" and deciding  # the tree ticked on while the network ran
+    assert any(f.startswith("grasping at") for f in feedback) and commands  # then the decision was taken
+
+
+def test_lock_step_decides_the_grasp_within_one_tick(tmp_path):
+    status, feedback, _ = _grasp_feedback(tmp_path, realtime=False)
+    assert status == "INTERRUPTED"
+    assert "deciding the grasp (in the worker)" not in feedback
+    assert any(f.startswith("grasping at") for f in feedback)
+
+
+def test_halting_a_grasp_while_it_decides_drops_the_decision(tmp_path):
+    status, feedback, commands = _grasp_feedback(tmp_path, realtime=True, halt_when="deciding the grasp")
+    assert status == "INTERRUPTED"
+    assert not any(f.startswith("grasping at") for f in feedback) and commands == []
+
+
+class _Heavy(Skill):
+    """Declares a lazily imported module for a real-time run to import at setup."""
+
+    NAME = "uses_a_heavy_module"
+    PRELOAD = ("rt_preload_probe",)
+    imported_at_first_tick: bool | None = None
+
+    def update(self) -> Status:
+        type(self).imported_at_first_tick = "rt_preload_probe" in sys.modules
+        return Status.SUCCESS
+
+
+@pytest.mark.parametrize("realtime", [True, False])
+def test_a_real_time_run_imports_the_skills_heavy_modules_before_its_clock_starts(tmp_path, monkeypatch, realtime):
+    (tmp_path / "rt_preload_probe.py").write_text("LOADED = True\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "rt_preload_probe", raising=False)
+    registry = SkillRegistry()
+    registry.register(_Heavy)
+    tree = tmp_path / "heavy.yaml"
+    tree.write_text("tree: heavy\nroot:\n  uses_a_heavy_module: {}\n")
+    run = run_tree_realtime if realtime else run_tree
+    assert run(tree, ClockWorld(), registry=registry).status == "SUCCESS"
+    assert _Heavy.imported_at_first_tick is realtime  # lock-step runs stay lazy
+    sys.modules.pop("rt_preload_probe", None)

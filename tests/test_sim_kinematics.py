@@ -7,7 +7,7 @@ import pybullet as p
 import pytest
 
 from rfgrasp_bt.config import WORKSPACE
-from rfgrasp_bt.ik import flange_ik_solutions
+from rfgrasp_bt.ik import flange_ik_solutions, solve_ik
 from rfgrasp_bt.kinematics import UR5E, link_frames, tool_pose
 from rfgrasp_bt.motion import top_down_pose
 from rfgrasp_bt.sim import load_world
@@ -62,6 +62,43 @@ def test_closed_form_ik_returns_every_branch_exactly():
         for s in solutions:
             assert np.abs(link_frames(s)[-1] - T).max() < 1e-6
         assert min(np.abs(np.angle(np.exp(1j * (s - q)))).max() for s in solutions) < 1e-5
+
+
+def test_ik_answers_the_nearest_valid_branch():
+    """solve_ik checks branches nearest the seed first and stops at the first valid one: its answer must
+    be the valid branch of least weighted distance, as checking every branch finds it."""
+    rng = np.random.default_rng(11)
+    base, tool, weights = np.eye(4), UR5E.flange_to_tool, np.array([2.0, 2.0, 1.5, 1.0, 1.0, 0.5])
+
+    def valid(q: np.ndarray, pose: np.ndarray) -> bool:
+        frames = link_frames(q, base, UR5E)
+        return (
+            np.allclose(tool_pose(q, base, UR5E), pose, atol=1e-5)
+            and bool(np.all(q >= UR5E.lower_limits) and np.all(q <= UR5E.upper_limits))
+            and min(frames[2][2, 3], frames[3][2, 3]) >= 0.0
+        )
+
+    compared = 0
+    for trial in range(300):
+        q = rng.uniform(UR5E.lower_limits, UR5E.upper_limits)
+        pose = tool_pose(q, base, UR5E)
+        seed = q + rng.normal(0.0, 0.5 if trial % 2 else 0.02, 6)
+        costs = []
+        for branch in flange_ik_solutions(pose @ np.linalg.inv(tool), UR5E, float(seed[5])):
+            turns = np.array([[b + 2 * np.pi * k for k in range(-2, 3)] for b in branch])
+            inside = (turns >= UR5E.lower_limits[:, None]) & (turns <= UR5E.upper_limits[:, None])
+            if not inside.any(axis=1).all():
+                continue
+            near = turns[np.arange(6), np.argmin(np.where(inside, np.abs(turns - seed[:, None]), np.inf), axis=1)]
+            if valid(near, pose):
+                costs.append(float(np.sum(weights * np.abs(near - seed))))
+        answer = solve_ik(pose, seed, base, tool, UR5E, min_elbow_height=0.0)
+        if not costs:
+            continue
+        compared += 1
+        assert answer is not None
+        assert float(np.sum(weights * np.abs(answer - seed))) == pytest.approx(min(costs), abs=1e-6)
+    assert compared > 100
 
 
 def test_ik_reaches_top_down_poses_across_the_whole_table(world):

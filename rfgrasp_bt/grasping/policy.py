@@ -132,14 +132,16 @@ class GraspPolicy:
         tried: Sequence[TriedGrasp] = (),
         feasible: Callable[[GraspDecision], bool] | None = None,
         max_candidates: int = 120,
+        q_maps: np.ndarray | None = None,
     ) -> GraspDecision:
         """The best grasp, or a random one with probability ``epsilon``; ``tried`` grasps are suppressed.
 
         With ``feasible`` (a check the network cannot make from its crop: the arm's reach, the palm
         clearing what lies beyond the crop), the best grasp that passes it: each rejected candidate is
         suppressed like a tried grasp, up to ``max_candidates``; if none passes, the best one anyway.
+        ``q_maps``: :meth:`q_maps` of ``attention`` computed already (in a worker, while the tree ticked).
         """
-        q = suppress_tried(self.q_maps(attention), attention.crop, tried)
+        q = suppress_tried(self.q_maps(attention) if q_maps is None else q_maps, attention.crop, tried)
         if epsilon > 0 and rng is not None and rng.random() < epsilon:
             return self._decision(attention, q, *self._explore(attention, rng), explored=True)
         best = self._decision(attention, q, *np.unravel_index(int(np.argmax(q)), q.shape))

@@ -83,16 +83,18 @@ def pose_error(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
     return dp, float(math.acos(np.clip(c, -1.0, 1.0)))
 
 
+_JOINT_WEIGHTS = np.array([2.0, 2.0, 1.5, 1.0, 1.0, 0.5])
+_TURNS = 2 * math.pi * np.arange(-2, 3)
+
+
 def _nearest_equivalent(q: np.ndarray, seed: np.ndarray, arm: ArmModel) -> np.ndarray | None:
     """Shift each angle by multiples of 2 pi towards the seed, staying inside the joint limits."""
-    out = q.copy()
-    for i, (lo, hi) in enumerate(zip(arm.lower_limits, arm.upper_limits, strict=True)):
-        candidates = [q[i] + 2 * math.pi * k for k in range(-2, 3)]
-        inside = [c for c in candidates if lo - 1e-9 <= c <= hi + 1e-9]
-        if not inside:
-            return None
-        out[i] = min(inside, key=lambda c: abs(c - seed[i]))
-    return out
+    shifted = q[:, None] + _TURNS[None, :]
+    inside = (shifted >= arm.lower_limits[:, None] - 1e-9) & (shifted <= arm.upper_limits[:, None] + 1e-9)
+    if not inside.any(axis=1).all():
+        return None
+    distance = np.where(inside, np.abs(shifted - seed[:, None]), np.inf)
+    return shifted[np.arange(len(q)), np.argmin(distance, axis=1)]
 
 
 def _polish(q: np.ndarray, target: np.ndarray, base: np.ndarray, tool: np.ndarray, arm: ArmModel) -> np.ndarray:
@@ -135,13 +137,14 @@ def solve_ik(
     """
     T06 = _inv(base) @ np.asarray(pose, dtype=float) @ _inv(tool)
     seed = np.asarray(seed, dtype=float)
-    best: np.ndarray | None = None
-    best_cost = math.inf
+    candidates = []
     for solution in flange_ik_solutions(T06, arm, wrist_singular_q6=float(seed[5])):
         nearest = _nearest_equivalent(solution, seed, arm)
-        if nearest is None:
-            continue
-        q = nearest
+        if nearest is not None:
+            # Weighted distance: moving the big joints costs more than the wrist.
+            candidates.append((float(np.sum(_JOINT_WEIGHTS * np.abs(nearest - seed))), nearest))
+    # Nearest first, so that only the branches nearer than the answer are checked (FK: the costly part).
+    for _, q in sorted(candidates, key=lambda candidate: candidate[0]):
         dp, dr = pose_error(forward_kinematics(q, base, arm) @ tool, pose)
         if dp > 1e-9 or dr > 1e-9:
             q = _polish(q, pose, base, tool, arm)
@@ -154,8 +157,5 @@ def solve_ik(
             frames = link_frames(q, base, arm)
             if min(frames[2][2, 3], frames[3][2, 3]) < min_elbow_height:
                 continue
-        # Weighted distance: moving the big joints costs more than the wrist.
-        cost = float(np.sum(np.array([2.0, 2.0, 1.5, 1.0, 1.0, 0.5]) * np.abs(q - seed)))
-        if cost < best_cost:
-            best, best_cost = q, cost
-    return best
+        return q
+    return None
