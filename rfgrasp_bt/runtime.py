@@ -21,6 +21,7 @@ from .interfaces import World
 from .registry import SkillRegistry
 from .skill import SkillContext
 from .tree import BuiltTree, TreeDocument, build_tree, load_tree
+from .tree.behaviours import CompareEntries
 from .tree.paths import node_path
 from .viz.logger import NULL_LOGGER, RerunLogger
 
@@ -28,6 +29,13 @@ if TYPE_CHECKING:
     from .viz.run_view import RunView
 
 __all__ = ["RunLimits", "NodeReport", "RunResult", "run_tree", "make_world", "WorldUnavailable"]
+
+
+_CONDITION_TYPES = (
+    py_trees.behaviours.CheckBlackboardVariableValue,
+    py_trees.behaviours.CheckBlackboardVariableExists,
+    CompareEntries,
+)
 
 
 @dataclass(frozen=True)
@@ -58,7 +66,7 @@ class RunResult:
     sim_time: float
     wall_time: float
     metrics: dict[str, float] = field(default_factory=dict)
-    #: on FAILURE: the deepest node that failed in the last tick
+    #: on FAILURE: the node that caused it in the last tick (see :func:`_failure_cause`)
     failure: NodeReport | None = None
     #: on LIMIT or INTERRUPTED: the deepest node that was running
     stopped_at: NodeReport | None = None
@@ -149,7 +157,7 @@ def run_tree(
             logger.set_time(ticks, world.sim_time)
             view.log_final()
         stopped_at = _running_tip(built) if status in ("LIMIT", "INTERRUPTED") else None
-        failure = _deepest_failure(built, snapshot) if status == "FAILURE" else None
+        failure = _failure_cause(built, snapshot) if status == "FAILURE" else None
     finally:  # also when a skill raises: stop what is running, and leave the blackboard as it was
         try:
             if built.root.status == Status.RUNNING:
@@ -256,13 +264,34 @@ def _depth(node: py_trees.behaviour.Behaviour) -> int:
     return depth
 
 
-def _deepest_failure(built: BuiltTree, snapshot: py_trees.visitors.SnapshotVisitor) -> NodeReport:
+def _is_check(node: py_trees.behaviour.Behaviour) -> bool:
+    """A node that tests and commands nothing: a blackboard condition, or a skill declared ``CONDITION``."""
+    return isinstance(node, _CONDITION_TYPES) or bool(getattr(node, "CONDITION", False))
+
+
+def _failure_cause(built: BuiltTree, snapshot: py_trees.visitors.SnapshotVisitor) -> NodeReport:
+    """The node whose FAILURE failed the tree in the last tick, followed down from the root.
+
+    At each failed node the walk goes on into its last failed child; in a failed fallback, into its
+    last failed child that holds a failed action (a leaf that is not a check): when the primary way
+    (remove the cover, then retrieve) failed and the alternative's guard (did the target come up with
+    the cover?) did not hold, the reason is the primary way's, not "comparison failed". A node with no
+    failed child visited (a decorator that turned a success into a failure, a timeout) is the cause.
+    """
     by_id = {node.id: node for node in built.root.iterate()}
-    failed = [by_id[uid] for uid, status in snapshot.visited.items() if status == Status.FAILURE and uid in by_id]
-    if not failed:
-        return _report(built.root)
-    deepest = max(range(len(failed)), key=lambda i: (_depth(failed[i]), i))
-    return _report(failed[deepest])
+    failed = {uid for uid, status in snapshot.visited.items() if status == Status.FAILURE and uid in by_id}
+
+    def acted(node: py_trees.behaviour.Behaviour) -> bool:
+        return any(n.id in failed and not n.children and not _is_check(n) for n in node.iterate())
+
+    node = built.root
+    while True:
+        children = [child for child in node.children if child.id in failed]
+        if not children:
+            return _report(node)
+        if isinstance(node, py_trees.composites.Selector):
+            children = [child for child in children if acted(child)] or children
+        node = children[-1]
 
 
 def _running_tip(built: BuiltTree) -> NodeReport | None:

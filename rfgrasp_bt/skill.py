@@ -190,6 +190,9 @@ class Skill(py_trees.behaviour.Behaviour):
     #: at setup, before its clock starts: imported in a tick, or in the worker (which holds the
     #: interpreter meanwhile), they would stall the tree. Lock-step runs and ``validate`` stay lazy.
     PRELOAD: ClassVar[tuple[str, ...]] = ()
+    #: A check: it tests the world and commands nothing (BehaviorTree.CPP's Condition). A failed
+    #: fallback's report names a failed action of its children before a failed check.
+    CONDITION: ClassVar[bool] = False
 
     def __init__(self, name: str, bindings: dict[str, Any] | None = None) -> None:
         super().__init__(name=name)

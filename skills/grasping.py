@@ -226,6 +226,7 @@ class VerifyRFIDMoved(Skill):
     (a Mahalanobis test on RF reads, no ground truth); FAILURE otherwise, e.g. a neighbour was lifted."""
 
     NAME = "verify_rfid_moved"
+    CONDITION = True
     PORTS = {
         "tag": InputPort(str, "", doc="EPC to check; empty = the tag the report's grasp attended to"),
         "reads": InputPort(int, 4, doc="RF reads after the lift (one per tick)"),

@@ -130,6 +130,7 @@ class TagsInPlace(Skill):
     """
 
     NAME = "tags_in_place"
+    CONDITION = True
     PORTS = {
         "tags": InputPort(list[str], doc="EPCs that must all be inside the place"),
         "place": InputPort(str, doc="name of a place from world.places(), e.g. 'bin'"),
@@ -184,6 +185,7 @@ class TagInGripper(Skill):
     """
 
     NAME = "tag_in_gripper"
+    CONDITION = True
     PORTS = {
         "tag": InputPort(str, doc="EPC of the tag"),
         "reads": InputPort(int, 3, doc="reads fused"),

@@ -395,6 +395,7 @@ class ExplorationDone(Skill):
     """
 
     NAME = "exploration_done"
+    CONDITION = True
     PORTS = {
         "target": InputPort(TagEstimate, None, doc="RF estimate of the target tag, e.g. {target_estimate}"),
         "rf_bias": InputPort(bool, True, doc="eq. (2) at the tag (false: more than 100 green pixels)"),

@@ -94,6 +94,34 @@ def test_selector_fails_when_every_child_fails_and_reports_the_last_one(run_text
     assert result.failure.path == "selector/last resort" and result.failure.message == "b"
 
 
+def test_a_failed_fallback_reports_the_action_that_failed_not_a_guard_that_did_not_apply(run_text) -> None:
+    """soft_cover's shape: the primary way fails, then the alternative's guard does not hold."""
+    result, _ = run_text(
+        tree(
+            """
+        fallback:
+          memory: true
+          children:
+            - sequence:
+                name: uncover
+                memory: true
+                children:
+                  - fail_with: {name: remove cover, message: the cover slipped out of the jaws}
+            - sequence:
+                name: the target came up with the cover
+                memory: true
+                children:
+                  - condition: {key: "{lifted_target}", equals: true}
+                  - fail_with: {message: never runs}
+        """,
+            "lifted_target: {type: bool, default: false}",
+        )
+    )
+    assert result.status == "FAILURE" and result.failure is not None
+    assert result.failure.path == "fallback/uncover/remove cover"
+    assert result.failure.message == "the cover slipped out of the jaws"
+
+
 def test_parallel_success_on_all_waits_for_the_slowest_child(run_text) -> None:
     result, _ = run_text(
         tree("""
