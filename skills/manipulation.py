@@ -194,14 +194,15 @@ class PlaceInBin(Skill):
 class RemoveCover(Skill):
     """Take whatever lies on top of the target region (a cover, an item of the pile) off and set it aside.
 
-    Looks down at the target's estimate, grasps the highest surface within ``radius`` of it
-    top-down (jaws pre-shaped narrow, closing across that surface's short side: a cover's fold ridge),
-    lifts, and asks the RF reader whether the target came up too. If the target tag follows the
-    gripper, what was grasped is the target itself, not a cover: FAILURE, still holding it, so a tree
-    can fall back to ``tag_in_gripper``. Otherwise the item goes to the set-aside place and the skill
-    succeeds. FAILURE too when the jaws close on nothing or a motion fails. Counts a grasp attempt. Only
-    the first failure sets ``lifted_target``: a tree checks it before asking whether the target is held,
-    so a failed motion never leads to a "held" verdict read off a stray RF estimate.
+    Looks down at the target's estimate, grasps the highest surface within ``radius`` of it top-down (jaws
+    pre-shaped narrow, closing across that surface's short side: a cover's fold ridge), leaving out what lies
+    within 3 cm of where earlier cover grasps of this target held nothing (``tried``); lifts, and asks the RF
+    reader whether the target came up too. If the target tag follows the gripper, what was grasped is the target
+    itself, not a cover: FAILURE, still holding it, so a tree can fall back to ``tag_in_gripper``. Otherwise the
+    item goes to the set-aside place and the skill succeeds. FAILURE too when the jaws close on nothing or a
+    motion fails. Counts a grasp attempt. Only the first failure sets ``lifted_target``: a tree checks it before
+    asking whether the target is held, so a failed motion never leads to a "held" verdict read off a stray RF
+    estimate.
     """
 
     NAME = "remove_cover"
@@ -212,6 +213,11 @@ class RemoveCover(Skill):
         "pre_opening": InputPort(float, 0.045, doc="jaw opening on the way down: narrow, to pass a sloping cover"),
         "place": InputPort(str, "set_aside", doc="where the cover goes: a place name, or 'nearby' (free table)"),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
+        "tried": OutputPort(
+            dict,
+            doc="cover grasps that held nothing, per target EPC (xy): a retry grasps the cover elsewhere",
+            key="tried_cover_grasps",
+        ),
         "items_set_aside": _set_aside_count_port(),
         "lifted_target": OutputPort(
             bool,
@@ -253,9 +259,11 @@ class RemoveCover(Skill):
 
     def _plan_grasp(self) -> Status:
         frame = self.ctx.camera.capture()
-        grasp = find_top_surface_grasp(frame, self._target.position, float(self.get("radius")))
+        missed = self._missed()
+        grasp = find_top_surface_grasp(frame, self._target.position, float(self.get("radius")), avoid=missed)
         if grasp is None:
-            self.feedback_message = "nothing lies on top of the target region in the camera's view"
+            where = f" away from the {len(missed)} spot(s) that missed" if missed else ""
+            self.feedback_message = f"nothing lies on top of the target region{where} in the camera's view"
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
         grip_z = max(top - float(self.get("grip_depth")), 0.01)
@@ -285,16 +293,29 @@ class RemoveCover(Skill):
         outcome = self._grasp.outcome
         assert outcome is not None
         if outcome.reason.startswith("no IK solution"):
+            self._remember_miss()
             self.feedback_message = f"grasp: {outcome.reason}"
             return Status.FAILURE
         self.ctx.metrics.add("grasp_attempts")
         if not outcome.holding:
+            self._remember_miss()
             self.feedback_message = f"the jaws closed on nothing ({outcome.reason}): the top surface was missed"
             return Status.FAILURE
         self.ctx.metrics.add("grasp_successes")
         self._phase = "check"
         self._readings = TagReadings(self._target.epc, 5, 15)
         return Status.RUNNING
+
+    def _missed(self) -> list[np.ndarray]:
+        """Where this target's earlier cover grasps held nothing (the ``tried`` port, read back)."""
+        tried: dict[str, list[np.ndarray]] = self.get("tried") if self.has("tried") else {}
+        return list(tried.get(self._target.epc, []))
+
+    def _remember_miss(self) -> None:
+        assert self._grasp is not None
+        tried = dict(self.get("tried")) if self.has("tried") else {}
+        tried[self._target.epc] = [*self._missed(), self._grasp.position[:2].copy()]
+        self.set("tried", tried)
 
     def _check_target(self) -> Status:
         assert self._readings is not None

@@ -286,7 +286,8 @@ def test_tags_in_place_names_the_tags_outside() -> None:
     assert run_skill(skill, world) == Status.SUCCESS
 
 
-def test_top_surface_grasp_picks_one_of_two_ridges_not_the_gap_between() -> None:
+def _two_ridges() -> tuple[BoxWorld, Box, list[Box]]:
+    """Two cover ridges 8 cm apart on a plate over the target, seen from above."""
     target = _block("target", (0.1, 0.0), epc="t")
     plate = Box("plate", np.array([0.1, 0.0, 0.052]), np.array([0.12, 0.10, 0.002]))
     ridges = [
@@ -295,10 +296,25 @@ def test_top_surface_grasp_picks_one_of_two_ridges_not_the_gap_between() -> None
     ]
     world = BoxWorld([target, plate, *ridges])
     world.robot.pose[:3, 3] = (0.1, 0.0, 0.42)
+    return world, target, ridges
+
+
+def test_top_surface_grasp_picks_one_of_two_ridges_not_the_gap_between() -> None:
+    world, target, ridges = _two_ridges()
     grasp = find_top_surface_grasp(world.camera.capture(), target.center, 0.08)
     assert grasp is not None
     assert min(abs(grasp.position[0] - r.center[0]) for r in ridges) < 0.008
     assert abs(np.cos(grasp.yaw)) > 0.95  # jaws close along x, across the ridge
+
+
+def test_top_surface_grasp_aims_away_from_where_a_grasp_missed() -> None:
+    world, target, _ = _two_ridges()
+    frame = world.camera.capture()
+    first = find_top_surface_grasp(frame, target.center, 0.08)
+    assert first is not None
+    retry = find_top_surface_grasp(frame, target.center, 0.08, avoid=[first.position[:2]])
+    assert retry is not None
+    assert abs(retry.position[0] - first.position[0]) == pytest.approx(0.08, abs=0.01)  # the other ridge
 
 
 def _maps(observed: bool = True) -> HeightMaps:

@@ -7,6 +7,7 @@ Whatever lies on top of a target region (a cover, an item of a pile) is what mus
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,14 +53,24 @@ def _highest_patch(points: np.ndarray, top_z: float) -> np.ndarray:
     return points[labels == best]
 
 
-def find_top_surface_grasp(frame: CameraFrame, center: np.ndarray, radius: float) -> TopSurfaceGrasp | None:
+def find_top_surface_grasp(
+    frame: CameraFrame,
+    center: np.ndarray,
+    radius: float,
+    avoid: Sequence[np.ndarray] = (),
+    avoid_radius: float = 0.03,
+) -> TopSurfaceGrasp | None:
     """The highest surface within ``radius`` (xy) of ``center`` seen in a depth frame, and a jaw yaw across it.
 
     Whatever lies on top of the target region (a cover, an item of the pile) is what must come off
     first. The jaws close across the short side of that top surface (its principal axes in xy).
+    Points within ``avoid_radius`` (xy) of an ``avoid`` point (grasps that held nothing) are left out,
+    so that a retry aims elsewhere.
     """
     points = _world_points(frame)
     near = np.linalg.norm(points[:, :2] - np.asarray(center)[:2], axis=1) <= radius
+    for missed in avoid:
+        near &= np.linalg.norm(points[:, :2] - np.asarray(missed)[:2], axis=1) > avoid_radius
     points = points[near & (points[:, 2] > 0.008)]
     if len(points) < 10:
         return None
