@@ -292,7 +292,7 @@ class RemoveCover(Skill):
             return Status.RUNNING
         outcome = self._grasp.outcome
         assert outcome is not None
-        if outcome.reason.startswith("no IK solution"):
+        if not outcome.reached:
             self._remember_miss()
             self.feedback_message = f"grasp: {outcome.reason}"
             return Status.FAILURE

@@ -294,6 +294,7 @@ def test_a_descent_with_no_straight_line_takes_a_short_joint_move_but_never_a_sw
         pass
     assert primitive.outcome is not None and not primitive.outcome.holding
     assert primitive.outcome.reason == "no IK solution for the descend pose" and not sweep.joint_commands
+    assert not primitive.outcome.reached and not primitive.outcome.holding
 
 
 def _maps_with_wall() -> HeightMaps:

@@ -70,6 +70,8 @@ class GraspOutcome:
     yaw: float
     tool_lift_start: np.ndarray = field(default_factory=lambda: np.zeros(3))
     tool_lift_end: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    #: False when the arm could not get to the grasp (no IK solution): nothing was tried there.
+    reached: bool = True
 
 
 class GraspPrimitive:
@@ -138,7 +140,7 @@ class GraspPrimitive:
         window = self._stall_ticks
         return len(self._heights) > window and self._heights[-1 - window] - self._heights[-1] < STALL_DROP
 
-    def _finish(self, reason: str) -> None:
+    def _finish(self, reason: str, reached: bool = True) -> None:
         opening = float(self.robot.gripper_opening())
         if reason == "lifted" and opening > GRIPPER_OPEN + JAWS_FORCED:
             reason = f"the jaws are forced {1000 * opening:.0f} mm apart: they closed on a wall, not an item"
@@ -151,6 +153,7 @@ class GraspPrimitive:
             yaw=self.yaw,
             tool_lift_start=self._lift_start,
             tool_lift_end=self.robot.tool_pose()[:3, 3].copy(),
+            reached=reached,
         )
         self.phase = "done"
 
@@ -211,7 +214,7 @@ class GraspPrimitive:
                     self.yaw += math.pi
                     self.phase = "approach"
                     return True
-                self._finish(f"no IK solution for the {self.phase} pose")
+                self._finish(f"no IK solution for the {self.phase} pose", reached=False)
                 return False
             self._commanded = True
             self._phase_ticks = 0
