@@ -92,6 +92,22 @@ def test_the_nodes_model_declares_every_skill_with_ports_types_and_descriptions(
             assert (ports[port_name].text or "") == port.doc
         assert by_id[name].find("MetadataFields/Metadata").attrib["description"]
     assert {"SimTimeout", "CheckEntry", "ForEach"} <= set(by_id)
+    assert by_id["tag_in_gripper"].tag == "Condition" and by_id["attempt_grasp"].tag == "Action"
+
+
+def test_the_explicit_node_form_imports_as_the_compact_one() -> None:
+    registry = default_registry()
+    compact = (
+        '<root BTCPP_format="4"><BehaviorTree ID="t"><Sequence>'
+        '<locate_rfid tag="E200" estimate="{estimate}"/><tag_in_gripper tag="E200"/>'
+        "</Sequence></BehaviorTree></root>"
+    )
+    explicit = (
+        '<root BTCPP_format="4"><BehaviorTree ID="t"><Control ID="Sequence">'
+        '<Action ID="locate_rfid" tag="E200" estimate="{estimate}"/><Condition ID="tag_in_gripper" tag="E200"/>'
+        "</Control></BehaviorTree></root>"
+    )
+    assert import_xml(explicit, "explicit.xml", registry) == import_xml(compact, "compact.xml", registry)
 
 
 @pytest.mark.parametrize(

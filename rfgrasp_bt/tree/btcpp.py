@@ -116,6 +116,8 @@ for _kind, (_id, _attrs) in _SIMPLE.items():
         _ports = {xml: (describe_type(_node.params[ours].type), _node.params[ours].doc) for ours, xml in _attrs.items()}
         _CUSTOM[_id] = (_category, _kind, _ports)
 _BY_ID = {xml_id: kind for kind, (xml_id, _) in _SIMPLE.items()}
+#: BT.CPP's explicit node form names the node in an ``ID`` attribute of its category's element.
+_EXPLICIT = ("Action", "Condition", "Control", "Decorator")
 
 
 # Values ---------------------------------------------------------------------------------------------
@@ -266,7 +268,7 @@ def _subtree_model(tree_id: str, document: TreeDocument) -> ET.Element:
 
 
 def _skill_model(cls: type[Skill]) -> ET.Element:
-    element = ET.Element("Action", {"ID": cls.NAME})
+    element = ET.Element("Condition" if cls.CONDITION else "Action", {"ID": cls.NAME})
     for name, port in cls.PORTS.items():
         default = Ref(port.key) if port.key else port.default  # BT.CPP's default remapping
         element.append(_port(port.direction, name, describe_type(port.type), port.doc, default))
@@ -386,6 +388,8 @@ class _Importer:
         attrs = dict(element.attrs)
         name = attrs.pop("name", None)
         tag = element.tag
+        if tag in _EXPLICIT and "ID" in attrs:  # BT.CPP's explicit form: <Action ID="locate_rfid" .../>
+            tag = attrs.pop("ID")
         body: dict[str, Any] = {}
         if tag in self.registry:
             kind = tag
