@@ -81,3 +81,19 @@ def test_a_tiny_real_suite_runs_and_is_judged_from_ground_truth(tmp_path: Path) 
     assert {k: v for k, v in again.outcome().items() if k != "recording"} == {
         k: v for k, v in first.outcome().items() if k != "recording"
     }
+
+
+def test_a_trial_runs_in_real_time_and_records_its_tick_latency(tmp_path: Path) -> None:
+    """rfgrasp bench --realtime: the tree ticks on the wall clock, so compute costs simulated time."""
+    import torch
+
+    torch.set_num_threads(1)
+    suite_path = tmp_path / "real.yaml"
+    suite_path.write_text(REAL_SUITE.format(), encoding="utf-8")
+    suite = load_suite(suite_path)
+    filters = [("system", "rfgrasp")]
+    outcome = run_suite(suite, tmp_path / "out", LocalExecutor(1), filters=filters, progress=False, realtime=True)
+    (result,) = ResultStore(outcome.results_path).results().values()
+    assert result.spec["realtime"] is True and result.status in ("SUCCESS", "FAILURE"), result.failure
+    assert result.tick_latency_p99 is not None and 0.0 < result.tick_latency_p99 <= result.tick_latency_max
+    assert "## Real-time ticks" in outcome.summary_path.read_text()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -10,6 +11,7 @@ from click.testing import CliRunner
 from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.eval.cli import bench
 from rfgrasp_bt.eval.paper import PAPER_SCENARIOS
+from rfgrasp_bt.eval.spec import TrialSpec
 from rfgrasp_bt.eval.suite import builtin_suites, load_suite, parse_filters
 
 GOOD = """\
@@ -146,3 +148,11 @@ def test_cli_refuses_a_malformed_suite_with_exit_2(tmp_path: Path) -> None:
     unknown = CliRunner().invoke(bench, ["no-such-suite"])
     assert unknown.exit_code == 2
     assert "no-such-suite:1:1: no such suite file or built-in suite (built-in: generalized, paper" in unknown.output
+
+
+def test_real_time_trials_get_their_own_ids_and_lock_step_ids_do_not_change(tmp_path: Path) -> None:
+    spec = load_suite(write(tmp_path, GOOD)).trials()[1]
+    assert "realtime" not in spec.to_dict()  # the ids of stored lock-step results stay what they were
+    realtime = replace(spec, realtime=True)
+    assert realtime.to_dict()["realtime"] is True and realtime.trial_id != spec.trial_id
+    assert TrialSpec.from_dict(realtime.to_dict()) == realtime and TrialSpec.from_dict(spec.to_dict()) == spec

@@ -12,7 +12,7 @@ import datetime as dt
 import json
 import subprocess
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
 
@@ -81,14 +81,17 @@ def run_suite(
     record: bool = False,
     progress: bool = True,
     command: str | None = None,
+    realtime: bool = False,
 ) -> BenchOutcome:
     """Run every trial of ``suite`` not yet in ``out_dir/results.jsonl`` and write the reports.
 
     Without ``resume`` an output folder that already holds results is refused, so two sweeps are
-    never mixed by accident.
+    never mixed by accident. ``realtime``: every tree trial runs in real time (``TrialSpec.realtime``).
     """
     out = Path(out_dir)
     specs = suite.trials(seeds, filters)
+    if realtime:
+        specs = [replace(spec, realtime=True) if spec.kind == "tree" else spec for spec in specs]
     if not specs:
         raise InputError(Problem(suite.source, 1, 1, "no trials to run (check --filter and --seeds)"))
     results_path = out / "results.jsonl"

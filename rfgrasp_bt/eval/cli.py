@@ -41,6 +41,11 @@ __all__ = ["bench", "main"]
     multiple=True,
     help="Only matching trials: system=GLOB, scenario=GLOB, seed=GLOB or a GLOB over system/scenario/seed.",
 )
+@click.option(
+    "--realtime",
+    is_flag=True,
+    help="Run each tree trial in real time: compute costs simulated time (wall-clock bound: use --workers 1).",
+)
 @click.option("--no-progress", is_flag=True, help="No progress bar.")
 def bench(
     suite: str,
@@ -53,6 +58,7 @@ def bench(
     record: bool,
     seeds: int | None,
     filters: tuple[str, ...],
+    realtime: bool,
     no_progress: bool,
 ) -> None:
     """Run SUITE (a built-in name: paper, generalized; or a suite YAML file).
@@ -78,6 +84,7 @@ def bench(
             record=record,
             progress=not no_progress,
             command=command,
+            realtime=realtime,
         )
     except InputError as exc:
         for problem in exc.problems:

@@ -16,7 +16,7 @@ __all__ = ["TrialSpec", "TrialResult", "TIMING_FIELDS"]
 
 #: Measured (not simulated) quantities: they differ from run to run and machine to machine, so they
 #: are left out when results are compared for identity.
-TIMING_FIELDS: frozenset[str] = frozenset({"wall_time", "planning_time"})
+TIMING_FIELDS: frozenset[str] = frozenset({"wall_time", "planning_time", "tick_latency_p99", "tick_latency_max"})
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,10 @@ class TrialSpec:
     run_limits: dict[str, Any] = field(default_factory=dict)
     #: How the trial is judged from ground truth: ``target_lifted`` or ``targets_in_place``.
     success: str = "target_lifted"
+    #: Run the tree in real time (:mod:`rfgrasp_bt.realtime`): it ticks at the world's rate in wall-clock
+    #: time and compute counts against simulated time. Left out of :meth:`to_dict` when false, so the ids
+    #: of lock-step trials do not change.
+    realtime: bool = False
 
     @property
     def trial_id(self) -> str:
@@ -64,7 +68,10 @@ class TrialSpec:
         return None
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        data = asdict(self)
+        if not self.realtime:
+            del data["realtime"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrialSpec:
@@ -106,6 +113,9 @@ class TrialResult:
     skill_exceptions: int = 0
     #: What the scene generator recorded (start-frame green pixels, travel lower bound, start camera, ...).
     scene: dict[str, Any] = field(default_factory=dict)
+    #: Real-time trials: the tick latency (s) at the 99th percentile and the longest tick.
+    tick_latency_p99: float | None = None
+    tick_latency_max: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

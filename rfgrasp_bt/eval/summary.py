@@ -188,6 +188,22 @@ def _safety_lines(results: dict[str, TrialResult], systems: list[str], labels: d
     return ["## Collisions and errors", "", *_table(header, rows), ""]
 
 
+def _realtime_lines(results: dict[str, TrialResult], systems: list[str], labels: dict[str, str]) -> list[str]:
+    """Tick latency of the trials run in real time (none: no section)."""
+    rows = []
+    for system in systems:
+        mine = [r for r in results.values() if r.spec["system"] == system and r.tick_latency_p99 is not None]
+        if not mine:
+            continue
+        p99 = sorted(1e3 * float(r.tick_latency_p99 or 0.0) for r in mine)
+        longest = max(1e3 * float(r.tick_latency_max or 0.0) for r in mine)
+        rows.append([labels[system], str(len(mine)), f"{p99[len(p99) // 2]:.0f}", f"{p99[-1]:.0f}", f"{longest:.0f}"])
+    if not rows:
+        return []
+    header = ["System", "real-time trials", "tick p99, median (ms)", "tick p99, worst (ms)", "longest tick (ms)"]
+    return ["## Real-time ticks (compute counted against simulated time)", "", *_table(header, rows), ""]
+
+
 def _table(header: list[str], rows: Iterable[list[str]]) -> list[str]:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
@@ -274,6 +290,7 @@ def render_summary(
 
     lines += _exploration_lines(specs, finished_results, systems, labels)
     lines += _safety_lines(finished_results, systems, labels)
+    lines += _realtime_lines(finished_results, systems, labels)
 
     # Failures ----------------------------------------------------------------------------------------
     failed = [(s, finished_results[s.trial_id]) for s in specs if s.trial_id in finished_results]

@@ -147,6 +147,7 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
     """
     import torch
 
+    from ..realtime import run_tree_realtime
     from ..runtime import RunLimits, run_tree
     from ..sim import load_world
     from ..tree import load_tree
@@ -171,7 +172,12 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         for key in TREE_LIMITS:
             if key in document.parameters and key not in parameters and key in spec.limits:
                 parameters[key] = spec.limits[key]
-        run = run_tree(document, world, parameters, RunLimits(**spec.run_limits), logger)
+        if spec.realtime:
+            run = run_tree_realtime(
+                document, world, parameters=parameters, limits=RunLimits(**spec.run_limits), logger=logger
+            )
+        else:
+            run = run_tree(document, world, parameters, RunLimits(**spec.run_limits), logger)
         truth = world.ground_truth
         if spec.success == "targets_in_place":
             bins = [b.name for b in world.spec.bins]
@@ -210,6 +216,8 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         collisions=int(metrics.get("collisions", 0)),
         skill_exceptions=int(metrics.get("skill_exceptions", 0)),
         scene=scene_info,
+        tick_latency_p99=metrics.get("tick_latency_p99"),
+        tick_latency_max=metrics.get("tick_latency_max"),
     )
 
 
