@@ -169,6 +169,10 @@ class RFVisualServo(Skill):
         if rf_bias and self._tag is None:
             self.feedback_message = "rf_visual_servo with rf_bias needs a target tag estimate"
             return Status.FAILURE
+        if rf_bias and (off := self._off_the_table()):
+            self.ctx.robot.stop()
+            self.feedback_message = off
+            return Status.FAILURE
         budget = float(self.get("budget"))
         spent = self.ctx.metrics.as_dict()[EXPLORATION_DISTANCE]
         if spent > budget:
@@ -217,6 +221,25 @@ class RFVisualServo(Skill):
             return self._reseed()
         self._phase = "plan"
         return Status.RUNNING
+
+    def _off_the_table(self) -> str:
+        """Why the tag cannot be searched for (its estimate lies off the mapped table), or ''.
+
+        A tag that fell off the table (an item slipped out of the jaws during a carry) gives a view
+        the arm never reaches: searching for it would only spend the run's exploration budget. The
+        estimate must lie beyond the table's edge by its 3-sigma spread plus 5 cm to count as off.
+        """
+        assert self._tag is not None
+        workspace = shared_map(self.ctx).workspace
+        slack = 0.05 + 3.0 * float(np.sqrt(np.max(np.diag(self._tag.covariance)[:2])))
+        x, y = (float(v) for v in self._tag.position[:2])
+        (x0, x1), (y0, y1) = workspace.x_range, workspace.y_range
+        if x0 - slack <= x <= x1 + slack and y0 - slack <= y <= y1 + slack:
+            return ""
+        return (
+            f"the tag's estimate ({x:.2f}, {y:.2f}) lies off the table (x {x0:.2f}..{x1:.2f}, y {y0:.2f}..{y1:.2f} m, "
+            f"{100 * slack:.0f} cm slack): no view of it to search for"
+        )
 
     def _stalled(self) -> bool:
         cameras = np.array(self._recent_cameras)

@@ -165,6 +165,24 @@ def test_rf_servo_without_a_tag_estimate_fails_with_a_reason() -> None:
         assert "needs a target tag estimate" in skill.feedback_message
 
 
+def test_a_tag_off_the_table_fails_the_search_at_once_instead_of_spending_the_budget() -> None:
+    """An item that slipped out of the jaws over the table's edge: no view of it is reachable."""
+    with load_world(servo_scenario(0, occlusions=1)) as world:
+        fallen = TagEstimate(EPC, np.array([0.75, -0.2, 0.15]), np.eye(3) * 0.02**2)
+        skill = RFVisualServo("servo", {"target": fallen, "rf_bias": True})
+        context = SkillContext(world)
+        skill.setup(context=context)
+        skill.tick_once()
+        assert skill.status == Status.FAILURE
+        assert skill.feedback_message.startswith("the tag's estimate (0.75, -0.20) lies off the table")
+        assert context.metrics.as_dict().get("replans", 0) == 0
+        on_the_edge = TagEstimate(EPC, np.array([0.43, -0.2, 0.03]), np.eye(3) * 0.02**2)  # within the slack
+        skill = RFVisualServo("servo", {"target": on_the_edge, "rf_bias": True})
+        skill.setup(context=SkillContext(world))
+        skill.tick_once()
+        assert skill.status == Status.RUNNING
+
+
 def test_exploration_done_condition_fails_at_the_hidden_start_then_holds_after_the_servo() -> None:
     scenario = servo_scenario(0, occlusions=1)
     with load_world(scenario) as world:
