@@ -314,7 +314,7 @@ def skills(as_json: bool) -> None:
     for name in registry:
         cls = registry.get(name)
         doc = inspect.cleandoc(cls.__doc__ or "")
-        click.echo(f"{name}  ({registry.origin(name)})")
+        click.echo(f"{name}  ({registry.origin(name)}){'  [check]' if cls.CONDITION else ''}")
         if doc:
             for line in doc.splitlines():
                 click.echo(f"    {line}".rstrip())

@@ -287,6 +287,7 @@ class Skill(py_trees.behaviour.Behaviour):
         return {
             "name": cls.NAME,
             "doc": inspect.cleandoc(cls.__doc__ or ""),
+            "condition": cls.CONDITION,
             "ports": {
                 name: {
                     "type": _type_name(port.type),

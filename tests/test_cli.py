@@ -195,6 +195,13 @@ def test_skills_lists_ports_and_docs(use_fake_registry) -> None:
     assert "  estimate: str [output]  where the tag is" in result.output
     data = json.loads(invoke("skills", "--json").output)
     assert data["flaky"]["ports"]["failures"]["required"] is True
+    assert data["flaky"]["condition"] is False
+
+
+def test_skills_marks_the_checks() -> None:
+    listing = invoke("skills").output.splitlines()
+    assert "tag_in_gripper  (rfgrasp_bt.skills.rfid.TagInGripper)  [check]" in listing
+    assert "attempt_grasp  (rfgrasp_bt.skills.grasping.AttemptGrasp)" in listing
 
 
 def test_schema_accepts_the_examples_and_rejects_bad_trees(use_fake_registry) -> None:

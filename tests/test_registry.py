@@ -135,6 +135,7 @@ def test_describe_is_machine_readable() -> None:
     assert description == {
         "name": "fail_with",
         "doc": "Fail at once with a feedback message.",
+        "condition": False,
         "ports": {
             "message": {
                 "type": "str",
