@@ -10,8 +10,8 @@ costs no simulated time. A real arm does not wait. :func:`run_tree_realtime` run
   advance to the start of the next; from the second tick on, the first one's start being unknown);
 - an :class:`Offload` worker as the skills' ``offload`` resource: :meth:`SkillContext.compute
   <rfgrasp_bt.skill.SkillContext.compute>` submits a skill's long computation to it (``rf_visual_servo``:
-  the planner's construction, the GBSP solve, the reseed's viewpoint search; ``attempt_grasp``: loading
-  the model, the grasp decision) and the node stays RUNNING, polling the future, and can be halted
+  the planner's construction and the GBSP solve; ``attempt_grasp``: loading the model, the attention
+  crop and the network's Q maps) and the node stays RUNNING, polling the future, and can be halted
   meanwhile (the result is then dropped). Without it (lock-step) skills compute in the tick, so
   lock-step results are unchanged.
 

@@ -257,13 +257,6 @@ def _report(node: py_trees.behaviour.Behaviour) -> NodeReport:
     return NodeReport(node_path(node), type(node).__name__, message.strip())
 
 
-def _depth(node: py_trees.behaviour.Behaviour) -> int:
-    depth = 0
-    while node.parent is not None:
-        node, depth = node.parent, depth + 1
-    return depth
-
-
 def _is_check(node: py_trees.behaviour.Behaviour) -> bool:
     """A node that tests and commands nothing: a blackboard condition, or a skill declared ``CONDITION``."""
     return isinstance(node, _CONDITION_TYPES) or bool(getattr(node, "CONDITION", False))

@@ -231,7 +231,7 @@ class RFVisualServo(Skill):
         """
         assert self._tag is not None
         workspace = shared_map(self.ctx).workspace
-        slack = 0.05 + 3.0 * float(np.sqrt(np.max(np.diag(self._tag.covariance)[:2])))
+        slack = 0.05 + 3.0 * float(self._tag.std[:2].max())
         x, y = (float(v) for v in self._tag.position[:2])
         (x0, x1), (y0, y1) = workspace.x_range, workspace.y_range
         if x0 - slack <= x <= x1 + slack and y0 - slack <= y <= y1 + slack:
