@@ -161,7 +161,7 @@ class AttemptGrasp(Skill):
             self._decision.yaw,
             self.ctx.world.control_period,
             clearance=self._map.obstacle_distance,
-            transit_height=transit_height(heightmaps, tool_xy, self._decision.position),
+            transit_height=transit_height(heightmaps, tool_xy, self._decision.position, self._map),
         )
         self.feedback_message = (
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"

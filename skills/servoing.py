@@ -22,7 +22,9 @@ optimiser pinned in a local minimum against a box), or a plan that holds still, 
 view of the tag the arm can reach, over the tops of the mapped boxes
 (:func:`~rfgrasp_bt.planning.ranked_viewpoints`, :func:`~rfgrasp_bt.planning.over_the_top`), at most
 ``_MAX_RESEEDS`` times per search, and replans from there. A plan that holds still once those are
-spent (or without RF) lifts the tool (a back-off), at most ``_MAX_BACK_OFFS`` times.
+spent (or without RF) lifts the tool (a back-off), at most ``_MAX_BACK_OFFS`` times. A motion that
+stops short, pressing on something (:data:`_BLOCKED_SECONDS` without a joint turning), is stopped at
+once and backed out of: the arm returns to where that motion started, then observes and replans.
 
 With ``rf_bias: false`` the same skill is the paper's unbiased explorer: uniform beta, no tag, no RF
 seed, and the green-pixel test to stop.
@@ -56,6 +58,11 @@ _BACK_OFF_CEILING = 0.65
 _MAX_BACK_OFFS = 3
 #: Ticks a waypoint may take before the servo stops and replans from where the arm is (blocked motion).
 _WAYPOINT_TICKS = 60
+#: A motion is blocked (pressing on something the map or the plan missed) when no joint turned more
+#: than this (rad) over this long (s) before it settled: the arm stops and goes back to where that
+#: motion started, then observes and replans.
+_BLOCKED_TURN = 0.01
+_BLOCKED_SECONDS = 0.5
 #: A search has stalled when the camera stayed within this radius (m) over this many replans.
 _STALL_RADIUS = 0.05
 _STALL_REPLANS = 4
@@ -158,6 +165,8 @@ class RFVisualServo(Skill):
         self._recent_cameras: list[np.ndarray] = []
         self._route: list[np.ndarray] = []
         self._job: Future[tuple[GBSPPlanner, PlanResult]] | None = None
+        self._segment_start = self.ctx.robot.joint_positions().copy()
+        self._joint_track: list[np.ndarray] = []
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -184,6 +193,8 @@ class RFVisualServo(Skill):
             return Status.FAILURE
         if self._phase == "move":
             return self._move()
+        if self._phase == "retreat":
+            return self._await_retreat()
         if self._phase == "reseed":
             return self._follow_route()
         if self._phase == "observe":
@@ -284,17 +295,58 @@ class RFVisualServo(Skill):
 
     def _follow_route(self) -> Status:
         self._move_ticks += 1
-        if self._move_ticks <= _ROUTE_LEG_TICKS and not self.ctx.robot.motion_done():
-            return Status.RUNNING
+        if not self.ctx.robot.motion_done():
+            if self._blocked():
+                return self._retreat()
+            if self._move_ticks <= _ROUTE_LEG_TICKS:
+                return Status.RUNNING
         return self._next_leg()
+
+    def _commanded(self) -> None:
+        """A new motion starts here: where a blocked one goes back to."""
+        self._move_ticks = 0
+        self._joint_track = []
+
+    def _blocked(self) -> bool:
+        """Whether the pending motion has stopped short: no joint turned more than :data:`_BLOCKED_TURN`
+        over the last :data:`_BLOCKED_SECONDS`."""
+        q = self.ctx.robot.joint_positions()
+        self._joint_track.append(np.array(q, dtype=float))
+        window = max(1, round(_BLOCKED_SECONDS / self.ctx.world.control_period))
+        if len(self._joint_track) <= window:
+            return False
+        return float(np.max(np.abs(self._joint_track[-1] - self._joint_track[-1 - window]))) < _BLOCKED_TURN
+
+    def _retreat(self) -> Status:
+        """The arm presses on something: stop, go back to where this motion started, then replan."""
+        robot = self.ctx.robot
+        robot.stop()
+        self.ctx.metrics.add("servo_blocked_moves")
+        self._queue.clear()
+        self._route = []
+        robot.command_joints(self._segment_start)
+        self._move_ticks = 0
+        self.feedback_message = "a motion was blocked: backing away to replan"
+        self._phase = "retreat"
+        return Status.RUNNING
+
+    def _await_retreat(self) -> Status:
+        self._move_ticks += 1
+        if not self.ctx.robot.motion_done() and self._move_ticks <= _WAYPOINT_TICKS:
+            return Status.RUNNING
+        self.ctx.robot.stop()
+        self._phase = "observe"
+        return Status.RUNNING
 
     def _next_leg(self) -> Status:
         """Command the route's next straight leg (joint space where the line has no IK); observe when done."""
         robot = self.ctx.robot
         while self._route:
             pose = self._route.pop(0)
+            start = robot.joint_positions().copy()
             if move_straight_or_joint(robot, pose):
-                self._move_ticks = 0
+                self._segment_start = start
+                self._commanded()
                 return Status.RUNNING
         if not robot.motion_done():
             robot.stop()
@@ -362,12 +414,14 @@ class RFVisualServo(Skill):
             return Status.FAILURE
         lifted = self.ctx.robot.tool_pose().copy()
         lifted[2, 3] = min(lifted[2, 3] + _BACK_OFF_LIFT, _BACK_OFF_CEILING)
+        self._segment_start = self.ctx.robot.joint_positions().copy()
         if not self.ctx.robot.command_tool_pose(lifted, linear=True):
             self.feedback_message = f"planner holds still and the tool cannot lift: {result.message}"
             return Status.FAILURE
         self._back_offs += 1
         self.ctx.metrics.add("servo_back_offs")
-        self._queue, self._executed, self._move_ticks = [], None, 0
+        self._queue, self._executed = [], None
+        self._commanded()
         self._phase = "move"
         return Status.RUNNING
 
@@ -375,14 +429,16 @@ class RFVisualServo(Skill):
         robot = self.ctx.robot
         self._move_ticks += 1
         if not robot.motion_done():
+            if self._blocked():
+                return self._retreat()
             if self._move_ticks <= _WAYPOINT_TICKS:
                 return Status.RUNNING
-            robot.stop()  # blocked: replan from where the arm is
-            self.ctx.metrics.add("servo_blocked_moves")
+            robot.stop()  # slow, not blocked (an arm tracking a load): replan from where it is
             self._queue.clear()
         if self._queue:
+            self._segment_start = robot.joint_positions().copy()
             robot.command_joints(self._queue.pop(0))
-            self._move_ticks = 0
+            self._commanded()
             return Status.RUNNING
         self._phase = "observe"
         return Status.RUNNING
@@ -405,7 +461,7 @@ class RFVisualServo(Skill):
         if job is not None:  # halted while the worker plans: its plan is dropped
             job.cancel()
             self._job = None
-        if new_status == Status.INVALID and getattr(self, "_phase", None) in ("move", "reseed", "planning"):
+        if new_status == Status.INVALID and getattr(self, "_phase", None) in ("move", "retreat", "reseed", "planning"):
             self.ctx.robot.stop()
 
 

@@ -417,3 +417,47 @@ def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:
     assert chosen.q_value <= best.q_value
     never = policy.decide(attention, feasible=lambda decision: False, max_candidates=5)
     assert (never.rotation, never.row, never.col) == (best.rotation, best.row, best.col), "none passes: the best"
+
+
+class _BlockedApproach(_RecordingRobot):
+    """A wall the map put too low stands across the way in: level moves stop at x = 0.12."""
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        pose = np.array(pose)
+        if self.commands and pose[0, 3] > 0.12 and self._pose[0, 3] <= 0.12:
+            pose[0, 3] = 0.12
+        return super().command_tool_pose(pose, linear)
+
+
+def test_an_approach_stopped_short_of_the_grasp_does_not_descend_from_there() -> None:
+    robot = _BlockedApproach(np.array([0.05, 0.0, 0.30]))
+    reason, _ = _failed_grasp(robot)
+    assert reason == "the approach stopped 8 cm short of the grasp: something is in the way"
+    assert min(position[2] for position, _ in robot.commands) >= 0.30, "no descent"
+    assert 0.0 not in robot.gripper_commands, "the jaws never closed"
+
+
+def _maps_with_open_box() -> HeightMaps:
+    """A 2 cm high item on the 1 cm floor of an open box (walls 8 cm out) at (0.2, 0.0)."""
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    inside = (np.abs(x - 0.2) < 0.08) & (np.abs(y) < 0.08)
+    maps.height[:] = 0.0
+    maps.height[inside] = 0.01
+    maps.height[inside & ((np.abs(x - 0.2) > 0.07) | (np.abs(y) > 0.07))] = 0.08
+    maps.height[(np.abs(x - 0.2) < 0.015) & (np.abs(y) < 0.015)] = 0.03
+    return maps
+
+
+def test_an_item_on_the_floor_of_an_open_box_is_grasped_over_that_floor() -> None:
+    from rfgrasp_bt.grasping.observation import pixel_to_grasp
+
+    maps = _maps_with_open_box()
+    row, col = maps.world_to_pixel(np.array([0.2, 0.0]))
+    assert pixel_to_grasp(maps, row, col)[2] == pytest.approx(0.012), "without the jaws' yaw: over the table"
+    assert pixel_to_grasp(maps, row, col, yaw=0.0)[2] == pytest.approx(0.022), "the fingertips stay off the floor"
+    on_table = _scene_maps()
+    row, col = on_table.world_to_pixel(np.array([0.2, 0.0]))
+    assert pixel_to_grasp(on_table, row, col, yaw=0.0)[2] == pytest.approx(0.02), "on the table: 2 cm into the item"

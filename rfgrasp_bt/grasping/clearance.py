@@ -20,6 +20,7 @@ from ..motion.poses import top_down_pose
 
 if TYPE_CHECKING:  # scipy is imported when a map is built, not when this module loads
     from ..perception.heightmap import HeightMaps
+    from ..perception.workspace_map import WorkspaceMap
     from .policy import GraspDecision
 
 __all__ = [
@@ -81,9 +82,18 @@ def fingers_clear(heightmaps: HeightMaps, position: np.ndarray, yaw: float, grip
     return True
 
 
-def transit_height(heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray) -> float:
-    """World z the tool keeps crossing from ``tool_xy`` to above ``position``: clear of the map on the way."""
-    return heightmaps.highest_along(tool_xy, position, TRANSIT_HALF_WIDTH) + TRANSIT_CLEARANCE
+def transit_height(
+    heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray, workspace_map: WorkspaceMap | None = None
+) -> float:
+    """World z the tool keeps crossing from ``tool_xy`` to above ``position``: clear of the map on the way.
+
+    With the ``workspace_map`` the height maps were fused in, also clear of what its TSDF says may
+    stand there unseen (:meth:`WorkspaceMap.possible_tops`: a wall whose top no frame saw).
+    """
+    top = heightmaps.highest_along(tool_xy, position, TRANSIT_HALF_WIDTH)
+    if workspace_map is not None:
+        top = max(top, workspace_map.possible_top_along(tool_xy, position, TRANSIT_HALF_WIDTH))
+    return top + TRANSIT_CLEARANCE
 
 
 def feasibility(heightmaps: HeightMaps, robot: Robot) -> Callable[[GraspDecision], bool]:

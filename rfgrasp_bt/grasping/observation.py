@@ -18,6 +18,7 @@ from scipy import ndimage
 
 from ..config import GraspingConfig
 from ..interfaces import TagEstimate
+from ..kinematics import GRIPPER, GripperGeometry
 from ..perception.color import green_mask
 from ..perception.heightmap import HeightMaps, rf_crop, rf_kernel
 from .replay import GraspObservation
@@ -25,7 +26,7 @@ from .replay import GraspObservation
 #: The paper's grasping parameters (a frozen dataclass, safe as a shared default).
 PAPER_GRASPING = GraspingConfig()
 
-__all__ = ["AttentionCrop", "rf_attention", "color_attention", "pixel_to_grasp", "rotation_to_yaw"]
+__all__ = ["AttentionCrop", "rf_attention", "color_attention", "pixel_to_grasp", "finger_floor", "rotation_to_yaw"]
 
 
 @dataclass(frozen=True)
@@ -75,15 +76,45 @@ def rotation_to_yaw(angle: float) -> float:
 
 
 def pixel_to_grasp(
-    crop: HeightMaps, row: int, col: int, grasp_depth: float = 0.02, min_height: float = 0.012, window: int = 2
+    crop: HeightMaps,
+    row: int,
+    col: int,
+    grasp_depth: float = 0.02,
+    min_height: float = 0.012,
+    window: int = 2,
+    yaw: float | None = None,
+    gripper: GripperGeometry = GRIPPER,
 ) -> np.ndarray:
-    """World grasp point for a crop cell: ``grasp_depth`` below the local top, never below ``min_height``.
+    """World grasp point for a crop cell: ``grasp_depth`` below the local top, never below ``min_height``
+    over the floor the fingers come down on.
 
     The local top is the highest cell within ``window`` cells, so a grasp aimed at an object's edge
-    still closes around it instead of driving the fingertips into its top face.
+    still closes around it instead of driving the fingertips into its top face. The floor is the table
+    (0), or, given the jaws' ``yaw``, :func:`finger_floor`: an item on the floor of an open box is
+    grasped ``min_height`` over that floor, not over the table beneath it.
     """
     xy = crop.pixel_to_world(np.array([row, col], dtype=float))
     r0, r1 = max(row - window, 0), min(row + window + 1, crop.shape[0])
     c0, c1 = max(col - window, 0), min(col + window + 1, crop.shape[1])
     top = float(crop.height[r0:r1, c0:c1].max())
-    return np.array([xy[0], xy[1], max(top - grasp_depth, min_height)])
+    floor = 0.0 if yaw is None else finger_floor(crop, xy, yaw, gripper)
+    return np.array([xy[0], xy[1], max(top - grasp_depth, floor + min_height)])
+
+
+def finger_floor(crop: HeightMaps, xy: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> float:
+    """Where the open fingers' tips come down (m): the lowest observed cell under each finger's footprint,
+    the lower of the two; 0 (the table) for a finger over cells the crop has not observed."""
+    closing = np.array([math.cos(yaw), math.sin(yaw)])
+    across = np.array([-closing[1], closing[0]])
+    offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
+    along = np.linspace(-gripper.finger_size[0] / 2, gripper.finger_size[0] / 2, 3)
+    width = np.linspace(-gripper.finger_size[1] / 2, gripper.finger_size[1] / 2, 7)
+    floors = []
+    for side in (1.0, -1.0):
+        finger = np.asarray(xy, dtype=float)[:2] + side * offset * closing
+        points = finger + along[:, None, None] * closing + width[None, :, None] * across
+        cells = crop.world_to_pixel(points.reshape(-1, 2))
+        cells = cells[crop.contains(cells)]
+        seen = cells[crop.observed[cells[:, 0], cells[:, 1]]] if len(cells) else cells
+        floors.append(float(crop.height[seen[:, 0], seen[:, 1]].min()) if len(seen) else 0.0)
+    return max(0.0, min(floors))

@@ -159,14 +159,15 @@ class GraspPolicy:
         self, attention: AttentionCrop, q: np.ndarray, rotation: int, row: int, col: int, explored: bool = False
     ) -> GraspDecision:
         rotation, row, col = int(rotation), int(row), int(col)
+        yaw = rotation_to_yaw(float(self.angles[rotation]))
         return GraspDecision(
             rotation=rotation,
             row=row,
             col=col,
             q_value=float(q[rotation, row, col]),
             q_map=q[rotation],
-            position=pixel_to_grasp(attention.crop, row, col),
-            yaw=rotation_to_yaw(float(self.angles[rotation])),
+            position=pixel_to_grasp(attention.crop, row, col, yaw=yaw),
+            yaw=yaw,
             explored=explored,
         )
 

@@ -4,7 +4,8 @@ open -> rise (straight up to the transit height, when the tool is lower) -> appr
 level, to above the grasp point, jaws open; a joint move where the line would not end on the IK branch the
 descent can use) -> descend
 (straight line) -> close -> lift (straight line) -> done. The transit height clears what the map shows
-between the tool and the grasp, so the arm never sweeps through an occluder on the way in.
+between the tool and the grasp, so the arm never sweeps through an occluder on the way in; an approach
+that still ends short of the grasp (stopped by something the map missed) ends the attempt there.
 Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
 :meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
 settled and returns whether the primitive is still running. A phase that does not settle within its
@@ -35,6 +36,7 @@ from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
 
 __all__ = [
+    "APPROACH_BLOCKED",
     "DESCENT_BLOCKED",
     "JAWS_FORCED",
     "MAX_DESCEND_JOINT_STEP",
@@ -53,6 +55,9 @@ DESCENT_BLOCKED = 0.03
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
+#: An approach that ends this far (m) from the pose above the grasp was stopped on the way (a wall the
+#: map put lower than it is): descending from there would come down on it.
+APPROACH_BLOCKED = 0.02
 #: Jaws that end wider than fully open (m, beyond GRIPPER_OPEN) are forced apart by a wall between them.
 JAWS_FORCED = 0.002
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
@@ -228,6 +233,11 @@ class GraspPrimitive:
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
             # the fingers where they are, which would stop them squeezing what they hold.
             self.robot.stop()
+        if self.phase == "approach":
+            short = float(np.linalg.norm(self.robot.tool_pose()[:3, 3] - self._pose(self.approach_height)[:3, 3]))
+            if short > APPROACH_BLOCKED:
+                self._finish(f"the approach stopped {100 * short:.0f} cm short of the grasp: something is in the way")
+                return False
         if self.phase == "descend":
             above = float(self.robot.tool_pose()[2, 3] - self.position[2])
             if above > DESCENT_BLOCKED:

@@ -194,6 +194,40 @@ class WorkspaceMap:
         distance, _ = tree.query(points)  # type: ignore[attr-defined]
         return np.asarray(distance, dtype=np.float64)
 
+    def possible_tops(self) -> np.ndarray:
+        """Per voxel column (nx, ny): the highest z (m) something the map has seen may reach.
+
+        The top of the column's highest occupied voxel, raised through the unknown voxels right above
+        it: a wall seen only from the side, its top out of every frame, may go on up to where a camera
+        saw free space. Columns with nothing occupied hold 0 (the table). The height maps keep only
+        points some camera saw, so they put such a wall lower than it is.
+        """
+        if "possible_tops" not in self._cache:
+            occupied, known = self.grid.occupied, ~self.grid.unknown
+            nz = occupied.shape[2]
+            levels = np.arange(nz)
+            highest = np.where(occupied.any(axis=2), nz - 1 - np.argmax(occupied[:, :, ::-1], axis=2), -1)
+            known_above = known & (levels[None, None, :] > highest[:, :, None])
+            first_known = np.where(known_above.any(axis=2), np.argmax(known_above, axis=2), nz)
+            tops = self.grid.origin[2] + first_known * self.voxel_size
+            self._cache["possible_tops"] = np.where(highest >= 0, tops, 0.0)
+        return np.array(self._cache["possible_tops"])
+
+    def possible_top_along(self, start_xy: np.ndarray, end_xy: np.ndarray, half_width: float) -> float:
+        """The greatest :meth:`possible_tops` in the corridor ``half_width`` either side of start-end (m)."""
+        start, end = np.asarray(start_xy, dtype=float)[:2], np.asarray(end_xy, dtype=float)[:2]
+        step = 0.5 * self.voxel_size
+        span = end - start
+        length = float(np.linalg.norm(span))
+        along = span / length if length > 1e-9 else np.array([1.0, 0.0])
+        across = np.array([-along[1], along[0]])
+        t = np.linspace(0.0, length, max(2, int(np.ceil(length / step)) + 1))
+        w = np.linspace(-half_width, half_width, max(2, int(np.ceil(2 * half_width / step)) + 1))
+        points = (start + t[:, None, None] * along + w[None, :, None] * across).reshape(-1, 2)
+        cells = np.floor((points - self.grid.origin[:2]) / self.voxel_size).astype(np.int64)
+        cells = cells[np.all((cells >= 0) & (cells < np.array(self.grid.shape[:2])), axis=1)]
+        return float(self.possible_tops()[cells[:, 0], cells[:, 1]].max()) if len(cells) else 0.0
+
     # Heightmaps ---------------------------------------------------------------------------------
 
     def heightmaps(self, resolution: float | None = None) -> HeightMaps:
