@@ -163,6 +163,11 @@ class SkillContext:
             self.resources[name] = factory()
         return self.resources[name]
 
+    @property
+    def realtime(self) -> bool:
+        """Whether :meth:`compute` runs in a worker while the tree ticks on (the real-time runtime)."""
+        return self.resources.get(OFFLOAD) is not None
+
     def compute(self, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Future[Any]:
         """``fn(*args, **kwargs)`` in the runtime's worker if it offers one (real-time), else here and now.
 

@@ -12,7 +12,11 @@
    0.5 s per problem shape), and the first use of a shape in a process builds it (seconds). In
    real-time mode (:mod:`rfgrasp_bt.realtime`) the build and the solve run in the runtime's worker
    instead (:meth:`~rfgrasp_bt.skill.SkillContext.compute`), the node RUNNING meanwhile (phase
-   ``planning``); halted then, it drops the plan and stops the arm;
+   ``planning``); halted then, it drops the plan and stops the arm. There the arm does not wait for
+   the solve either: it goes on to the previous plan's next waypoint (the *bridge*), and the new plan
+   starts from that waypoint, so it replaces the old one where the arm will be when it arrives
+   (planned on the frame taken one waypoint earlier). Lock-step runs keep the plain loop: the solve
+   costs them no time;
 3. *move*: command the plan's first ``execute_steps`` joint waypoints one after the other, polling
    ``motion_done`` (RUNNING meanwhile), then observe again.
 
@@ -167,6 +171,7 @@ class RFVisualServo(Skill):
         self._job: Future[tuple[GBSPPlanner, PlanResult]] | None = None
         self._segment_start = self.ctx.robot.joint_positions().copy()
         self._joint_track: list[np.ndarray] = []
+        self._bridge: np.ndarray | None = None
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -274,7 +279,7 @@ class RFVisualServo(Skill):
         camera = robot.camera_pose()
         camera_to_tool = np.linalg.inv(planner.arm.flange_to_camera) @ planner.arm.flange_to_tool
         self._reseeds += 1
-        self._recent_cameras, self._queue, self._executed = [], [], None
+        self._recent_cameras, self._queue, self._executed, self._bridge = [], [], None, None
         self.ctx.metrics.add("servo_reseeds")
         for goal in ranked_viewpoints(self._tag.position, camera, boxes, base=planner.base)[:_RESEED_CANDIDATES]:
             tool_goal = goal @ camera_to_tool
@@ -323,7 +328,7 @@ class RFVisualServo(Skill):
         robot.stop()
         self.ctx.metrics.add("servo_blocked_moves")
         self._queue.clear()
-        self._route = []
+        self._route, self._bridge = [], None
         robot.command_joints(self._segment_start)
         self._move_ticks = 0
         self.feedback_message = "a motion was blocked: backing away to replan"
@@ -363,7 +368,15 @@ class RFVisualServo(Skill):
         regions = world_map.occluded_regions(None if tag is None else tag.position)
         boxes = [*fit_boxes(world_map.occupied_points(), world_map.voxel_size), pedestal_box()]
         q = self.ctx.robot.joint_positions()
-        options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": self._executed}
+        executed = self._executed
+        if self._bridge is not None:
+            q, self._bridge = self._bridge, None
+            self._segment_start = self.ctx.robot.joint_positions().copy()
+            self.ctx.robot.command_joints(q)
+            self._commanded()
+            executed = None if executed is None else executed + 1
+            self._steps_done += 1
+        options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": executed}
         self._job = self.ctx.compute(self._solve, camera, int(self.get("horizon")), (q, regions, tag, boxes), options)
         self._job_shape = (q, len(regions), len(boxes))
         self._phase = "planning"
@@ -396,6 +409,8 @@ class RFVisualServo(Skill):
         self._queue = [w for w in result.joint_trajectory[1 : n + 1]]
         self._executed = n
         self._steps_done += n
+        if self.ctx.realtime and n < result.horizon:
+            self._bridge = np.array(result.joint_trajectory[n + 1])
         if np.max(np.abs(self._queue[-1] - q)) < 1e-3:
             return self._back_off(result)
         self._phase = "move"
@@ -420,7 +435,7 @@ class RFVisualServo(Skill):
             return Status.FAILURE
         self._back_offs += 1
         self.ctx.metrics.add("servo_back_offs")
-        self._queue, self._executed = [], None
+        self._queue, self._executed, self._bridge = [], None, None
         self._commanded()
         self._phase = "move"
         return Status.RUNNING

@@ -126,6 +126,39 @@ def test_halting_a_running_servo_stops_the_arm(tmp_path):
         world.close()
 
 
+def _servo_motion_while_planning(tmp_path, realtime: bool) -> tuple[int, int]:
+    """Run the servo on the behind-the-box scene for three replans: the ticks it spent planning with the
+    arm moving, and the replans."""
+    world = load_world(BEHIND_BOX, seed=0)
+    seen = {"moving": 0, "replans": 0}
+
+    def watch(root, tick):
+        servo = next((n for n in root.iterate() if isinstance(n, RFVisualServo)), None)
+        if servo is None or not hasattr(servo, "_phase"):
+            return
+        if servo._phase == "planning" and not world.robot.motion_done():
+            seen["moving"] += 1
+        if servo._replans > seen["replans"]:
+            seen["replans"] = servo._replans
+            if servo._replans >= 3:
+                raise KeyboardInterrupt
+
+    try:
+        run = run_tree_realtime if realtime else run_tree
+        run(servo_tree(tmp_path), world, limits=RunLimits(max_ticks=3000), on_tick=watch)
+    finally:
+        world.close()
+    return seen["moving"], seen["replans"]
+
+
+@pytest.mark.slow
+def test_in_real_time_the_arm_goes_on_along_the_old_plan_while_the_next_is_solved(tmp_path):
+    moving, replans = _servo_motion_while_planning(tmp_path, realtime=True)
+    assert replans >= 2 and moving > 0, "the arm went on to the bridge waypoint while the worker solved"
+    moving, replans = _servo_motion_while_planning(tmp_path, realtime=False)
+    assert replans >= 2 and moving == 0, "lock-step: the arm stands while it plans (the solve costs no time)"
+
+
 def test_compute_without_a_worker_runs_at_once_and_hands_back_errors():
     context = SkillContext(world=ClockWorld())
     assert context.compute(divmod, 7, 2).result() == (3, 1)
