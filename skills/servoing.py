@@ -28,7 +28,8 @@ view of the tag the arm can reach, over the tops of the mapped boxes
 ``_MAX_RESEEDS`` times per search, and replans from there. A plan that holds still once those are
 spent (or without RF) lifts the tool (a back-off), at most ``_MAX_BACK_OFFS`` times. A motion that
 stops short, pressing on something (:data:`_BLOCKED_SECONDS` without a joint turning), is stopped at
-once and backed out of: the arm returns to where that motion started, then observes and replans.
+once and backed out of: the arm returns to where that motion started, then observes and replans; a
+second blocked motion in a row counts as a stalled search.
 
 With ``rf_bias: false`` the same skill is the paper's unbiased explorer: uniform beta, no tag, no RF
 seed, and the green-pixel test to stop.
@@ -172,6 +173,8 @@ class RFVisualServo(Skill):
         self._segment_start = self.ctx.robot.joint_positions().copy()
         self._joint_track: list[np.ndarray] = []
         self._bridge: np.ndarray | None = None
+        self._retreats_in_row = 0
+        self._waypoint_pending = False
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -233,7 +236,7 @@ class RFVisualServo(Skill):
             return Status.FAILURE
         self.feedback_message = f"exploring ({self._distance:.2f} m): {why}"
         self._recent_cameras = [*self._recent_cameras, frame.T_world_camera[:3, 3].copy()][-_STALL_REPLANS:]
-        if rf_bias and self._stalled():
+        if rf_bias and (self._stalled() or self._retreats_in_row >= 2):
             return self._reseed()
         self._phase = "plan"
         return Status.RUNNING
@@ -280,6 +283,7 @@ class RFVisualServo(Skill):
         camera_to_tool = np.linalg.inv(planner.arm.flange_to_camera) @ planner.arm.flange_to_tool
         self._reseeds += 1
         self._recent_cameras, self._queue, self._executed, self._bridge = [], [], None, None
+        self._retreats_in_row = 0
         self.ctx.metrics.add("servo_reseeds")
         for goal in ranked_viewpoints(self._tag.position, camera, boxes, base=planner.base)[:_RESEED_CANDIDATES]:
             tool_goal = goal @ camera_to_tool
@@ -327,6 +331,8 @@ class RFVisualServo(Skill):
         robot = self.ctx.robot
         robot.stop()
         self.ctx.metrics.add("servo_blocked_moves")
+        self._retreats_in_row += 1
+        self._waypoint_pending = False
         self._queue.clear()
         self._route, self._bridge = [], None
         robot.command_joints(self._segment_start)
@@ -374,6 +380,7 @@ class RFVisualServo(Skill):
             self._segment_start = self.ctx.robot.joint_positions().copy()
             self.ctx.robot.command_joints(q)
             self._commanded()
+            self._waypoint_pending = True
             executed = None if executed is None else executed + 1
             self._steps_done += 1
         options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": executed}
@@ -450,10 +457,14 @@ class RFVisualServo(Skill):
                 return Status.RUNNING
             robot.stop()  # slow, not blocked (an arm tracking a load): replan from where it is
             self._queue.clear()
+        elif self._waypoint_pending:  # a waypoint reached: the arm is moving freely again
+            self._retreats_in_row = 0
+        self._waypoint_pending = False
         if self._queue:
             self._segment_start = robot.joint_positions().copy()
             robot.command_joints(self._queue.pop(0))
             self._commanded()
+            self._waypoint_pending = True
             return Status.RUNNING
         self._phase = "observe"
         return Status.RUNNING
