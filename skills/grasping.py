@@ -151,7 +151,8 @@ class AttemptGrasp(Skill):
             return Status.FAILURE
         policy, attention, q_maps = evaluation
         heightmaps = self._heightmaps
-        feasible = feasibility(heightmaps, self.ctx.robot)
+        cautious = self._map.cautious_heightmaps()
+        feasible = feasibility(cautious, self.ctx.robot)
         self._decision = policy.decide(attention, tried=self._tried(), feasible=feasible, q_maps=q_maps)
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         tool_xy = self.ctx.robot.tool_pose()[:2, 3]
@@ -161,7 +162,7 @@ class AttemptGrasp(Skill):
             self._decision.yaw,
             self.ctx.world.control_period,
             clearance=self._map.obstacle_distance,
-            transit_height=transit_height(heightmaps, tool_xy, self._decision.position, self._map),
+            transit_height=transit_height(cautious, tool_xy, self._decision.position),
         )
         self.feedback_message = (
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"

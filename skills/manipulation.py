@@ -190,6 +190,11 @@ class PlaceInBin(Skill):
         return Status.FAILURE
 
 
+#: A cover that slipped out of the jaws while being lowered at the set-aside place, at least this far (m,
+#: in xy) from the target's estimate, is off the target: it fell where it was being put.
+COVER_CLEAR_DISTANCE = 0.25
+
+
 @register_skill
 class RemoveCover(Skill):
     """Take whatever lies on top of the target region (a cover, an item of the pile) off and set it aside.
@@ -246,6 +251,10 @@ class RemoveCover(Skill):
         if self._phase == "check":
             return self._check_target()
         status = self._script.advance()
+        if status == Status.FAILURE and self._phase == "set aside" and (away := self._dropped_away()):
+            self.feedback_message = f"cover removed: it slipped out of the jaws {away}"
+            self.ctx.metrics.add("covers_removed")
+            return Status.SUCCESS
         if status == Status.FAILURE:
             self.feedback_message = f"{self._phase}: {self._script.error}"
         elif status == Status.RUNNING:
@@ -256,6 +265,20 @@ class RemoveCover(Skill):
             self.feedback_message = "cover removed and set aside"
             self.ctx.metrics.add("covers_removed")
         return status
+
+    def _dropped_away(self) -> str:
+        """Where the cover fell, when it slipped out of the jaws as it was lowered at the set-aside place
+        ('' otherwise): it came off the target, so the task can go on to the target.
+
+        A pinched cover keeps the jaws only a few mm apart and may slide out on the way down; failing
+        there would send the next cover grasp to whatever now stands highest near the target.
+        """
+        if self._script.error != "the held item slipped out of the jaws during 'lower'":
+            return ""
+        away = float(np.linalg.norm(self.ctx.robot.tool_pose()[:2, 3] - self._target.position[:2]))
+        if away < COVER_CLEAR_DISTANCE:
+            return ""
+        return f"while being lowered at the set-aside place, {away:.2f} m from the target"
 
     def _plan_grasp(self) -> Status:
         frame = self.ctx.camera.capture()

@@ -29,7 +29,8 @@ view of the tag the arm can reach, over the tops of the mapped boxes
 spent (or without RF) lifts the tool (a back-off), at most ``_MAX_BACK_OFFS`` times. A motion that
 stops short, pressing on something (:data:`_BLOCKED_SECONDS` without a joint turning), is stopped at
 once and backed out of: the arm returns to where that motion started, then observes and replans; a
-second blocked motion in a row counts as a stalled search.
+second blocked motion in a row counts as a stalled search, and a later reseed avoids the views whose
+route was blocked.
 
 With ``rf_bias: false`` the same skill is the paper's unbiased explorer: uniform beta, no tag, no RF
 seed, and the green-pixel test to stop.
@@ -76,6 +77,8 @@ _STALL_REPLANS = 4
 _MAX_RESEEDS = 4
 _RESEED_CANDIDATES = 60
 _RESEED_MIN_TOOL_HEIGHT = 0.08
+#: A reseed skips views within this distance (m) of one whose route was blocked.
+_BLOCKED_VIEW_RADIUS = 0.10
 #: Ticks one straight leg of the move to the seed's viewpoint may take.
 _ROUTE_LEG_TICKS = 160
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
@@ -175,6 +178,8 @@ class RFVisualServo(Skill):
         self._bridge: np.ndarray | None = None
         self._retreats_in_row = 0
         self._waypoint_pending = False
+        self._reseed_view: np.ndarray | None = None
+        self._blocked_views: list[np.ndarray] = []
 
     def update(self) -> Status:
         tip = self.ctx.robot.tool_pose()[:3, 3]
@@ -289,6 +294,9 @@ class RFVisualServo(Skill):
             tool_goal = goal @ camera_to_tool
             if tool_goal[2, 3] < _RESEED_MIN_TOOL_HEIGHT or robot.solve_ik(tool_goal) is None:
                 continue
+            if any(np.linalg.norm(goal[:3, 3] - blocked) < _BLOCKED_VIEW_RADIUS for blocked in self._blocked_views):
+                continue
+            self._reseed_view = goal[:3, 3].copy()
             self._route = []
             for corner in [*over_the_top(camera[:3, 3], goal[:3, 3], self._tag.position, boxes), goal[:3, 3]]:
                 pose = goal.copy()
@@ -333,6 +341,8 @@ class RFVisualServo(Skill):
         self.ctx.metrics.add("servo_blocked_moves")
         self._retreats_in_row += 1
         self._waypoint_pending = False
+        if self._phase == "reseed" and self._reseed_view is not None:
+            self._blocked_views.append(self._reseed_view)
         self._queue.clear()
         self._route, self._bridge = [], None
         robot.command_joints(self._segment_start)

@@ -19,7 +19,7 @@ from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
-from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, _wrist_points
+from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
 from rfgrasp_bt.skills.grasping import GRASP_REPORT, AttemptGrasp
@@ -129,11 +129,11 @@ def test_the_half_turn_keeps_the_camera_away_from_an_obstacle(side: float) -> No
     for yaw in (0.0, math.radians(75.0), math.radians(-100.0)):
         chosen = clearer_half_turn(grasp, yaw, distance)
         other = chosen + math.pi
-        camera_chosen = float(distance(_wrist_points(grasp, chosen, UR5E)[-1:])[0])
-        camera_other = float(distance(_wrist_points(grasp, other, UR5E)[-1:])[0])
+        camera_chosen = float(distance(wrist_points(grasp, chosen, UR5E)[-1:])[0])
+        camera_other = float(distance(wrist_points(grasp, other, UR5E)[-1:])[0])
         assert camera_chosen > camera_other, (yaw, camera_chosen, camera_other)
     primitive = GraspPrimitive(_ToolAt(0.0), grasp, 0.0, 0.01, clearance=distance)  # type: ignore[arg-type]
-    camera = _wrist_points(grasp, primitive.yaw, UR5E)[-1]
+    camera = wrist_points(grasp, primitive.yaw, UR5E)[-1]
     assert np.sign(camera[1]) == -side, "the camera ends up on the side away from the wall"
 
 
@@ -461,3 +461,19 @@ def test_an_item_on_the_floor_of_an_open_box_is_grasped_over_that_floor() -> Non
     on_table = _scene_maps()
     row, col = on_table.world_to_pixel(np.array([0.2, 0.0]))
     assert pixel_to_grasp(on_table, row, col, yaw=0.0)[2] == pytest.approx(0.02), "on the table: 2 cm into the item"
+
+
+def test_the_camera_check_rejects_the_half_turn_whose_camera_comes_down_on_a_tall_box() -> None:
+    from rfgrasp_bt.grasping.clearance import camera_clears
+    from rfgrasp_bt.motion.grasp import wrist_points
+
+    grasp = np.array([0.2, 0.0, 0.02])
+    camera_xy = wrist_points(grasp, 0.0, UR5E)[-1][:2]
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[np.hypot(x - camera_xy[0], y - camera_xy[1]) < 0.03] = 0.22  # a tall box under the camera
+    assert not camera_clears(maps, grasp, 0.0), "the camera would land on the box"
+    assert camera_clears(maps, grasp, math.pi), "the half turn puts it on the other side"
+    assert camera_clears(_scene_maps(), grasp, 0.0)

@@ -269,12 +269,13 @@ def test_a_wall_seen_only_from_the_side_may_reach_above_what_the_height_maps_sho
     world_map = WorkspaceMap()
     world_map.integrate(view(Scene([wall]), low_eye, (0.10, 0.0, 0.0)))
     seen_top = world_map.heightmaps().highest_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
-    possible_top = world_map.possible_top_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
+    cautious = world_map.cautious_heightmaps()
+    possible_top = cautious.highest_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
     assert seen_top < 0.20, "the frame cuts the wall off well below its top"
     assert possible_top >= 0.25, "nothing above the seen face was seen free: the wall may go on up"
-    assert world_map.possible_top_along(np.array([-0.15, -0.2]), np.array([-0.15, 0.2]), 0.01) == 0.0
+    assert cautious.highest_along(np.array([-0.15, -0.2]), np.array([-0.15, 0.2]), 0.01) < 0.005, "the table"
 
     world_map.integrate(view(Scene([wall]), overhead, (0.10, 0.0, 0.0)))
-    assert world_map.possible_top_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01) == pytest.approx(
-        0.25, abs=0.021
-    ), "seen from above, the top is where the camera saw it"
+    from_above = world_map.cautious_heightmaps()
+    seen_from_above = from_above.highest_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
+    assert seen_from_above == pytest.approx(0.25, abs=0.021), "seen from above, the top is where the camera saw it"

@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..interfaces import Robot
-from ..kinematics import GRIPPER, UR5E, GripperGeometry
+from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
+from ..motion.grasp import wrist_points
 from ..motion.poses import top_down_pose
 
 if TYPE_CHECKING:  # scipy is imported when a map is built, not when this module loads
     from ..perception.heightmap import HeightMaps
-    from ..perception.workspace_map import WorkspaceMap
     from .policy import GraspDecision
 
 __all__ = [
@@ -29,6 +29,7 @@ __all__ = [
     "PALM_CLEARANCE",
     "FINGER_TOLERANCE",
     "palm_clears",
+    "camera_clears",
     "fingers_clear",
     "transit_height",
     "feasibility",
@@ -40,6 +41,8 @@ TRANSIT_CLEARANCE = 0.06
 TRANSIT_HALF_WIDTH = 0.08
 #: The palm must stay this far (m) above what the map shows under it at the grasp.
 PALM_CLEARANCE = 0.01
+#: The wrist camera's housing, as a sphere (m) about its optical centre (the planner's camera sphere).
+CAMERA_RADIUS = 0.03
 #: An open finger may come down on something at most this much (m) higher than the top it grasps:
 #: loose clutter that the finger pushes aside, not a box wall or a divider.
 FINGER_TOLERANCE = 0.01
@@ -82,23 +85,32 @@ def fingers_clear(heightmaps: HeightMaps, position: np.ndarray, yaw: float, grip
     return True
 
 
-def transit_height(
-    heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray, workspace_map: WorkspaceMap | None = None
-) -> float:
+def transit_height(heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray) -> float:
     """World z the tool keeps crossing from ``tool_xy`` to above ``position``: clear of the map on the way.
 
-    With the ``workspace_map`` the height maps were fused in, also clear of what its TSDF says may
-    stand there unseen (:meth:`WorkspaceMap.possible_tops`: a wall whose top no frame saw).
+    Given :meth:`WorkspaceMap.cautious_heightmaps`, also clear of what may stand there unseen (a wall
+    whose top no frame saw).
     """
-    top = heightmaps.highest_along(tool_xy, position, TRANSIT_HALF_WIDTH)
-    if workspace_map is not None:
-        top = max(top, workspace_map.possible_top_along(tool_xy, position, TRANSIT_HALF_WIDTH))
-    return top + TRANSIT_CLEARANCE
+    return heightmaps.highest_along(tool_xy, position, TRANSIT_HALF_WIDTH) + TRANSIT_CLEARANCE
+
+
+def camera_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, arm: ArmModel = UR5E) -> bool:
+    """Whether the wrist camera and its mount, beside the gripper of a top-down grasp at ``position``, ``yaw``,
+    stay above what the map shows under them: the camera comes down with the gripper, and beside a tall
+    box it strikes the box before the fingers reach the grasp."""
+    for point in wrist_points(position, yaw, arm):
+        top = heightmaps.highest_along(point[:2], point[:2], CAMERA_RADIUS)
+        if float(point[2]) - CAMERA_RADIUS < top + PALM_CLEARANCE:
+            return False
+    return True
 
 
 def feasibility(heightmaps: HeightMaps, robot: Robot) -> Callable[[GraspDecision], bool]:
-    """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, the arm reaches
-    (IK at either half turn)."""
+    """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, and at one of
+    the two half turns the wrist camera clears the map and the arm reaches (IK).
+
+    Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
+    """
 
     def feasible(decision: GraspDecision) -> bool:
         if not palm_clears(heightmaps, decision.position, decision.yaw):
@@ -106,7 +118,9 @@ def feasibility(heightmaps: HeightMaps, robot: Robot) -> Callable[[GraspDecision
         if not fingers_clear(heightmaps, decision.position, decision.yaw):
             return False
         return any(
-            robot.solve_ik(top_down_pose(decision.position, decision.yaw + turn)) is not None for turn in (0.0, math.pi)
+            camera_clears(heightmaps, decision.position, decision.yaw + turn)
+            and robot.solve_ik(top_down_pose(decision.position, decision.yaw + turn)) is not None
+            for turn in (0.0, math.pi)
         )
 
     return feasible

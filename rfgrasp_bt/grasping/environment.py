@@ -95,6 +95,8 @@ class GraspEnvironment:
         self.done = True
         self.tag: TagEstimate | None = None
         self.heightmaps: HeightMaps | None = None
+        #: What motions must clear (the wrist map's cautious_heightmaps; the overhead maps themselves).
+        self.clearance_maps: HeightMaps | None = None
 
     def close(self) -> None:
         if self.world is not None:
@@ -127,18 +129,19 @@ class GraspEnvironment:
         """The attention crop of the current scene, or None when there is nothing to attend to."""
         self.tag = self.locate_tag()
         if self.observation == "wrist":
-            self.heightmaps = self._wrist_heightmaps()
+            self.heightmaps, self.clearance_maps = self._wrist_heightmaps()
         else:
             fusion = HeightMapFusion(resolution=self.config.heightmap_resolution)
             fusion.integrate(self.world.render_overhead(*self.overhead_size))
-            self.heightmaps = fusion.maps()
+            self.heightmaps = self.clearance_maps = fusion.maps()
         if self.attention == "color":
             return color_attention(self.heightmaps, self.config)
         return None if self.tag is None else rf_attention(self.heightmaps, self.tag, self.config)
 
-    def _wrist_heightmaps(self) -> HeightMaps:
-        """Height maps fused from wrist-camera frames looking at the RF estimate (see the module docstring);
-        without an estimate, the one frame from wherever the arm is."""
+    def _wrist_heightmaps(self) -> tuple[HeightMaps, HeightMaps]:
+        """Height maps fused from wrist-camera frames looking at the RF estimate (see the module docstring),
+        and their cautious version (what motions clear); without an estimate, the one frame from wherever
+        the arm is."""
         from ..perception.workspace_map import WorkspaceMap
         from ..planning.seed import look_at_viewpoint
 
@@ -159,7 +162,7 @@ class GraspEnvironment:
             views += 1
         if views == 0:  # no estimate, or nothing reachable looks at it
             workspace_map.integrate(self.world.camera.capture())
-        return workspace_map.heightmaps()
+        return workspace_map.heightmaps(), workspace_map.cautious_heightmaps()
 
     # Acting ---------------------------------------------------------------------------------------
 
@@ -192,22 +195,22 @@ class GraspEnvironment:
 
     def feasible(self) -> Callable[[GraspDecision], bool]:
         """The run-time skill's check of a grasp candidate, on the last observation's height maps."""
-        assert self.heightmaps is not None, "observe() before feasible()"
-        return feasibility(self.heightmaps, self.world.robot)
+        assert self.clearance_maps is not None, "observe() before feasible()"
+        return feasibility(self.clearance_maps, self.world.robot)
 
     def execute(self, decision: GraspDecision) -> AttemptResult:
         """Run one grasp to completion (physics ticks inside), score it, clear the lifted object."""
         world, truth = self.world, self.world.ground_truth
         before = truth.object_poses()
         collisions_before = world.metrics()["collisions"]
-        assert self.heightmaps is not None, "observe() before execute()"
+        assert self.clearance_maps is not None, "observe() before execute()"
         tool_xy = world.robot.tool_pose()[:2, 3]
         primitive = GraspPrimitive(
             world.robot,
             decision.position,
             decision.yaw,
             world.control_period,
-            transit_height=transit_height(self.heightmaps, tool_xy, decision.position),
+            transit_height=transit_height(self.clearance_maps, tool_xy, decision.position),
         )
         while primitive.tick():
             world.step()

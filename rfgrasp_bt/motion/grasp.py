@@ -44,6 +44,7 @@ __all__ = [
     "GraspOutcome",
     "GraspPrimitive",
     "clearer_half_turn",
+    "wrist_points",
 ]
 
 #: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``): a 12 cm
@@ -257,7 +258,7 @@ class GraspPrimitive:
         return True
 
 
-def _wrist_points(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
+def wrist_points(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
     """World points (2, 3) of the camera mount's midpoint and the camera with the tool at ``position``, ``yaw``.
 
     The palm and fingers lie on the axis the half turn spins about, so only the off-axis camera tells
@@ -281,6 +282,6 @@ def clearer_half_turn(
     other the two count as equal and ``yaw`` is kept.
     """
     flipped = yaw + math.pi
-    kept_clearance = float(np.min(clearance(_wrist_points(position, yaw, arm))))
-    flipped_clearance = float(np.min(clearance(_wrist_points(position, flipped, arm))))
+    kept_clearance = float(np.min(clearance(wrist_points(position, yaw, arm))))
+    flipped_clearance = float(np.min(clearance(wrist_points(position, flipped, arm))))
     return flipped if flipped_clearance > kept_clearance + tie else yaw

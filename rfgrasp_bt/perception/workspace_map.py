@@ -213,21 +213,6 @@ class WorkspaceMap:
             self._cache["possible_tops"] = np.where(highest >= 0, tops, 0.0)
         return np.array(self._cache["possible_tops"])
 
-    def possible_top_along(self, start_xy: np.ndarray, end_xy: np.ndarray, half_width: float) -> float:
-        """The greatest :meth:`possible_tops` in the corridor ``half_width`` either side of start-end (m)."""
-        start, end = np.asarray(start_xy, dtype=float)[:2], np.asarray(end_xy, dtype=float)[:2]
-        step = 0.5 * self.voxel_size
-        span = end - start
-        length = float(np.linalg.norm(span))
-        along = span / length if length > 1e-9 else np.array([1.0, 0.0])
-        across = np.array([-along[1], along[0]])
-        t = np.linspace(0.0, length, max(2, int(np.ceil(length / step)) + 1))
-        w = np.linspace(-half_width, half_width, max(2, int(np.ceil(2 * half_width / step)) + 1))
-        points = (start + t[:, None, None] * along + w[None, :, None] * across).reshape(-1, 2)
-        cells = np.floor((points - self.grid.origin[:2]) / self.voxel_size).astype(np.int64)
-        cells = cells[np.all((cells >= 0) & (cells < np.array(self.grid.shape[:2])), axis=1)]
-        return float(self.possible_tops()[cells[:, 0], cells[:, 1]].max()) if len(cells) else 0.0
-
     # Heightmaps ---------------------------------------------------------------------------------
 
     def heightmaps(self, resolution: float | None = None) -> HeightMaps:
@@ -240,6 +225,22 @@ class WorkspaceMap:
         if "heightmaps" not in self._cache:
             self._cache["heightmaps"] = self.heights.maps()
         return self._cache["heightmaps"]  # type: ignore[return-value]
+
+    def cautious_heightmaps(self) -> HeightMaps:
+        """:meth:`heightmaps` with every cell raised to its voxel column's :meth:`possible_tops`.
+
+        What a motion must clear, as opposed to what the grasp network sees: a wall whose top no frame
+        saw stands as high as the free space a camera saw above it.
+        """
+        if "cautious_heightmaps" not in self._cache:
+            maps = self.heightmaps()
+            rows, cols = np.indices(maps.shape)
+            centres = maps.pixel_to_world(np.stack([rows, cols], axis=-1))
+            cells = np.floor((centres - self.grid.origin[:2]) / self.voxel_size).astype(np.int64)
+            cells = np.minimum(np.maximum(cells, 0), np.array(self.grid.shape[:2]) - 1)
+            tops = self.possible_tops()[cells[..., 0], cells[..., 1]] - self.grid.origin[2]
+            self._cache["cautious_heightmaps"] = replace(maps, height=np.maximum(maps.height, tops.astype(np.float32)))
+        return self._cache["cautious_heightmaps"]  # type: ignore[return-value]
 
     # Visualisation ------------------------------------------------------------------------------
 
