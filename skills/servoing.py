@@ -53,7 +53,7 @@ from rfgrasp_bt.skill import InputPort, Skill, SkillContext, Status
 
 if TYPE_CHECKING:  # casadi, scipy and rerun are imported when a search runs, not when it is registered
     from rfgrasp_bt.perception import WorkspaceMap
-    from rfgrasp_bt.planning import CameraModel, GBSPPlanner, PlanResult
+    from rfgrasp_bt.planning import CameraModel, GBSPPlanner, ObstacleBox, PlanResult
 
 __all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
 
@@ -77,8 +77,10 @@ _STALL_REPLANS = 4
 _MAX_RESEEDS = 4
 _RESEED_CANDIDATES = 60
 _RESEED_MIN_TOOL_HEIGHT = 0.08
-#: A reseed skips views within this distance (m) of one whose route was blocked.
+#: A reseed skips views within this distance (m) of one whose route was blocked, and views whose camera
+#: or tool point comes closer than _RESEED_CLEARANCE (m) to a mapped box.
 _BLOCKED_VIEW_RADIUS = 0.10
+_RESEED_CLEARANCE = 0.05
 #: Ticks one straight leg of the move to the seed's viewpoint may take.
 _ROUTE_LEG_TICKS = 160
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
@@ -105,6 +107,11 @@ def termination_met(
         return result.done, (f"eq. (2) met by {result.criterion}: " if result.done else "") + why
     green = count_green_pixels(frame)
     return green > config.baseline_green_pixels, f"{green} green pixels (need > {config.baseline_green_pixels})"
+
+
+def _clear_of(boxes: list[ObstacleBox], points: list[np.ndarray], clearance: float) -> bool:
+    """Whether every point stays ``clearance`` (m) outside every box (the planner's L-infinity measure)."""
+    return all(box.distance(point) > clearance for box in boxes for point in points)
 
 
 def _planner(camera: CameraModel, horizon: int) -> GBSPPlanner:
@@ -296,6 +303,8 @@ class RFVisualServo(Skill):
                 continue
             if any(np.linalg.norm(goal[:3, 3] - blocked) < _BLOCKED_VIEW_RADIUS for blocked in self._blocked_views):
                 continue
+            if not _clear_of(boxes, [goal[:3, 3], tool_goal[:3, 3]], _RESEED_CLEARANCE):
+                continue  # the view itself would put the camera or the gripper into a box
             self._reseed_view = goal[:3, 3].copy()
             self._route = []
             for corner in [*over_the_top(camera[:3, 3], goal[:3, 3], self._tag.position, boxes), goal[:3, 3]]:

@@ -220,3 +220,49 @@ def test_a_stalled_search_moves_to_a_clear_view_over_the_box() -> None:
     camera = world.robot.camera_pose()[:3, 3]
     assert camera[0] > 0.18 or camera[2] > 0.45, "the camera ended past or high over the box, not in front of it"
     world.close()
+
+
+def test_a_blocked_motion_is_stopped_at_once_and_backed_out_of() -> None:
+    """The arm stops short on something the plan missed (a test-side spy swallows one waypoint, so the arm
+    stays put with its motion pending): the servo stops it within about half a second, sends it back to
+    where that motion started, and replans, instead of pressing on for the waypoint's whole time budget."""
+    world = load_world(servo_scenario(0), seed=0)
+    robot = world.robot
+    estimate = world.rfid.locate(EPC)
+    skill = RFVisualServo("servo", {"target": estimate})
+    context = SkillContext(world)
+    skill.setup(context=context)
+    forward_joints, forward_done, forward_stop = robot.command_joints, robot.motion_done, robot.stop
+    log: list[tuple[str, np.ndarray]] = []
+    state = {"commands": 0, "blocked": False}
+
+    def command_joints(q: np.ndarray) -> None:
+        state["commands"] += 1
+        log.append(("command", robot.joint_positions().copy()))
+        if state["commands"] == 2:  # the plan's second waypoint runs into something
+            state["blocked"] = True
+            return
+        forward_joints(q)
+        log[-1] = ("command", np.array(q))
+
+    def stop() -> None:
+        state["blocked"] = False
+        log.append(("stop", robot.joint_positions().copy()))
+        forward_stop()
+
+    robot.command_joints, robot.stop = command_joints, stop
+    robot.motion_done = lambda: False if state["blocked"] else forward_done()
+    ticks_blocked = 0
+    for _ in range(400):
+        skill.tick_once()
+        if skill.status != Status.RUNNING or len(log) >= 4:
+            break
+        world.step()
+        ticks_blocked += state["blocked"]
+    world.close()
+    kinds = [kind for kind, _ in log]
+    assert kinds[:4] == ["command", "command", "stop", "command"], kinds
+    assert ticks_blocked * world.control_period <= 0.6, "stopped about half a second after it stopped moving"
+    blocked_start, retreat_goal = log[1][1], log[3][1]
+    np.testing.assert_allclose(retreat_goal, blocked_start, atol=1e-9, err_msg="back to where the motion started")
+    assert context.metrics.values["servo_blocked_moves"] == 1
