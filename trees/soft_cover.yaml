@@ -2,13 +2,16 @@ tree: soft_cover
 description: >
   Retrieve a tagged item hidden under a soft cover (the paper's scenario 1): go to the tag, take the
   cover off and set it aside, then retrieve the item from the clutter that was under it. A cover grasp
-  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts.
+  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts. The first
+  search may end without eq. (2): what the cover hides stays hidden from every view until the cover is
+  off, so that search has a budget of its own (cover_search_budget) and the cover comes off either way.
 scenario: sim/scenarios/soft_cover.yaml
 parameters:
   target: {type: str, default: "E200-0000-0001", doc: EPC of the tag to retrieve}
   exploration_budget: {type: float, default: 5.0, doc: "exploration travel (m) for the whole task, as in Sec. VI"}
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   max_cover_attempts: {type: int, default: 3, doc: "tries at taking the cover off (a grasp that missed it, or lifted the wrong thing)"}
+  cover_search_budget: {type: float, default: 2.5, doc: "run travel (m) after which the search before the cover grasp gives up and the cover is taken off anyway"}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
 root:
   sequence:
@@ -16,7 +19,10 @@ root:
     memory: true
     children:
       - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
-      - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
+      - failure_is_success:
+          name: search, as far as the cover lets it
+          child:
+            rf_visual_servo: {target: "{target_estimate}", budget: "{cover_search_budget}"}
       - retry:
           name: until the target is out
           attempts: "{max_cover_attempts}"
