@@ -185,7 +185,8 @@ def robotiq_server(robot: Any) -> LineServer:
         if parts[0] == "SET":
             return "ack"
         if parts == ["GET", "POS"]:
-            return f"POS {round(255 * (1 - robot.gripper_opening() / stroke))}"
+            # The register saturates: jaws a wall holds wider than the stroke read fully open, as on the device.
+            return f"POS {min(255, max(0, round(255 * (1 - robot.gripper_opening() / stroke))))}"
         if parts == ["GET", "OBJ"]:
             return "OBJ 3" if robot.gripper_settled() else "OBJ 0"
         return "?"

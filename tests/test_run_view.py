@@ -86,12 +86,17 @@ def _with(entities: dict[str, Entity], prefix: str, component: str) -> dict[str,
 def test_the_tree_panel_and_timeline_show_every_node_and_the_final_statuses(recorded: Any) -> None:
     task, outcome, entities, root = recorded
     nodes = _preorder(root)
+    # A tree of more than MAX_ROWS nodes ends with its finished subtrees folded (each a "[+k]" row).
+    folded = collapsed_subtrees(root, MAX_ROWS)
+    shown = [n for n in nodes if not any(a.id in folded for a in _ancestors(n))]
+    assert len(nodes) <= MAX_ROWS or folded, "a tree too tall for the panel folds"
     graph = entities["tree/graph/nodes"]
-    assert _count(graph, "GraphNodes:node_ids") == len(nodes) + len(STATUS_COLORS)  # every node + the legend
-    assert _count(graph, "GraphEdges:edges") == len(nodes) - 1
+    assert _count(graph, "GraphNodes:node_ids") == len(shown) + len(STATUS_COLORS)  # every shown node + the legend
+    assert _count(graph, "GraphEdges:edges") == len(shown) - 1
     labels = entities["tree/graph/labels"].last("GraphNodes:labels")
-    assert [node.name for node in nodes] == labels[: len(nodes)]
-    assert labels[len(nodes) :] == [status.value for status in STATUS_COLORS]
+    names = [node.name + (f" [+{len(_preorder(node)) - 1}]" if node.id in folded else "") for node in shown]
+    assert names == labels[: len(shown)]
+    assert labels[len(shown) :] == [status.value for status in STATUS_COLORS]
     statuses = _with(entities, "tree/status/", "StateChange:state")
     assert len(statuses) == len(nodes)
     final_tick = max(max(e.ticks("StateChange:state")) for e in statuses.values())
