@@ -477,3 +477,24 @@ def test_the_camera_check_rejects_the_half_turn_whose_camera_comes_down_on_a_tal
     assert not camera_clears(maps, grasp, 0.0), "the camera would land on the box"
     assert camera_clears(maps, grasp, math.pi), "the half turn puts it on the other side"
     assert camera_clears(_scene_maps(), grasp, 0.0)
+
+
+class _ReachesUpTo(_RecordingRobot):
+    """An arm near its base axis: top-down poses above ``ceiling`` have no IK solution."""
+
+    def __init__(self, start: np.ndarray, ceiling: float) -> None:
+        super().__init__(start)
+        self.ceiling = ceiling
+
+    def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray | None:
+        return None if pose[2, 3] > self.ceiling else super().solve_ik(pose, seed)
+
+
+def test_a_lift_near_the_base_axis_stops_as_high_as_the_arm_reaches() -> None:
+    from rfgrasp_bt.motion.carry import CARRY_HEIGHT, lift_steps
+
+    (reachable,) = lift_steps(_ReachesUpTo(np.array([-0.1, -0.07, 0.2]), ceiling=0.3))  # type: ignore[arg-type]
+    assert 0.25 < reachable.position[2] <= 0.3, "as high as the arm reaches, below the carry height"
+    assert lift_steps(_ReachesUpTo(np.array([-0.1, -0.07, 0.2]), ceiling=0.1)) == [], "nothing higher: no lift"  # type: ignore[arg-type]
+    (full,) = lift_steps(_ReachesUpTo(np.array([0.3, 0.0, 0.2]), ceiling=1.0))  # type: ignore[arg-type]
+    assert full.position[2] == pytest.approx(CARRY_HEIGHT)

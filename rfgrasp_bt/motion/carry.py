@@ -14,10 +14,18 @@ import numpy as np
 from ..config import WORKSPACE
 from ..interfaces import Robot
 from .gripper import GRIPPER_OPEN
-from .poses import tool_yaw
+from .poses import tool_yaw, top_down_pose
 from .script import GripperMove, Pause, Step, ToolMove
 
-__all__ = ["CARRY_HEIGHT", "MIN_CARRY_RADIUS", "ARC_STEP", "lift_steps", "carry_waypoints", "release_steps"]
+__all__ = [
+    "CARRY_HEIGHT",
+    "MIN_CARRY_RADIUS",
+    "ARC_STEP",
+    "LIFT_STEP",
+    "lift_steps",
+    "carry_waypoints",
+    "release_steps",
+]
 
 #: Tool height (m above the table top) for carrying items between places: clears every occluder.
 CARRY_HEIGHT = 0.38
@@ -27,11 +35,26 @@ MIN_CARRY_RADIUS = 0.30
 ARC_STEP = 0.35
 
 
+#: Heights tried below the carry height (m) when the arm cannot reach straight up that far.
+LIFT_STEP = 0.05
+
+
 def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
-    """Straight up from where the tool is to the carry height."""
-    x, y, z = robot.tool_pose()[:3, 3]
-    position = (float(x), float(y), max(float(z), CARRY_HEIGHT))
-    return [ToolMove(position, tool_yaw(robot.tool_pose()), linear=True, label=label)]
+    """Straight up from where the tool is to the carry height, or as high as the arm reaches there.
+
+    Close to the robot's base axis a top-down tool at carry height has no IK solution: the lift then
+    stops at the highest reachable height in :data:`LIFT_STEP` steps (none above the tool: no lift
+    step at all), and the next move starts from there.
+    """
+    pose = robot.tool_pose()
+    x, y, z = (float(v) for v in pose[:3, 3])
+    yaw = tool_yaw(pose)
+    height = max(z, CARRY_HEIGHT)
+    while robot.solve_ik(top_down_pose((x, y, height), yaw)) is None:
+        height -= LIFT_STEP
+        if height <= z:
+            return []
+    return [ToolMove((x, y, height), yaw, linear=True, label=label)]
 
 
 def carry_waypoints(
