@@ -273,7 +273,7 @@ class RemoveCover(Skill):
         A pinched cover keeps the jaws only a few mm apart and may slide out on the way down; failing
         there would send the next cover grasp to whatever now stands highest near the target.
         """
-        if self._script.error != "the held item slipped out of the jaws during 'lower'":
+        if self._script.slipped_during != "lower":
             return ""
         away = float(np.linalg.norm(self.ctx.robot.tool_pose()[:2, 3] - self._target.position[:2]))
         if away < COVER_CLEAR_DISTANCE:

@@ -328,10 +328,13 @@ class RFVisualServo(Skill):
                 return Status.RUNNING
         return self._next_leg()
 
-    def _commanded(self) -> None:
-        """A new motion starts here: where a blocked one goes back to."""
+    def _commanded(self, start: np.ndarray, waypoint: bool = False) -> None:
+        """A motion was just commanded from the joints ``start`` (where a blocked one goes back to);
+        ``waypoint``: it is a plan's waypoint, whose arrival shows the arm moving freely again."""
+        self._segment_start = start
         self._move_ticks = 0
         self._joint_track = []
+        self._waypoint_pending = waypoint
 
     def _blocked(self) -> bool:
         """Whether the pending motion has stopped short: no joint turned more than :data:`_BLOCKED_TURN`
@@ -375,8 +378,7 @@ class RFVisualServo(Skill):
             pose = self._route.pop(0)
             start = robot.joint_positions().copy()
             if move_straight_or_joint(robot, pose):
-                self._segment_start = start
-                self._commanded()
+                self._commanded(start)
                 return Status.RUNNING
         if not robot.motion_done():
             robot.stop()
@@ -396,10 +398,9 @@ class RFVisualServo(Skill):
         executed = self._executed
         if self._bridge is not None:
             q, self._bridge = self._bridge, None
-            self._segment_start = self.ctx.robot.joint_positions().copy()
+            start = self.ctx.robot.joint_positions().copy()
             self.ctx.robot.command_joints(q)
-            self._commanded()
-            self._waypoint_pending = True
+            self._commanded(start, waypoint=True)
             executed = None if executed is None else executed + 1
             self._steps_done += 1
         options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": executed}
@@ -455,14 +456,14 @@ class RFVisualServo(Skill):
             return Status.FAILURE
         lifted = self.ctx.robot.tool_pose().copy()
         lifted[2, 3] = min(lifted[2, 3] + _BACK_OFF_LIFT, _BACK_OFF_CEILING)
-        self._segment_start = self.ctx.robot.joint_positions().copy()
+        start = self.ctx.robot.joint_positions().copy()
         if not self.ctx.robot.command_tool_pose(lifted, linear=True):
             self.feedback_message = f"planner holds still and the tool cannot lift: {result.message}"
             return Status.FAILURE
         self._back_offs += 1
         self.ctx.metrics.add("servo_back_offs")
         self._queue, self._executed, self._bridge = [], None, None
-        self._commanded()
+        self._commanded(start)
         self._phase = "move"
         return Status.RUNNING
 
@@ -480,10 +481,9 @@ class RFVisualServo(Skill):
             self._retreats_in_row = 0
         self._waypoint_pending = False
         if self._queue:
-            self._segment_start = robot.joint_positions().copy()
+            start = robot.joint_positions().copy()
             robot.command_joints(self._queue.pop(0))
-            self._commanded()
-            self._waypoint_pending = True
+            self._commanded(start, waypoint=True)
             return Status.RUNNING
         self._phase = "observe"
         return Status.RUNNING

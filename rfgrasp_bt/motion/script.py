@@ -72,6 +72,8 @@ class MotionScript:
         self.steps = list(steps)
         self.index = 0
         self.error = ""
+        #: The label of the step during which a carried item slipped out of the jaws (None while held).
+        self.slipped_during: str | None = None
         self._started = False
         self._ticks = 0
         labels = [step.label for step in self.steps]
@@ -86,6 +88,7 @@ class MotionScript:
         while self.index < len(self.steps):
             step = self.steps[self.index]
             if self.index < self._holding_steps and self.robot.gripper_opening() < STILL_HOLDING:
+                self.slipped_during = step.label
                 self.error = f"the held item slipped out of the jaws during '{step.label}'"
                 return Status.FAILURE
             if not self._started:

@@ -70,6 +70,7 @@ class WorkspaceMap:
         self.grid = TSDFGrid(workspace, voxel_size, truncation_voxels, max_weight)
         self.heights = HeightMapFusion(workspace, heightmap_resolution)
         self._cache: dict[str, object] = {}
+        self._cell_columns: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def frames(self) -> int:
@@ -234,11 +235,13 @@ class WorkspaceMap:
         """
         if "cautious_heightmaps" not in self._cache:
             maps = self.heightmaps()
-            rows, cols = np.indices(maps.shape)
-            centres = maps.pixel_to_world(np.stack([rows, cols], axis=-1))
-            cells = np.floor((centres - self.grid.origin[:2]) / self.voxel_size).astype(np.int64)
-            cells = np.minimum(np.maximum(cells, 0), np.array(self.grid.shape[:2]) - 1)
-            tops = self.possible_tops()[cells[..., 0], cells[..., 1]] - self.grid.origin[2]
+            if self._cell_columns is None:  # both grids are fixed: which voxel column holds each cell, once
+                rows, cols = np.indices(maps.shape)
+                centres = maps.pixel_to_world(np.stack([rows, cols], axis=-1))
+                columns = np.floor((centres - self.grid.origin[:2]) / self.voxel_size).astype(np.int64)
+                columns = np.minimum(np.maximum(columns, 0), np.array(self.grid.shape[:2]) - 1)
+                self._cell_columns = (columns[..., 0], columns[..., 1])
+            tops = self.possible_tops()[self._cell_columns] - self.grid.origin[2]
             self._cache["cautious_heightmaps"] = replace(maps, height=np.maximum(maps.height, tops.astype(np.float32)))
         return self._cache["cautious_heightmaps"]  # type: ignore[return-value]
 
