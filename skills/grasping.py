@@ -12,7 +12,9 @@ The network decides on an 11 cm crop; what it cannot see there is checked before
 (:meth:`GraspPolicy.decide`'s ``feasible``, :func:`rfgrasp_bt.grasping.clearance.feasibility`): the palm
 and the open fingers must clear the fused map (they reach past the crop, into a tall box or onto a
 divider beside the target) and the arm must reach the grasp (IK at either half turn); the best grasp
-that passes is taken.
+that passes is taken. The check reads the cautious map first (what no frame saw may stand there), then
+what the camera saw; where no grasp passes either, the skill fails without moving: an arm that drives the
+network's best pixel into a box beside the target only collides.
 
 A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
 remembered in the ``tried`` port (grasps per target EPC; the colour baseline's under ``color``), read
@@ -152,9 +154,22 @@ class AttemptGrasp(Skill):
         policy, attention, q_maps = evaluation
         heightmaps = self._heightmaps
         cautious = self._map.cautious_heightmaps()
-        feasible = feasibility(cautious, self.ctx.robot)
-        self._decision = policy.decide(attention, tried=self._tried(), feasible=feasible, q_maps=q_maps)
+        self._decision = policy.decide(
+            attention, tried=self._tried(), feasible=feasibility(cautious, self.ctx.robot), q_maps=q_maps
+        )
+        if not self._decision.feasible:
+            # The cautious map raises what no frame saw (a gap beside a tall box reads as box): where nothing
+            # clears it, the grasps that clear what the camera did see.
+            self._decision = policy.decide(
+                attention, tried=self._tried(), feasible=feasibility(heightmaps, self.ctx.robot), q_maps=q_maps
+            )
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
+        if not self._decision.feasible:
+            self.feedback_message = (
+                "no grasp among the network's best clears the map: the palm, the open fingers or the wrist "
+                "camera would come down on something beside the target"
+            )
+            return Status.FAILURE
         tool_xy = self.ctx.robot.tool_pose()[:2, 3]
         self._primitive = GraspPrimitive(
             self.ctx.robot,

@@ -7,10 +7,13 @@ in-and-out port, read back and written one higher, so a tree shares it explicitl
 
 from __future__ import annotations
 
+from concurrent.futures import Future
+
 import numpy as np
 
-from rfgrasp_bt.grasping.top_surface import find_top_surface_grasp
-from rfgrasp_bt.interfaces import TagEstimate
+from rfgrasp_bt.grasping.clearance import camera_clearance
+from rfgrasp_bt.grasping.top_surface import TopSurfaceGrasp, find_top_surface_grasp
+from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.motion import (
     CARRY_HEIGHT,
     STILL_HOLDING,
@@ -199,9 +202,10 @@ COVER_CLEAR_DISTANCE = 0.25
 class RemoveCover(Skill):
     """Take whatever lies on top of the target region (a cover, an item of the pile) off and set it aside.
 
-    Looks down at the target's estimate, grasps the highest surface within ``radius`` of it top-down (jaws
-    pre-shaped narrow, closing across that surface's short side: a cover's fold ridge), leaving out what lies
-    within 3 cm of where earlier cover grasps of this target held nothing (``tried``); lifts, and asks the RF
+    Looks down at the target's estimate and pinches, top-down with the jaws pre-shaped narrow, the highest thing
+    near it (within ``radius``, else ``wider_radius``) that the fingers can come down beside (a cover's fold, an
+    item; not a box's flat top: :func:`~rfgrasp_bt.grasping.top_surface.find_top_surface_grasp`), leaving out
+    what lies within 3 cm of where earlier cover grasps of this target held nothing (``tried``); lifts, and asks the RF
     reader whether the target came up too. If the target tag follows the gripper, what was grasped is the target
     itself, not a cover: FAILURE, still holding it, so a tree can fall back to ``tag_in_gripper``. Otherwise the
     item goes to the set-aside place and the skill succeeds. FAILURE too when the jaws close on nothing or a
@@ -213,9 +217,16 @@ class RemoveCover(Skill):
     NAME = "remove_cover"
     PORTS = {
         "target": InputPort(TagEstimate, doc="the target tag's estimate (from locate_rfid)"),
-        "radius": InputPort(float, 0.08, doc="search radius around the target for the top surface (m)"),
+        "radius": InputPort(float, 0.08, doc="search radius around the target for what to pinch (m)"),
+        "wider_radius": InputPort(
+            float, 0.12, doc="search radius (m) when nothing within radius can be pinched (a tall box beside it)"
+        ),
         "grip_depth": InputPort(float, 0.012, doc="how far below the top surface the fingertips close (m)"),
-        "pre_opening": InputPort(float, 0.045, doc="jaw opening on the way down: narrow, to pass a sloping cover"),
+        "pre_openings": InputPort(
+            list[float],
+            [0.03, 0.045, 0.06, 0.08],
+            doc="jaw openings on the way down, narrowest first: the narrowest whose fingers fit beside the fold",
+        ),
         "place": InputPort(str, "set_aside", doc="where the cover goes: a place name, or 'nearby' (free table)"),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
         "tried": OutputPort(
@@ -231,6 +242,7 @@ class RemoveCover(Skill):
             key="cover_lifted_target",
         ),
     }
+    PRELOAD = ("rfgrasp_bt.perception.heightmap",)
 
     def initialise(self) -> None:
         target: TagEstimate = self.get("target")
@@ -244,8 +256,11 @@ class RemoveCover(Skill):
         )
         self._readings: TagReadings | None = None
         self._grasp: GraspPrimitive | None = None
+        self._job: Future[TopSurfaceGrasp | None] | None = None
 
     def update(self) -> Status:
+        if self._phase == "find":
+            return self._plan_grasp()
         if self._phase == "grasp":
             return self._advance_grasp()
         if self._phase == "check":
@@ -260,6 +275,8 @@ class RemoveCover(Skill):
         elif status == Status.RUNNING:
             self.feedback_message = f"{self._phase}: {self._script.current}"
         elif self._phase == "look down":
+            self._job = self.ctx.compute(self._find, self.ctx.camera.capture(), self._missed())
+            self._phase = "find"
             return self._plan_grasp()
         else:
             self.feedback_message = "cover removed and set aside"
@@ -280,16 +297,36 @@ class RemoveCover(Skill):
             return ""
         return f"while being lowered at the set-aside place, {away:.2f} m from the target"
 
+    def _find(self, frame: CameraFrame, missed: list[np.ndarray]) -> TopSurfaceGrasp | None:
+        """What to pinch in the look-down frame: within ``radius``, else within ``wider_radius`` (in the worker)."""
+        for radius in (float(self.get("radius")), float(self.get("wider_radius"))):
+            grasp = find_top_surface_grasp(
+                frame,
+                self._target.position,
+                radius,
+                missed,
+                openings=[float(v) for v in self.get("pre_openings")],
+                grip_depth=float(self.get("grip_depth")),
+            )
+            if grasp is not None:
+                return grasp
+        return None
+
     def _plan_grasp(self) -> Status:
-        frame = self.ctx.camera.capture()
+        assert self._job is not None
+        if not self._job.done():
+            self.feedback_message = "looking for what to pinch (in the worker)"
+            return Status.RUNNING
+        job, self._job = self._job, None
+        grasp = job.result()
         missed = self._missed()
-        grasp = find_top_surface_grasp(frame, self._target.position, float(self.get("radius")), avoid=missed)
+        grip_depth = float(self.get("grip_depth"))
         if grasp is None:
             where = f" away from the {len(missed)} spot(s) that missed" if missed else ""
-            self.feedback_message = f"nothing lies on top of the target region{where} in the camera's view"
+            self.feedback_message = f"nothing on top of the target region{where} that the jaws can close around"
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
-        grip_z = max(top - float(self.get("grip_depth")), 0.01)
+        grip_z = max(top - grip_depth, 0.01)
         self._grasp = GraspPrimitive(
             self.ctx.robot,
             np.array([x, y, grip_z]),
@@ -298,11 +335,12 @@ class RemoveCover(Skill):
             approach_height=top + 0.10 - grip_z,
             lift_height=top + 0.15 - grip_z,
             held_opening=STILL_HOLDING,  # a cover pinched at its fold keeps the jaws only a few mm apart
-            opening=float(self.get("pre_opening")),
+            opening=grasp.opening,
+            clearance=camera_clearance(grasp.heightmaps),
         )
         self._phase = "grasp"
         self.feedback_message = (
-            f"grasping the top surface at ({x:.2f}, {y:.2f}, {top:.2f}) seen in {grasp.points} points"
+            f"pinching the top at ({x:.2f}, {y:.2f}, {top:.2f}), the best of {grasp.candidates} spots"
         )
         return Status.RUNNING
 
@@ -365,5 +403,9 @@ class RemoveCover(Skill):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
+        job = getattr(self, "_job", None)
+        if job is not None:  # halted while the worker searches: its result is dropped
+            job.cancel()
+            self._job = None
         if new_status == Status.INVALID and self._grasp is not None and self._grasp.running:
             self.ctx.robot.stop()

@@ -160,7 +160,8 @@ class FakeRFID:
 
 
 class FakeCamera:
-    intrinsics = np.array([[60.0, 0.0, 40.0], [0.0, 60.0, 30.0], [0.0, 0.0, 1.0]])
+    #: 320 x 240 pixels, about 2 mm each on the table from the look-down height (as the simulator's camera).
+    intrinsics = np.array([[240.0, 0.0, 160.0], [0.0, 240.0, 120.0], [0.0, 0.0, 1.0]])
 
     def __init__(self, world: BoxWorld) -> None:
         self.world = world
@@ -169,9 +170,9 @@ class FakeCamera:
         """Top faces of every box and the table, seen straight down from above the tool."""
         eye = self.world.robot.pose[:3, 3] + np.array([0.0, 0.0, 0.105])
         K = self.intrinsics
-        v, u = np.mgrid[0:60, 0:80]
+        v, u = np.mgrid[0:240, 0:320]
         rx, ry = (u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1]
-        depth = np.full((60, 80), eye[2], dtype=np.float64)  # the table top at z = 0
+        depth = np.full((240, 320), eye[2], dtype=np.float64)  # the table top at z = 0
         for box in sorted(self.world.boxes, key=lambda b: b.top):
             d = eye[2] - box.top
             if d <= 0:
@@ -182,7 +183,7 @@ class FakeCamera:
         T = np.eye(4)
         T[:3, :3] = np.diag([1.0, -1.0, -1.0])
         T[:3, 3] = eye
-        return CameraFrame(np.zeros((60, 80, 3), np.uint8), depth.astype(np.float32), K, T)
+        return CameraFrame(np.zeros((240, 320, 3), np.uint8), depth.astype(np.float32), K, T)
 
 
 class BoxWorld:

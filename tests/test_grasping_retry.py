@@ -13,7 +13,7 @@ from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
 
-from rfgrasp_bt.grasping.clearance import fingers_clear, palm_clears
+from rfgrasp_bt.grasping.clearance import fingers_clear, jaws_span, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
 from rfgrasp_bt.interfaces import TagEstimate
@@ -102,6 +102,32 @@ def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
     assert len(Blackboard.get("/tried_grasps")[TARGET]) == 2, "the tried port remembers both failures"
     first, second = decisions
     assert (first.rotation, first.row, first.col) != (second.rotation, second.row, second.col)
+
+
+def test_where_no_grasp_clears_the_map_the_skill_fails_without_moving(
+    world: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Stress soft_cover seed 57: no candidate cleared the map beside a tall box, and the network's best was
+    executed anyway, nine times, each descent stopped on the box. Both checks (the cautious map, then the
+    plain one) reject every candidate here: the skill fails, the arm stays, no attempt is counted."""
+    import rfgrasp_bt.skills.grasping as grasping_skills
+
+    checked: list[object] = []
+
+    def nothing_clears(heightmaps: HeightMaps, robot: object) -> object:
+        checked.append(heightmaps)
+        return lambda decision: False
+
+    monkeypatch.setattr(grasping_skills, "feasibility", nothing_clears)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
+    skill.setup(context=ctx)
+    start = world.robot.tool_pose()[:3, 3].copy()  # type: ignore[attr-defined]
+    assert tick_until_done(skill, world) == Status.FAILURE
+    assert skill.feedback_message.startswith("no grasp among the network's best clears the map")
+    assert len(checked) == 2, "the cautious map, then what the camera saw"
+    assert "grasp_attempts" not in ctx.metrics.as_dict()
+    assert np.allclose(world.robot.tool_pose()[:3, 3], start, atol=0.005), "the arm did not move"  # type: ignore[attr-defined]
 
 
 class _ToolAt:
@@ -327,6 +353,41 @@ def test_the_finger_check_rejects_a_grasp_whose_finger_would_land_on_a_low_wall(
     assert fingers_clear(_scene_maps(), grasp, math.pi / 2), "without the wall both are clear"
 
 
+def test_the_edge_of_a_tall_box_top_is_no_grasp_though_both_fingers_clear() -> None:
+    """Stress soft_cover seed 57: beside a 22 cm box the network chose the box top's edge; one finger came
+    down beside the box, the other on its top, no higher than what it was to close on."""
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(y > 0.06) & (y < 0.18) & (np.abs(x - 0.2) < 0.11)] = 0.217
+    edge = np.array([0.2, 0.062, 0.197])
+    assert fingers_clear(maps, edge, math.pi / 2), "the near finger lands on the top it closes on"
+    assert not jaws_span(maps, edge, math.pi / 2), "closing across the box: its top reaches on past the jaws"
+    assert not jaws_span(maps, edge, 0.0), "closing along it: 22 cm"
+
+
+def test_the_corner_of_a_tall_box_is_no_grasp_though_both_fingers_clear() -> None:
+    """Stress soft_cover seed 75: at the corner of a box turned to the closing axis both fingers come down
+    on the table; what lies between them is a box top reaching on for 25 cm, not an item."""
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    center, turn = np.array([0.15, -0.05]), math.pi / 4
+    along = (x - center[0]) * math.cos(turn) + (y - center[1]) * math.sin(turn)
+    across = -(x - center[0]) * math.sin(turn) + (y - center[1]) * math.cos(turn)
+    maps.height[(np.abs(along) <= 0.06) & (np.abs(across) <= 0.115)] = 0.217
+    rotation = np.array([[math.cos(turn), -math.sin(turn)], [math.sin(turn), math.cos(turn)]])
+    corner = center + rotation @ np.array([0.06, 0.115])
+    bisector = rotation @ np.array([1.0, 1.0]) / math.sqrt(2.0)  # out of the corner, 45 degrees to both sides
+    grasp = np.array([*(corner - 0.01 * bisector), 0.197])
+    yaw = math.atan2(bisector[1], bisector[0]) + math.pi / 2  # closing across the corner's 2 cm tip
+    assert fingers_clear(maps, grasp, yaw) and palm_clears(maps, grasp, yaw)
+    assert not jaws_span(maps, grasp, yaw)
+    assert jaws_span(_scene_maps(), np.array([0.2, 0.0, 0.02]), math.pi / 2), "a 5 cm item fits between the jaws"
+
+
 class _FixedInTheJaws(_RecordingRobot):
     """The jaws close on something fixed (a divider): the lift is commanded but the tool does not rise."""
 
@@ -417,6 +478,7 @@ def test_decide_takes_the_best_grasp_that_passes_the_check() -> None:
     assert chosen.q_value <= best.q_value
     never = policy.decide(attention, feasible=lambda decision: False, max_candidates=5)
     assert (never.rotation, never.row, never.col) == (best.rotation, best.row, best.col), "none passes: the best"
+    assert not never.feasible and chosen.feasible and best.feasible
 
 
 class _BlockedApproach(_RecordingRobot):

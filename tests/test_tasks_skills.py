@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import py_trees
 import pytest
@@ -21,7 +23,7 @@ from rfgrasp_bt.motion import (
 )
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads, tag_follows_tool
-from rfgrasp_bt.skill import BlackboardRef, SkillContext, Status
+from rfgrasp_bt.skill import OFFLOAD, BlackboardRef, SkillContext, Status
 from rfgrasp_bt.skills.manipulation import MoveHome, PlaceInBin, RemoveCover, SetAside
 from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagsInPlace
 
@@ -181,7 +183,7 @@ def test_set_aside_without_a_place_goes_far_from_the_target() -> None:
 
 def test_top_surface_grasp_finds_the_item_on_top_and_turns_across_it() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
-    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.02, 0.01]))
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))  # a fold, 2 cm wide
     world = BoxWorld([target, cover])
     world.robot.pose[:3, 3] = (0.1, 0.0, 0.42)
     grasp = find_top_surface_grasp(world.camera.capture(), target.center, 0.08)
@@ -193,7 +195,7 @@ def test_top_surface_grasp_finds_the_item_on_top_and_turns_across_it() -> None:
 
 def test_remove_cover_sets_the_cover_aside_and_leaves_the_target() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
-    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.02, 0.01]))
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))
     world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
     estimate = TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4)
     client = blackboard()
@@ -202,6 +204,30 @@ def test_remove_cover_sets_the_cover_aside_and_leaves_the_target() -> None:
     assert run_skill(skill, world) == Status.SUCCESS, skill.feedback_message
     assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05
     assert np.allclose(target.center, (0.1, 0.0, 0.025))
+
+
+def test_in_real_time_remove_cover_looks_for_what_to_pinch_in_the_worker() -> None:
+    """The search takes a few hundred milliseconds: in a real-time run the tree ticks on meanwhile."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    target = _block("target", (0.1, 0.0), epc="t")
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
+    blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
+    skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
+    feedback = []
+    with ThreadPoolExecutor(1) as worker:
+        skill.setup(context=SkillContext(world, resources={OFFLOAD: worker}))
+        for _ in range(2000):
+            skill.tick_once()
+            feedback.append(skill.feedback_message)
+            if skill.status != Status.RUNNING:
+                break
+            world.step()
+            time.sleep(0.001)  # the fake world steps at once: give the worker the wall-clock time ticks take
+    assert skill.status == Status.SUCCESS, skill.feedback_message
+    assert "looking for what to pinch (in the worker)" in feedback
+    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05
 
 
 def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:

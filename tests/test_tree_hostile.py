@@ -254,6 +254,9 @@ def _interrupt_after(delay: float, tree: Path) -> int:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         cwd=ROOT,
+        # A child inherits an ignored SIGINT, and Python then leaves it ignored: whatever a test run before this
+        # one left behind in the worker process (the suite's order decides), the CLI must start as from a shell.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert process.stdout is not None and process.stdout.readline() == b"ready\n"
     time.sleep(delay)

@@ -2,7 +2,9 @@ tree: soft_cover
 description: >
   Retrieve a tagged item hidden under a soft cover (the paper's scenario 1): go to the tag, take the
   cover off and set it aside, then retrieve the item from the clutter that was under it. A cover grasp
-  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts. The first
+  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts; when no cover
+  grasp works (nothing the jaws can pinch), the grasping network takes what lies there, setting aside
+  whatever is not the target, as in the paper. The first
   search may end without eq. (2): what the cover hides stays hidden from every view until the cover is
   off, so that search has a budget of its own (cover_search_budget) and the cover comes off either way.
 scenario: sim/scenarios/soft_cover.yaml
@@ -23,22 +25,30 @@ root:
           name: search, as far as the cover lets it
           child:
             rf_visual_servo: {target: "{target_estimate}", budget: "{cover_search_budget}"}
-      - retry:
-          name: until the target is out
-          attempts: "{max_cover_attempts}"
-          child:
-            fallback:
-              name: uncover and retrieve
-              memory: true
-              children:
-                - sequence:
+      - fallback:
+          name: with the cover off, or without
+          memory: true
+          children:
+            - retry:
+                name: until the target is out
+                attempts: "{max_cover_attempts}"
+                child:
+                  fallback:
+                    name: uncover and retrieve
                     memory: true
                     children:
-                      - remove_cover: {target: "{target_estimate}", items_set_aside: "{items_set_aside}", lifted_target: "{cover_lifted_target}"}
-                      - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}", items_set_aside: "{items_set_aside}"}}
-                - sequence:
-                    name: the target came up with the cover
-                    memory: true
-                    children:
-                      - condition: {key: "{cover_lifted_target}", equals: true}
-                      - tag_in_gripper: {tag: "{target}", before: "{target_estimate}"}
+                      - sequence:
+                          memory: true
+                          children:
+                            - remove_cover: {target: "{target_estimate}", items_set_aside: "{items_set_aside}", lifted_target: "{cover_lifted_target}"}
+                            - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}", items_set_aside: "{items_set_aside}"}}
+                      - sequence:
+                          name: the target came up with the cover
+                          memory: true
+                          children:
+                            - condition: {key: "{cover_lifted_target}", equals: true}
+                            - tag_in_gripper: {tag: "{target}", before: "{target_estimate}"}
+            - subtree:
+                name: retrieve as the grasping network sees it
+                file: lib/retrieve.yaml
+                with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}", items_set_aside: "{items_set_aside}"}

@@ -30,7 +30,10 @@ __all__ = [
     "FINGER_TOLERANCE",
     "palm_clears",
     "camera_clears",
+    "camera_clearance",
     "fingers_clear",
+    "jaws_span",
+    "top_patch_extent",
     "transit_height",
     "feasibility",
 ]
@@ -46,6 +49,15 @@ CAMERA_RADIUS = 0.03
 #: An open finger may come down on something at most this much (m) higher than the top it grasps:
 #: loose clutter that the finger pushes aside, not a box wall or a divider.
 FINGER_TOLERANCE = 0.01
+#: Room (m) an open finger keeps from anything taller beside it: a finger 2 mm from a box's face scrapes
+#: down it and stalls (stress soft_cover seed 98).
+FINGER_CLEARANCE = 0.008
+#: Map heights (m) below this are the table itself.
+TABLE_LEVEL = 0.008
+#: What a grasp closes on is the highest cell this close (m, xy) to its point.
+GRASPED_TOP_RADIUS = 0.01
+#: Height band (m) of a cell's top patch: the cells about as high as it that join it.
+PATCH_BAND = 0.005
 
 
 def palm_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> bool:
@@ -67,22 +79,79 @@ def fingers_clear(heightmaps: HeightMaps, position: np.ndarray, yaw: float, grip
     A grasp on an item against a box wall or a divider closes across it: one finger lands on the wall
     (the palm, higher up, may still clear a low box). The top the grasp closes on is the highest cell
     within 1 cm of ``position``; each finger's footprint (its thickness along the closing axis, its
-    width across, plus a map cell) may rise at most :data:`FINGER_TOLERANCE` above it.
+    width across, plus :data:`FINGER_CLEARANCE` all round) may rise at most :data:`FINGER_TOLERANCE`
+    above it. A finger on a top as high as the grasped one passes (loose clutter slides aside):
+    :func:`jaws_span` rejects the grasp whose "item" is the top of a box reaching past the jaws.
     """
     center = np.asarray(position, dtype=float)[:2]
     cell = heightmaps.resolution
-    grasped_top = heightmaps.highest_along(center, center, 0.01)
+    grasped_top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
     closing = np.array([math.cos(yaw), math.sin(yaw)])
     offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
-    half_thickness = gripper.finger_size[0] / 2 + cell
+    margin = max(cell, FINGER_CLEARANCE)
+    half_thickness = gripper.finger_size[0] / 2 + margin
     for side in (1.0, -1.0):
         finger = center + side * offset * closing
         top = heightmaps.highest_along(
-            finger - half_thickness * closing, finger + half_thickness * closing, gripper.finger_size[1] / 2 + cell
+            finger - half_thickness * closing,
+            finger + half_thickness * closing,
+            gripper.finger_size[1] / 2 + margin,
         )
         if top > grasped_top + FINGER_TOLERANCE:
             return False
     return True
+
+
+def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], float]:
+    """How far (m) the patch of cells about as high as a cell, and joined to it, reaches along a jaw yaw.
+
+    What the jaws close on must fit between them as a whole: the corner of a tall box is narrow where the
+    fingers come down, but its flat top reaches on past them; a fold reaches far only along itself.
+    """
+    from scipy import ndimage
+
+    levels: dict[int, tuple[np.ndarray, dict[int, np.ndarray]]] = {}
+
+    def extent(row: int, col: int, yaw: float) -> float:
+        level = int(round(float(heightmaps.height[row, col]) / PATCH_BAND))
+        if level not in levels:
+            band = np.abs(heightmaps.height - level * PATCH_BAND) <= PATCH_BAND
+            levels[level] = (ndimage.label(heightmaps.observed & band)[0], {})
+        labels, patches = levels[level]
+        label = int(labels[row, col])
+        if label not in patches:
+            patches[label] = np.argwhere(labels == label) * heightmaps.resolution
+        along = patches[label] @ np.array([math.cos(yaw), math.sin(yaw)])  # rows follow x, columns y
+        return float(np.ptp(along)) + heightmaps.resolution
+
+    return extent
+
+
+def jaws_span(
+    heightmaps: HeightMaps,
+    position: np.ndarray,
+    yaw: float,
+    gripper: GripperGeometry = GRIPPER,
+    extent: Callable[[int, int, float], float] | None = None,
+) -> bool:
+    """Whether what a grasp at ``position`` closes on fits between the open jaws along ``yaw`` as a whole.
+
+    Beside a tall box the network's best pixel can be the box's edge: the fingers clear it (the far one comes
+    down beside the box, the near one on its top, no higher than what it grasps), but the jaws span 8.5 cm
+    and the box top reaches on for 12. ``extent``: :func:`top_patch_extent` of the map, to share its work
+    over many checks.
+    """
+    center = heightmaps.world_to_pixel(np.asarray(position, dtype=float)[:2])
+    n = int(math.ceil(GRASPED_TOP_RADIUS / heightmaps.resolution))
+    low, high = np.maximum(center - n, 0), np.minimum(center + n + 1, heightmaps.shape)
+    if np.any(low >= high):
+        return True
+    window = heightmaps.height[low[0] : high[0], low[1] : high[1]]
+    top = low + np.array(np.unravel_index(int(np.argmax(window)), window.shape))  # the top the grasp closes on
+    if heightmaps.height[top[0], top[1]] < TABLE_LEVEL:
+        return True  # bare table: nothing there to strike (and a miss there tells the RF estimate is off)
+    reach = (extent or top_patch_extent(heightmaps))(int(top[0]), int(top[1]), yaw)
+    return reach <= gripper.stroke
 
 
 def transit_height(heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray) -> float:
@@ -105,17 +174,34 @@ def camera_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, arm:
     return True
 
 
+def camera_clearance(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarray]:
+    """Heights (m) of world points (N, 3) above what the map shows under them, less the camera's radius: the
+    ``clearance`` the grasp primitive turns the wrist by where there is a height map but no TSDF (the cover
+    grasp's look-down frame)."""
+
+    def clearance(points: np.ndarray) -> np.ndarray:
+        tops = [heightmaps.highest_along(p[:2], p[:2], CAMERA_RADIUS) for p in np.asarray(points)]
+        return np.asarray(points)[:, 2] - CAMERA_RADIUS - np.array(tops)
+
+    return clearance
+
+
 def feasibility(heightmaps: HeightMaps, robot: Robot) -> Callable[[GraspDecision], bool]:
-    """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, and at one of
-    the two half turns the wrist camera clears the map and the arm reaches (IK).
+    """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
+    close on fits between them, and at one of the two half turns the wrist camera clears the map and the arm
+    reaches (IK).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
     """
+
+    extent = top_patch_extent(heightmaps)
 
     def feasible(decision: GraspDecision) -> bool:
         if not palm_clears(heightmaps, decision.position, decision.yaw):
             return False
         if not fingers_clear(heightmaps, decision.position, decision.yaw):
+            return False
+        if not jaws_span(heightmaps, decision.position, decision.yaw, extent=extent):
             return False
         return any(
             camera_clears(heightmaps, decision.position, decision.yaw + turn)

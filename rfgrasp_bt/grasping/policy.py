@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -55,6 +55,8 @@ class GraspDecision:
     position: np.ndarray  # (3,) world grasp point
     yaw: float  # world yaw of the jaw-closing direction
     explored: bool = False
+    #: False when no candidate passed :meth:`GraspPolicy.decide`'s ``feasible`` check and this is the best anyway.
+    feasible: bool = True
 
 
 @dataclass(frozen=True)
@@ -138,7 +140,8 @@ class GraspPolicy:
 
         With ``feasible`` (a check the network cannot make from its crop: the arm's reach, the palm
         clearing what lies beyond the crop), the best grasp that passes it: each rejected candidate is
-        suppressed like a tried grasp, up to ``max_candidates``; if none passes, the best one anyway.
+        suppressed like a tried grasp, up to ``max_candidates``; if none passes, the best one anyway, marked
+        ``feasible=False`` (training learns from it; a skill on a robot does not execute it).
         ``q_maps``: :meth:`q_maps` of ``attention`` computed already (in a worker, while the tree ticked).
         """
         q = suppress_tried(self.q_maps(attention) if q_maps is None else q_maps, attention.crop, tried)
@@ -153,7 +156,7 @@ class GraspPolicy:
                 return candidate
             q = suppress_tried(q, attention.crop, [TriedGrasp(candidate.position[:2].copy(), candidate.rotation)])
             candidate = self._decision(attention, q, *np.unravel_index(int(np.argmax(q)), q.shape))
-        return best
+        return replace(best, feasible=False)
 
     def _decision(
         self, attention: AttentionCrop, q: np.ndarray, rotation: int, row: int, col: int, explored: bool = False
