@@ -48,6 +48,8 @@ CONTROL_PERIOD = 0.05
 SETTLE_TIME = 1.0  # s of physics before time starts
 #: Lowest object centre above its start that counts as lifted (m).
 LIFT_HEIGHT = 0.05
+#: Body kinds the jaws may touch and hold: fingers on them are grasp contacts, not collisions.
+_GRASPABLE = ("object", "cover")
 
 
 def _urdf_path() -> str:
@@ -455,14 +457,28 @@ class SimWorld:
     # Internals -------------------------------------------------------------------------------------
 
     def _count_collisions(self) -> None:
+        """Count contacts that began between a robot link and anything but what the jaws hold.
+
+        Fingers on objects and covers are grasp contacts; so is any link touching the item both fingers hold
+        (a carried cover's loose plates swing against the forearm: that is the load, not an obstacle).
+        """
         r = self.robot
+        contacts = p.getContactPoints(bodyA=r.body_id, physicsClientId=self.client)
+
+        def kind(body: int) -> str:
+            return self.bodies[self.body_names[body]].kind if body in self.body_names else "floor"
+
+        fingers_on: dict[int, set[int]] = {}
+        for c in contacts:
+            if c[3] in r.finger_links and kind(c[2]) in _GRASPABLE:
+                fingers_on.setdefault(c[2], set()).add(c[3])
+        held = {body for body, links in fingers_on.items() if len(links) == len(r.finger_links)}
         current: set[tuple[int, int, int]] = set()
-        for c in p.getContactPoints(bodyA=r.body_id, physicsClientId=self.client):
+        for c in contacts:
             other, link = c[2], c[3]
-            if other == r.body_id or link == -1 or c[8] > 0.0:
+            if other == r.body_id or link == -1 or c[8] > 0.0 or other in held:
                 continue
-            kind = self.bodies[self.body_names[other]].kind if other in self.body_names else "floor"
-            if link in r.finger_links and kind in ("object", "cover"):
+            if link in r.finger_links and kind(other) in _GRASPABLE:
                 continue  # grasp contact
             current.add((link, other, c[4]))
         for key in current - self._contacts:

@@ -12,9 +12,11 @@ The network decides on an 11 cm crop; what it cannot see there is checked before
 (:meth:`GraspPolicy.decide`'s ``feasible``, :func:`rfgrasp_bt.grasping.clearance.feasibility`): the palm
 and the open fingers must clear the fused map (they reach past the crop, into a tall box or onto a
 divider beside the target) and the arm must reach the grasp (IK at either half turn); the best grasp
-that passes is taken. The check reads the cautious map first (what no frame saw may stand there), then
-what the camera saw; where no grasp passes either, the skill fails without moving: an arm that drives the
-network's best pixel into a box beside the target only collides.
+that passes is taken. The check reads the cautious map (what no frame saw may stand there: a box never in
+view is no table); where nothing passes it, the arm looks straight down over the target (the gap beside a
+tall box, or the box's top, may have been seen only from the side, or not at all) and decides again on the
+new frame; where still no grasp passes, the skill fails without grasping: an arm that drives the network's
+best pixel into a box beside the target only collides.
 
 A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
 remembered in the ``tried`` port (grasps per target EPC; the colour baseline's under ``color``), read
@@ -34,7 +36,7 @@ from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.grasping.clearance import feasibility, transit_height
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.motion import GraspPrimitive
+from rfgrasp_bt.motion import GraspPrimitive, MotionScript, ToolMove, lift_steps
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
 
@@ -69,6 +71,12 @@ class AttemptGrasp(Skill):
         "policy": InputPort(str, "rf", doc="rf (RF attention DQN) | color (green-mask baseline DQN) | heuristic"),
         "model": InputPort(str, "", doc="checkpoint path; empty = the model shipped for the policy"),
         "reads": InputPort(int, 4, doc="RF reads of the target taken while the jaws close (for verify_rfid_moved)"),
+        "look_height": InputPort(
+            float,
+            0.42,
+            doc="tool height (m) of the look down over the target taken when no grasp clears the map as seen "
+            "so far (what no frame saw counts as in the way); 0: fail at once",
+        ),
         "report": OutputPort(
             GraspReport, doc="the attempt, its lift and RF reads (for verify_rfid_moved)", key=GRASP_REPORT
         ),
@@ -90,9 +98,12 @@ class AttemptGrasp(Skill):
         self._decision: GraspDecision | None = None
         self._reads: list[TagEstimate] = []
         self._epc: str | None = None
+        self._aimed_at: TagEstimate | None = None
         self._job: Future[_Evaluation | str] | None = None
         self._map: WorkspaceMap | None = None
         self._heightmaps: HeightMaps | None = None
+        self._look: MotionScript | None = None
+        self._looked = False
 
     def _policy(self, kind: str, model: str) -> GraspPolicy:
         from rfgrasp_bt.grasping.policy import load_policy
@@ -116,6 +127,7 @@ class AttemptGrasp(Skill):
         self._map.integrate(self.ctx.camera.capture())
         self._heightmaps = self._map.heightmaps()
         self._epc = target.epc if target is not None else None
+        self._aimed_at = target if isinstance(target, TagEstimate) else None
         self._job = self.ctx.compute(self._evaluate, kind, str(self.get("model")), self._heightmaps, target)
         return self._await_evaluation()
 
@@ -157,17 +169,13 @@ class AttemptGrasp(Skill):
         self._decision = policy.decide(
             attention, tried=self._tried(), feasible=feasibility(cautious, self.ctx.robot), q_maps=q_maps
         )
-        if not self._decision.feasible:
-            # The cautious map raises what no frame saw (a gap beside a tall box reads as box): where nothing
-            # clears it, the grasps that clear what the camera did see.
-            self._decision = policy.decide(
-                attention, tried=self._tried(), feasible=feasibility(heightmaps, self.ctx.robot), q_maps=q_maps
-            )
+        if not self._decision.feasible and not self._looked and float(self.get("look_height")) > 0:
+            return self._look_down()
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         if not self._decision.feasible:
             self.feedback_message = (
                 "no grasp among the network's best clears the map: the palm, the open fingers or the wrist "
-                "camera would come down on something beside the target"
+                "camera would come down on something beside the target, or where no frame has seen"
             )
             return Status.FAILURE
         tool_xy = self.ctx.robot.tool_pose()[:2, 3]
@@ -184,12 +192,41 @@ class AttemptGrasp(Skill):
         )
         return Status.RUNNING
 
+    def _look_down(self) -> Status:
+        """Lift and look straight down over the target before refusing: the gap between a target and the box
+        beside it, or a box's top, may only have been seen from the side (the look down is not an attempt)."""
+        assert self._decision is not None
+        target = self.get("target") if self.has("target") else None
+        x, y = (float(v) for v in (target.position if target is not None else self._decision.position)[:2])
+        self._look = MotionScript(
+            self.ctx.robot,
+            [*lift_steps(self.ctx.robot), ToolMove((x, y, float(self.get("look_height"))), label="look down")],
+        )
+        self.ctx.metrics.add("grasp_look_downs")
+        self.feedback_message = "no grasp clears the map as seen so far: looking down over the target"
+        return Status.RUNNING
+
+    def _advance_look(self) -> Status:
+        """RUNNING while the look down moves; then a fresh frame and a new decision (``_start``)."""
+        assert self._look is not None
+        status = self._look.advance()
+        if status == Status.RUNNING:
+            self.feedback_message = f"no grasp clears the map as seen so far: {self._look.current}"
+            return status
+        if status == Status.FAILURE:
+            self.feedback_message = f"looking down over the target: {self._look.error}"
+            return status
+        self._look, self._looked = None, True
+        return self._start()
+
     def _tried(self) -> list[TriedGrasp]:
         """This target's grasps that lifted nothing so far (the ``tried`` port, read back)."""
         tried: dict[str, list[TriedGrasp]] = self.get("tried") if self.has("tried") else {}
         return list(tried.get(tried_key(self._epc), []))
 
     def update(self) -> Status:
+        if self._look is not None:
+            return self._advance_look()
         if self._primitive is None:
             return self._start() if self._job is None else self._await_evaluation()
         primitive = self._primitive
@@ -212,6 +249,7 @@ class AttemptGrasp(Skill):
             tool_lift_start=outcome.tool_lift_start,
             tool_lift_end=outcome.tool_lift_end,
             reads_before_lift=list(self._reads),
+            estimate_before=self._aimed_at,
         )
         self.set("report", report)
         if outcome.holding:
@@ -232,7 +270,9 @@ class AttemptGrasp(Skill):
         if job is not None:  # halted while the worker evaluates: its result is dropped
             job.cancel()
             self._job = None
-        if new_status == Status.INVALID and self._primitive is not None and self._primitive.running:
+        primitive = getattr(self, "_primitive", None)
+        moving = getattr(self, "_look", None) is not None or (primitive is not None and primitive.running)
+        if new_status == Status.INVALID and moving:
             self.ctx.robot.stop()
 
 
@@ -278,10 +318,10 @@ class VerifyRFIDMoved(Skill):
         if len(self._reads) < int(self.get("reads")):
             self.feedback_message = f"reading {epc} ({len(self._reads)}/{self.get('reads')})"
             return Status.RUNNING
-        from rfgrasp_bt.grasping.verification import fuse_with_scatter, moved_with_tool
+        from rfgrasp_bt.grasping.verification import fuse_with_scatter, moved_with_tool, with_prior
 
         test = moved_with_tool(
-            fuse_with_scatter(report.reads_before_lift),
+            with_prior(fuse_with_scatter(report.reads_before_lift), report.estimate_before),
             fuse_with_scatter(self._reads),
             report.tool_lift_end - report.tool_lift_start,
             float(self.get("confidence")),

@@ -104,29 +104,70 @@ def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
     assert (first.rotation, first.row, first.col) != (second.rotation, second.row, second.col)
 
 
-def test_where_no_grasp_clears_the_map_the_skill_fails_without_moving(
+def _nothing_clears(monkeypatch: pytest.MonkeyPatch, world: object, until_call: int | None = None) -> list[np.ndarray]:
+    """Make every grasp check reject all candidates (up to the ``until_call``-th check, which accepts them all);
+    returns the camera position at each check."""
+    import rfgrasp_bt.skills.grasping as grasping_skills
+
+    cameras: list[np.ndarray] = []
+
+    def feasibility(heightmaps: HeightMaps, robot: object) -> object:
+        cameras.append(world.robot.camera_pose()[:3, 3].copy())  # type: ignore[attr-defined]
+        passes = until_call is not None and len(cameras) >= until_call
+        return lambda decision: passes
+
+    monkeypatch.setattr(grasping_skills, "feasibility", feasibility)
+    return cameras
+
+
+def test_where_nothing_clears_the_map_the_arm_looks_down_over_the_target_and_decides_again(
+    world: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What no frame saw counts as in the way (the gap beside a tall box): before refusing, the arm looks straight
+    down over the target and decides on that frame."""
+    cameras = _nothing_clears(monkeypatch, world, until_call=2)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    target = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    skill = AttemptGrasp("grasp", {"target": target, "policy": "heuristic"})
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS
+    assert len(cameras) == 2, "the cautious map, then the cautious map with the look-down frame in it"
+    first, second = cameras
+    assert np.linalg.norm(second[:2] - target.position[:2]) < 0.1, "the second frame looks down over the target"
+    assert second[2] > first[2] and second[2] > 0.45
+    metrics = ctx.metrics.as_dict()
+    assert metrics["grasp_look_downs"] == 1 and metrics["grasp_attempts"] == 1
+
+
+def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_grasping(
     world: object, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Stress soft_cover seed 57: no candidate cleared the map beside a tall box, and the network's best was
-    executed anyway, nine times, each descent stopped on the box. Both checks (the cautious map, then the
-    plain one) reject every candidate here: the skill fails, the arm stays, no attempt is counted."""
-    import rfgrasp_bt.skills.grasping as grasping_skills
-
-    checked: list[object] = []
-
-    def nothing_clears(heightmaps: HeightMaps, robot: object) -> object:
-        checked.append(heightmaps)
-        return lambda decision: False
-
-    monkeypatch.setattr(grasping_skills, "feasibility", nothing_clears)
+    executed anyway, nine times, each descent stopped on the box. Here every check rejects every candidate
+    (before and after the look down): the skill fails without a grasp."""
+    cameras = _nothing_clears(monkeypatch, world)
     ctx = SkillContext(world)  # type: ignore[arg-type]
     skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
     skill.setup(context=ctx)
-    start = world.robot.tool_pose()[:3, 3].copy()  # type: ignore[attr-defined]
     assert tick_until_done(skill, world) == Status.FAILURE
     assert skill.feedback_message.startswith("no grasp among the network's best clears the map")
-    assert len(checked) == 2, "the cautious map, then what the camera saw"
+    assert len(cameras) == 2, "the cautious map, then the cautious map with the look-down frame in it"
     assert "grasp_attempts" not in ctx.metrics.as_dict()
+    assert world.robot.tool_pose()[2, 3] > 0.4, "the arm stayed at the look-down view"  # type: ignore[attr-defined]
+
+
+def test_without_a_look_down_the_skill_refuses_at_once_and_the_arm_stays(
+    world: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    cameras = _nothing_clears(monkeypatch, world)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    target = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    skill = AttemptGrasp("grasp", {"target": target, "policy": "heuristic", "look_height": 0.0})
+    skill.setup(context=ctx)
+    start = world.robot.tool_pose()[:3, 3].copy()  # type: ignore[attr-defined]
+    assert tick_until_done(skill, world) == Status.FAILURE
+    assert len(cameras) == 1
+    assert "grasp_look_downs" not in ctx.metrics.as_dict()
     assert np.allclose(world.robot.tool_pose()[:3, 3], start, atol=0.005), "the arm did not move"  # type: ignore[attr-defined]
 
 

@@ -273,7 +273,12 @@ def test_a_wall_seen_only_from_the_side_may_reach_above_what_the_height_maps_sho
     possible_top = cautious.highest_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
     assert seen_top < 0.20, "the frame cuts the wall off well below its top"
     assert possible_top >= 0.25, "nothing above the seen face was seen free: the wall may go on up"
-    assert cautious.highest_along(np.array([-0.15, -0.2]), np.array([-0.15, 0.2]), 0.01) < 0.005, "the table"
+    assert cautious.highest_along(np.array([0.0, -0.1]), np.array([0.0, 0.1]), 0.01) < 0.005, "the table it saw"
+    behind = np.array([0.2, 0.0])
+    assert world_map.heightmaps().highest_along(behind, behind, 0.01) < 0.005
+    assert cautious.highest_along(behind, behind, 0.01) >= WORKSPACE.z_range[1] - 0.01, (
+        "in the wall's shadow no frame saw the table or free space: something may stand there, up to the map's top"
+    )
 
     world_map.integrate(view(Scene([wall]), overhead, (0.10, 0.0, 0.0)))
     from_above = world_map.cautious_heightmaps()

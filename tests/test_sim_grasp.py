@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet as p
 import pytest
 
 from rfgrasp_bt.motion import top_down_pose
@@ -76,6 +77,31 @@ def test_grasp_contacts_are_not_collisions_but_hitting_the_table_is():
         world.run_until_motion_done(timeout=4.0)
         assert world.metrics()["collisions"] >= 1
         assert any(other == "table" for _, _, other in world.ground_truth.collision_log)
+
+
+def test_a_link_touching_the_item_in_the_jaws_is_no_collision():
+    """The load is not an obstacle: a carried cover's loose plates swing against the forearm, a tall item
+    held low reaches up to the palm. Here the jaws hold a tall block and the palm is pressed onto its top."""
+    block = {"name": "block", "shape": "box", "size": [0.04, 0.04, 0.14], "position": [0.3, 0.2], "color": "red"}
+    with load_world({"name": "tall_block", "objects": [block]}, seed=0) as world:
+        robot, truth = world.robot, world.ground_truth
+        top = truth.object_pose("block")[:3, 3] + [0.0, 0.0, 0.07]
+        robot.command_gripper(robot.gripper.stroke)
+        assert robot.command_tool_pose(top_down_pose(top + [0.0, 0.0, 0.1], 0.0))
+        assert world.run_until_motion_done(8.0)
+        assert robot.command_tool_pose(top_down_pose(top - [0.0, 0.0, 0.03], 0.0), linear=True)
+        world.run_until_motion_done(8.0)
+        robot.command_gripper(0.0)
+        world.run_until_motion_done(8.0)
+        assert "block" in truth.held_objects()
+        assert robot.command_tool_pose(top_down_pose(top - [0.0, 0.0, 0.07], 0.0), linear=True)  # palm onto the top
+        world.run_until_motion_done(3.0)
+        palm = robot.link_index["gripper_palm"]
+        contacts = p.getContactPoints(bodyA=robot.body_id, linkIndexA=palm, physicsClientId=world.client)
+        touching = {world.body_names.get(c[2]) for c in contacts}
+        assert "block" in touching
+        assert "block" in truth.held_objects()
+        assert world.metrics()["collisions"] == 0
 
 
 def test_soft_cover_is_picked_by_a_fold_and_set_aside():

@@ -27,3 +27,6 @@ class GraspReport:
     tool_lift_start: np.ndarray
     tool_lift_end: np.ndarray
     reads_before_lift: list[TagEstimate] = field(default_factory=list)
+    #: The estimate the grasp aimed at: the tag's reads at rest before the grasp, fused. ``verify_rfid_moved``
+    #: adds it to the reads taken while the jaws closed where the two agree (the grasp did not push the tag).
+    estimate_before: TagEstimate | None = None

@@ -2,7 +2,8 @@
 
 Several reads before the lift and several after are each fused (information-weighted mean; the
 covariance also takes the reads' scatter, so a reader whose covariance is optimistic does not make
-the test over-confident). With ``d`` the tag's displacement, ``t`` the tool's and ``S`` the sum of
+the test over-confident); the reads before are joined by the estimate the grasp aimed at, where the two
+agree (:func:`with_prior`). With ``d`` the tag's displacement, ``t`` the tool's and ``S`` the sum of
 the two fused covariances, the tag moved with the tool when ``(d - t)^T S^-1 (d - t)`` is within the
 chi-square(3) quantile at ``confidence`` *and* ``d^T S^-1 d`` is beyond it (it did move, so a lift
 too short to tell apart from noise is not counted as a success). The follow test adds ``slack``
@@ -17,9 +18,9 @@ import numpy as np
 from scipy.stats import chi2
 
 from ..interfaces import TagEstimate
-from ..perception.rf_reads import fuse_reads
+from ..perception.rf_reads import OUTLIER_GATE, fuse_reads
 
-__all__ = ["FusedEstimate", "fuse_with_scatter", "MoveTest", "moved_with_tool"]
+__all__ = ["FusedEstimate", "fuse_with_scatter", "with_prior", "MoveTest", "moved_with_tool"]
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,28 @@ def fuse_with_scatter(estimates: list[TagEstimate]) -> FusedEstimate:
         scatter = np.cov(np.stack([e.position for e in estimates]).T) / len(estimates)
         covariance = covariance + scatter
     return FusedEstimate(np.asarray(gated.position, float), covariance, len(estimates))
+
+
+def with_prior(fused: FusedEstimate, prior: TagEstimate | None) -> FusedEstimate:
+    """``fused`` (the reads taken while the jaws closed) with ``prior`` (the tag's reads at rest before the grasp,
+    fused) folded in, where the two agree within :data:`~rfgrasp_bt.perception.rf_reads.OUTLIER_GATE`.
+
+    A few reads pin the tag's height poorly (the antennas lie near the table: 9 cm of spread in z from four
+    reads, stress single_target seed 103), and a lift is a move in z: with only those reads a 13 cm lift could
+    not be told from rest, and the target itself was set aside four times. A prior that disagrees (the
+    descending fingers pushed the tag) is left out.
+    """
+    if prior is None:
+        return fused
+    d = fused.position - prior.position
+    if float(d @ np.linalg.solve(fused.covariance + prior.covariance, d)) > OUTLIER_GATE:
+        return fused
+    information = np.linalg.inv(fused.covariance) + np.linalg.inv(prior.covariance)
+    covariance = np.linalg.inv(information)
+    position = covariance @ (
+        np.linalg.solve(fused.covariance, fused.position) + np.linalg.solve(prior.covariance, prior.position)
+    )
+    return FusedEstimate(position, covariance, fused.reads + 1)
 
 
 @dataclass(frozen=True)

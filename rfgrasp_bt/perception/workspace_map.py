@@ -200,8 +200,10 @@ class WorkspaceMap:
 
         The top of the column's highest occupied voxel, raised through the unknown voxels right above
         it: a wall seen only from the side, its top out of every frame, may go on up to where a camera
-        saw free space. Columns with nothing occupied hold 0 (the table). The height maps keep only
-        points some camera saw, so they put such a wall lower than it is.
+        saw free space. A column with nothing occupied holds the bottom of its lowest voxel a camera saw
+        (0 where a frame saw the table; the map's top where no frame saw into it at all: a box hidden under
+        a cover that was taken away, or out of every view so far, is no table). The height maps keep only
+        points some camera saw, so they put such a wall lower than it is and an unseen box at 0.
         """
         if "possible_tops" not in self._cache:
             occupied, known = self.grid.occupied, ~self.grid.unknown
@@ -210,8 +212,7 @@ class WorkspaceMap:
             highest = np.where(occupied.any(axis=2), nz - 1 - np.argmax(occupied[:, :, ::-1], axis=2), -1)
             known_above = known & (levels[None, None, :] > highest[:, :, None])
             first_known = np.where(known_above.any(axis=2), np.argmax(known_above, axis=2), nz)
-            tops = self.grid.origin[2] + first_known * self.voxel_size
-            self._cache["possible_tops"] = np.where(highest >= 0, tops, 0.0)
+            self._cache["possible_tops"] = self.grid.origin[2] + first_known * self.voxel_size
         return np.array(self._cache["possible_tops"])
 
     # Heightmaps ---------------------------------------------------------------------------------
