@@ -15,8 +15,9 @@ divider beside the target) and the arm must reach the grasp (IK at either half t
 that passes is taken. The check reads the cautious map (what no frame saw may stand there: a box never in
 view is no table); where nothing passes it, the arm looks straight down over the target (the gap beside a
 tall box, or the box's top, may have been seen only from the side, or not at all) and decides again on the
-new frame; where still no grasp passes, the skill fails without grasping: an arm that drives the network's
-best pixel into a box beside the target only collides.
+new frame, then, where nothing passes still, on what the camera saw; where no grasp passes that either, the
+skill fails without grasping: an arm that drives the network's best pixel into a box beside the target only
+collides.
 
 A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
 remembered in the ``tried`` port (grasps per target EPC; the colour baseline's under ``color``), read
@@ -171,6 +172,13 @@ class AttemptGrasp(Skill):
         )
         if not self._decision.feasible and not self._looked and float(self.get("look_height")) > 0:
             return self._look_down()
+        if not self._decision.feasible:
+            # What the cautious map still raises after the look down lies in the shadows of what the camera saw
+            # from above: now the grasps that clear what it saw (stress soft_cover seed 127: a cover sloping up
+            # a tall box, where 1 of 968 sampled grasps cleared the cautious map and 22 the plain one).
+            self._decision = policy.decide(
+                attention, tried=self._tried(), feasible=feasibility(heightmaps, self.ctx.robot), q_maps=q_maps
+            )
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         if not self._decision.feasible:
             self.feedback_message = (

@@ -144,14 +144,14 @@ def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_g
 ) -> None:
     """Stress soft_cover seed 57: no candidate cleared the map beside a tall box, and the network's best was
     executed anyway, nine times, each descent stopped on the box. Here every check rejects every candidate
-    (before and after the look down): the skill fails without a grasp."""
+    (the cautious map, again after the look down, then the plain one): the skill fails without a grasp."""
     cameras = _nothing_clears(monkeypatch, world)
     ctx = SkillContext(world)  # type: ignore[arg-type]
     skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
     skill.setup(context=ctx)
     assert tick_until_done(skill, world) == Status.FAILURE
     assert skill.feedback_message.startswith("no grasp among the network's best clears the map")
-    assert len(cameras) == 2, "the cautious map, then the cautious map with the look-down frame in it"
+    assert len(cameras) == 3, "the cautious map, again after the look down, then what the camera saw"
     assert "grasp_attempts" not in ctx.metrics.as_dict()
     assert world.robot.tool_pose()[2, 3] > 0.4, "the arm stayed at the look-down view"  # type: ignore[attr-defined]
 
@@ -166,7 +166,7 @@ def test_without_a_look_down_the_skill_refuses_at_once_and_the_arm_stays(
     skill.setup(context=ctx)
     start = world.robot.tool_pose()[:3, 3].copy()  # type: ignore[attr-defined]
     assert tick_until_done(skill, world) == Status.FAILURE
-    assert len(cameras) == 1
+    assert len(cameras) == 2, "the cautious map, then what the camera saw"
     assert "grasp_look_downs" not in ctx.metrics.as_dict()
     assert np.allclose(world.robot.tool_pose()[:3, 3], start, atol=0.005), "the arm did not move"  # type: ignore[attr-defined]
 
