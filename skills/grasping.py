@@ -215,15 +215,15 @@ class AttemptGrasp(Skill):
         return Status.RUNNING
 
     def _advance_look(self) -> Status:
-        """RUNNING while the look down moves; then a fresh frame and a new decision (``_start``)."""
+        """RUNNING while the look down moves; then a fresh frame and a new decision (``_start``), also where the
+        look down was out of reach."""
         assert self._look is not None
         status = self._look.advance()
         if status == Status.RUNNING:
             self.feedback_message = f"no grasp clears the map as seen so far: {self._look.current}"
             return status
-        if status == Status.FAILURE:
-            self.feedback_message = f"looking down over the target: {self._look.error}"
-            return status
+        if status == Status.FAILURE:  # out of reach there (near the base axis): decide from where the arm is
+            self.ctx.metrics.add("grasp_look_downs_failed")
         self._look, self._looked = None, True
         return self._start()
 

@@ -139,6 +139,20 @@ def test_where_nothing_clears_the_map_the_arm_looks_down_over_the_target_and_dec
     assert metrics["grasp_look_downs"] == 1 and metrics["grasp_attempts"] == 1
 
 
+def test_a_look_down_out_of_reach_still_ends_in_a_decision(world: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Stress multi_pile seed 139: the look down over a target near the base had no IK solution; the skill then
+    decides on a frame from where the arm stopped instead of failing."""
+    cameras = _nothing_clears(monkeypatch, world, until_call=2)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    target = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    skill = AttemptGrasp("grasp", {"target": target, "policy": "heuristic", "look_height": 1.5})
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS
+    assert len(cameras) == 2
+    metrics = ctx.metrics.as_dict()
+    assert metrics["grasp_look_downs_failed"] == 1 and metrics["grasp_attempts"] == 1
+
+
 def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_grasping(
     world: object, monkeypatch: pytest.MonkeyPatch
 ) -> None:
