@@ -76,7 +76,7 @@ class AttemptGrasp(Skill):
             float,
             0.42,
             doc="tool height (m) of the look down over the target taken when no grasp clears the map as seen "
-            "so far (what no frame saw counts as in the way); 0: fail at once",
+            "so far (what no frame saw counts as in the way); 0: no look down",
         ),
         "report": OutputPort(
             GraspReport, doc="the attempt, its lift and RF reads (for verify_rfid_moved)", key=GRASP_REPORT
