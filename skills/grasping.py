@@ -50,10 +50,13 @@ if TYPE_CHECKING:  # torch, scipy and rerun are imported when a grasp is attempt
     #: What the worker hands back: the policy, the attention crop and its Q maps.
     _Evaluation: TypeAlias = tuple[GraspPolicy, AttentionCrop, np.ndarray]
 
-__all__ = ["AttemptGrasp", "VerifyRFIDMoved", "GRASP_REPORT", "tried_key"]
+__all__ = ["AttemptGrasp", "VerifyRFIDMoved", "GRASP_REPORT", "GRASP_FAILURES_METRIC", "tried_key"]
 
 #: The blackboard entry ``attempt_grasp`` writes its report to and ``verify_rfid_moved`` reads, unless wired.
 GRASP_REPORT = "grasp_report"
+#: Metrics ``GRASP_FAILURES_METRIC/<why>`` count the grasps that held nothing by
+#: :attr:`~rfgrasp_bt.motion.grasp.GraspOutcome.failure`; ``.../refused`` the decisions where no grasp cleared the map.
+GRASP_FAILURES_METRIC = "grasp_failures"
 
 
 def tried_key(epc: str | None) -> str:
@@ -181,6 +184,7 @@ class AttemptGrasp(Skill):
             )
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         if not self._decision.feasible:
+            self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/refused")
             self.feedback_message = (
                 "no grasp among the network's best clears the map: the palm, the open fingers or the wrist "
                 "camera would come down on something beside the target, or where no frame has seen"
@@ -266,6 +270,7 @@ class AttemptGrasp(Skill):
             return Status.SUCCESS
         from rfgrasp_bt.grasping.policy import TriedGrasp
 
+        self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
         tried = dict(self.get("tried")) if self.has("tried") else {}
         failed = TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation)
         tried[tried_key(self._epc)] = [*tried.get(tried_key(self._epc), []), failed]

@@ -30,6 +30,7 @@ from rfgrasp_bt.motion import (
 from rfgrasp_bt.perception.rf_reads import TagReadings, tag_follows_tool
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Port, Skill, Status
+from rfgrasp_bt.skills.grasping import GRASP_FAILURES_METRIC
 from rfgrasp_bt.skills.rfid import ON_TABLE
 
 __all__ = ["MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
@@ -359,6 +360,7 @@ class RemoveCover(Skill):
             return Status.FAILURE
         self.ctx.metrics.add("grasp_attempts")
         if not outcome.holding:
+            self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
             self._remember_miss()
             self.feedback_message = f"the jaws closed on nothing ({outcome.reason}): the top surface was missed"
             return Status.FAILURE

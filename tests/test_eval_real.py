@@ -63,6 +63,8 @@ def test_a_tiny_real_suite_runs_and_is_judged_from_ground_truth(tmp_path: Path) 
         assert result.status != "ERROR", f"{system}: {result.failure}"
         # Exploration is part of the whole path (sampled per tick, so never longer).
         assert 0.0 <= result.exploration_distance <= result.travelled_distance + 1e-9
+        held_nothing = sum(n for why, n in result.grasp_failures.items() if why != "refused")
+        assert held_nothing == result.grasp_attempts - result.grasp_successes, "every failed grasp says why"
         if result.completed:
             assert result.status == "SUCCESS" and result.grasp_successes >= 1
             assert 1 <= result.grasp_attempts <= 10

@@ -92,3 +92,24 @@ def test_named_scenarios_compare_with_the_generalized_tasks(tmp_path: Path) -> N
     assert "| RF-Grasp | 1/1 (5/5) | 1/1 |" in md
     assert "| soft_cover | 2.50 ± 0.00 (n=1) | 2.68 ± 0.98 |" in md
     assert plot_distance([spec], {spec.trial_id: result}, tmp_path / "g.png", "g").exists()
+
+
+def test_grasps_that_held_nothing_are_counted_by_why() -> None:
+    pairs = [
+        make("rfgrasp", 3, 10, 0, grasp_attempts=3, grasp_failures={"nothing_held": 1, "descent_blocked": 1}),
+        make("rfgrasp", 3, 10, 1, grasp_attempts=2, grasp_failures={"nothing_held": 1, "refused": 2}),
+        make("baseline", 3, 10, 0),
+    ]
+    md = render_summary([s for s, _ in pairs], {r.trial_id: r for _, r in pairs}, "t")
+    header = (
+        "| System | attempts | held nothing | unreachable | approach blocked | descent blocked | lift stalled "
+        "| jaws forced | nothing held | refused (no attempt) |"
+    )
+    assert header in md
+    assert "| RF-Grasp | 5 | 3 | 0 | 0 | 1 | 0 | 0 | 2 | 2 |" in md
+    assert "| Baseline |" not in md.split("by why")[1].split("##")[0], "no failures recorded: no row"
+
+
+def test_results_without_failure_counts_show_no_failure_table() -> None:
+    spec, result = make("rfgrasp", 3, 10, 0)
+    assert "by why" not in render_summary([spec], {spec.trial_id: result}, "t")

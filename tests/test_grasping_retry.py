@@ -167,6 +167,7 @@ def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_g
     assert skill.feedback_message.startswith("no grasp among the network's best clears the map")
     assert len(cameras) == 3, "the cautious map, again after the look down, then what the camera saw"
     assert "grasp_attempts" not in ctx.metrics.as_dict()
+    assert ctx.metrics.as_dict()["grasp_failures/refused"] == 1
     assert world.robot.tool_pose()[2, 3] > 0.4, "the arm stayed at the look-down view"  # type: ignore[attr-defined]
 
 

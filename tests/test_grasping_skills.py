@@ -95,7 +95,7 @@ def test_lifting_a_neighbour_fails_verification(world: object) -> None:
 def test_a_grasp_at_empty_table_fails_and_is_counted(world: object) -> None:
     ctx = SkillContext(world)  # type: ignore[arg-type]
     assert _grasp(world, ctx, _estimate_at(world, np.array([0.05, -0.15, 0.02]))) == Status.FAILURE
-    assert ctx.metrics.as_dict() == {"grasp_attempts": 1.0}
+    assert ctx.metrics.as_dict() == {"grasp_attempts": 1.0, "grasp_failures/nothing_held": 1.0}
     assert not Blackboard.get(f"/{GRASP_REPORT}").holding
 
 

@@ -86,9 +86,10 @@ class TrialResult:
     ``completed``: the target was grasped (judged from the world's ground truth) before
     ``max_grasp_attempts`` grasp attempts and ``exploration_budget`` metres of exploration travel.
     ``travelled_distance``: the gripper tip's path length until the run ended (the trees end once the
-    target is grasped). ``collisions``: contacts that began between a robot link other than the
-    fingers and anything (a real arm would protective-stop). ``exploration_succeeded``: exploration
-    ended with the target located within the budget; grasp efficiency is computed over those trials only.
+    target is grasped). ``collisions``: contacts that began between a robot link and anything but
+    the fingers on objects and the item the jaws hold (a real arm would protective-stop).
+    ``exploration_succeeded``: exploration ended with the target located within the budget; grasp
+    efficiency is computed over those trials only.
     """
 
     trial_id: str
@@ -107,8 +108,11 @@ class TrialResult:
     planning_time: float
     failure: str | None = None
     recording: str | None = None
-    #: Contacts of robot links other than the fingers on objects (boxes, dividers, the table, ...).
+    #: Contacts that began between a robot link and anything but grasp contacts and the item in the jaws.
     collisions: int = 0
+    #: Grasps that held nothing, by why (``GraspOutcome.failure``), and ``refused``: decisions where no grasp
+    #: cleared the map (no attempt).
+    grasp_failures: dict[str, int] = field(default_factory=dict)
     #: Exceptions raised inside skills (each one its node's FAILURE; the tree may have recovered).
     skill_exceptions: int = 0
     #: What the scene generator recorded (start-frame green pixels, travel lower bound, start camera, ...).

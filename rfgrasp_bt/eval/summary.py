@@ -12,6 +12,7 @@ import statistics
 from collections.abc import Iterable
 from dataclasses import dataclass
 
+from ..motion.grasp import GRASP_FAILURES
 from .paper import PAPER_COMPLETION, PAPER_DISTANCE, PAPER_GENERALIZED, PAPER_GRASP_EFFICIENCY
 from .spec import TrialResult, TrialSpec
 
@@ -165,8 +166,29 @@ def _exploration_lines(
     return [title, "", *_table(header, rows), ""]
 
 
+def _grasp_failure_lines(results: dict[str, TrialResult], systems: list[str], labels: dict[str, str]) -> list[str]:
+    """Grasps that held nothing, by why, over all finished trials (none recorded: no section).
+
+    Lifts per attempt count a neighbour lifted as a success; this table shows where the failed ones went.
+    """
+    reasons = [*GRASP_FAILURES, "refused"]
+    rows = []
+    for system in systems:
+        mine = [r for r in results.values() if r.spec["system"] == system]
+        counts = {why: sum(r.grasp_failures.get(why, 0) for r in mine) for why in reasons}
+        if any(r.grasp_failures for r in mine):
+            failed = sum(counts[why] for why in GRASP_FAILURES)
+            row = [labels[system], str(sum(r.grasp_attempts for r in mine)), str(failed)]
+            rows.append(row + [str(counts[why]) for why in reasons])
+    if not rows:
+        return []
+    header = ["System", "attempts", "held nothing", *(why.replace("_", " ") for why in GRASP_FAILURES)]
+    header.append("refused (no attempt)")
+    return ["## Grasps that held nothing, by why (all finished trials)", "", *_table(header, rows), ""]
+
+
 def _safety_lines(results: dict[str, TrialResult], systems: list[str], labels: dict[str, str]) -> list[str]:
-    """Collisions (robot links other than the fingers touching anything) and errors, per system."""
+    """Collisions (robot links touching anything but grasp contacts and the item in the jaws) and errors, per system."""
     rows = []
     for system in systems:
         mine = [r for r in results.values() if r.spec["system"] == system]
@@ -287,6 +309,7 @@ def render_summary(
         paper = PAPER_GRASP_EFFICIENCY.get(system)
         rows.append([labels[system], eff, f"{len(mine)}", f"{100 * paper:.0f}%" if paper is not None else "–"])
     lines += _table(["System", "efficiency", "trials", "paper"], rows) + [""]
+    lines += _grasp_failure_lines(finished_results, systems, labels)
 
     lines += _exploration_lines(specs, finished_results, systems, labels)
     lines += _safety_lines(finished_results, systems, labels)

@@ -132,6 +132,8 @@ EXPLORATION_DISTANCE = "exploration_distance"
 EXPLORATION_SUCCEEDED = "exploration_succeeded"
 PLANNING_TIME = "planning_time"
 REPLANS = "replans"
+#: ``grasp_failures/<why>``: grasps that held nothing, by why, and ``grasp_failures/refused``.
+GRASP_FAILURES = "grasp_failures"
 #: ``TaskLimits`` fields handed to a tree as parameters of the same name when it declares them (the trees
 #: count grasp attempts per item, the limits per trial, so ``max_grasp_attempts`` stays the tree's own).
 TREE_LIMITS = ("exploration_budget",)
@@ -214,6 +216,9 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         failure=reason,
         recording=recording,
         collisions=int(metrics.get("collisions", 0)),
+        grasp_failures={
+            key.partition("/")[2]: int(value) for key, value in metrics.items() if key.startswith(f"{GRASP_FAILURES}/")
+        },
         skill_exceptions=int(metrics.get("skill_exceptions", 0)),
         scene=scene_info,
         tick_latency_p99=metrics.get("tick_latency_p99"),

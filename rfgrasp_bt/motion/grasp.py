@@ -36,6 +36,7 @@ from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
 
 __all__ = [
+    "GRASP_FAILURES",
     "APPROACH_BLOCKED",
     "DESCENT_BLOCKED",
     "JAWS_FORCED",
@@ -63,6 +64,8 @@ APPROACH_BLOCKED = 0.02
 JAWS_FORCED = 0.002
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
 PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
+#: Why a grasp held nothing (:attr:`GraspOutcome.failure`), in the order the primitive can meet them.
+GRASP_FAILURES = ("unreachable", "approach_blocked", "descent_blocked", "lift_stalled", "jaws_forced", "nothing_held")
 
 
 @dataclass
@@ -78,6 +81,9 @@ class GraspOutcome:
     tool_lift_end: np.ndarray = field(default_factory=lambda: np.zeros(3))
     #: False when the arm could not get to the grasp (no IK solution): nothing was tried there.
     reached: bool = True
+    #: Why nothing is held, one of :data:`GRASP_FAILURES` ('' when holding): what a bench counts, where
+    #: ``reason`` is for a person.
+    failure: str = ""
 
 
 class GraspPrimitive:
@@ -146,11 +152,15 @@ class GraspPrimitive:
         window = self._stall_ticks
         return len(self._heights) > window and self._heights[-1 - window] - self._heights[-1] < STALL_DROP
 
-    def _finish(self, reason: str, reached: bool = True) -> None:
+    def _finish(self, reason: str, failure: str = "", reached: bool = True) -> None:
+        """End the attempt; ``failure`` (one of :data:`GRASP_FAILURES`) for a grasp that ended before its lift."""
         opening = float(self.robot.gripper_opening())
         if reason == "lifted" and opening > GRIPPER_OPEN + JAWS_FORCED:
             reason = f"the jaws are forced {1000 * opening:.0f} mm apart: they closed on a wall, not an item"
+            failure = "jaws_forced"
         holding = reason == "lifted" and opening > self.held_opening
+        if reason == "lifted" and not holding:
+            failure = "nothing_held"
         self.outcome = GraspOutcome(
             holding=holding,
             opening=opening,
@@ -160,6 +170,7 @@ class GraspPrimitive:
             tool_lift_start=self._lift_start,
             tool_lift_end=self.robot.tool_pose()[:3, 3].copy(),
             reached=reached,
+            failure=failure,
         )
         self.phase = "done"
 
@@ -220,7 +231,7 @@ class GraspPrimitive:
                     self.yaw += math.pi
                     self.phase = "approach"
                     return True
-                self._finish(f"no IK solution for the {self.phase} pose", reached=False)
+                self._finish(f"no IK solution for the {self.phase} pose", "unreachable", reached=False)
                 return False
             self._commanded = True
             self._phase_ticks = 0
@@ -237,19 +248,25 @@ class GraspPrimitive:
         if self.phase == "approach":
             short = float(np.linalg.norm(self.robot.tool_pose()[:3, 3] - self._pose(self.approach_height)[:3, 3]))
             if short > APPROACH_BLOCKED:
-                self._finish(f"the approach stopped {100 * short:.0f} cm short of the grasp: something is in the way")
+                self._finish(
+                    f"the approach stopped {100 * short:.0f} cm short of the grasp: something is in the way",
+                    "approach_blocked",
+                )
                 return False
         if self.phase == "descend":
             above = float(self.robot.tool_pose()[2, 3] - self.position[2])
             if above > DESCENT_BLOCKED:
-                self._finish(f"the descent stopped {100 * above:.0f} cm above the grasp: something is in the way")
+                self._finish(
+                    f"the descent stopped {100 * above:.0f} cm above the grasp: something is in the way",
+                    "descent_blocked",
+                )
                 return False
         following = self.PHASES[self.PHASES.index(self.phase) + 1]
         if following == "done":
             if self._lift_stalled():
                 self.robot.stop()
                 self.robot.command_gripper(GRIPPER_OPEN)
-                self._finish("the lift stalled: the jaws hold something fixed")
+                self._finish("the lift stalled: the jaws hold something fixed", "lift_stalled")
             else:
                 self._finish("lifted")
             return False
