@@ -14,6 +14,7 @@ import hashlib
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,15 @@ SETTLE_TIME = 1.0  # s of physics before time starts
 LIFT_HEIGHT = 0.05
 #: Body kinds the jaws may touch and hold: fingers on them are grasp contacts, not collisions.
 _GRASPABLE = ("object", "cover")
+
+
+def _in_jaws(contacts: Sequence[Any], robot: int, finger_links: set[int]) -> set[int]:
+    """Bodies that every finger touches, among the robot's contact points."""
+    touching: dict[int, set[int]] = {}
+    for c in contacts:
+        if c[3] in finger_links and c[2] != robot:
+            touching.setdefault(c[2], set()).add(c[3])
+    return {body for body, links in touching.items() if links == finger_links}
 
 
 def _urdf_path() -> str:
@@ -112,11 +122,8 @@ class GroundTruth:
     def held_objects(self) -> list[str]:
         """Bodies touched by both fingers (objects and covers)."""
         w = self._w
-        touching: dict[int, set[int]] = {}
-        for c in p.getContactPoints(bodyA=w.robot.body_id, physicsClientId=w.client):
-            if c[3] in w.robot.finger_links and c[2] != w.robot.body_id:
-                touching.setdefault(c[2], set()).add(c[3])
-        return [w.body_names[b] for b, links in touching.items() if len(links) == 2 and b in w.body_names]
+        contacts = p.getContactPoints(bodyA=w.robot.body_id, physicsClientId=w.client)
+        return [w.body_names[b] for b in _in_jaws(contacts, w.robot.body_id, w.robot.finger_links) if b in w.body_names]
 
     def is_lifted(self, epc: str, height: float = LIFT_HEIGHT) -> bool:
         name = self._w.tag_objects[epc]
@@ -468,11 +475,7 @@ class SimWorld:
         def kind(body: int) -> str:
             return self.bodies[self.body_names[body]].kind if body in self.body_names else "floor"
 
-        fingers_on: dict[int, set[int]] = {}
-        for c in contacts:
-            if c[3] in r.finger_links and kind(c[2]) in _GRASPABLE:
-                fingers_on.setdefault(c[2], set()).add(c[3])
-        held = {body for body, links in fingers_on.items() if len(links) == len(r.finger_links)}
+        held = {body for body in _in_jaws(contacts, r.body_id, r.finger_links) if kind(body) in _GRASPABLE}
         current: set[tuple[int, int, int]] = set()
         for c in contacts:
             other, link = c[2], c[3]

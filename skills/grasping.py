@@ -37,7 +37,7 @@ from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.grasping.clearance import feasibility, transit_height
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.motion import GraspPrimitive, MotionScript, ToolMove, lift_steps
+from rfgrasp_bt.motion import GraspPrimitive, MotionScript, look_down_steps
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
 
@@ -102,7 +102,7 @@ class AttemptGrasp(Skill):
         self._decision: GraspDecision | None = None
         self._reads: list[TagEstimate] = []
         self._epc: str | None = None
-        self._aimed_at: TagEstimate | None = None
+        self._target: TagEstimate | None = None
         self._job: Future[_Evaluation | str] | None = None
         self._map: WorkspaceMap | None = None
         self._heightmaps: HeightMaps | None = None
@@ -131,7 +131,7 @@ class AttemptGrasp(Skill):
         self._map.integrate(self.ctx.camera.capture())
         self._heightmaps = self._map.heightmaps()
         self._epc = target.epc if target is not None else None
-        self._aimed_at = target if isinstance(target, TagEstimate) else None
+        self._target = target
         self._job = self.ctx.compute(self._evaluate, kind, str(self.get("model")), self._heightmaps, target)
         return self._await_evaluation()
 
@@ -208,12 +208,8 @@ class AttemptGrasp(Skill):
         """Lift and look straight down over the target before refusing: the gap between a target and the box
         beside it, or a box's top, may only have been seen from the side (the look down is not an attempt)."""
         assert self._decision is not None
-        target = self.get("target") if self.has("target") else None
-        x, y = (float(v) for v in (target.position if target is not None else self._decision.position)[:2])
-        self._look = MotionScript(
-            self.ctx.robot,
-            [*lift_steps(self.ctx.robot), ToolMove((x, y, float(self.get("look_height"))), label="look down")],
-        )
+        over = (self._target or self._decision).position[:2]
+        self._look = MotionScript(self.ctx.robot, look_down_steps(self.ctx.robot, over, float(self.get("look_height"))))
         self.ctx.metrics.add("grasp_look_downs")
         self.feedback_message = "no grasp clears the map as seen so far: looking down over the target"
         return Status.RUNNING
@@ -261,7 +257,7 @@ class AttemptGrasp(Skill):
             tool_lift_start=outcome.tool_lift_start,
             tool_lift_end=outcome.tool_lift_end,
             reads_before_lift=list(self._reads),
-            estimate_before=self._aimed_at,
+            estimate_before=self._target,
         )
         self.set("report", report)
         if outcome.holding:

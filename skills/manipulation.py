@@ -23,6 +23,7 @@ from rfgrasp_bt.motion import (
     ToolMove,
     choose_set_aside_spot,
     lift_steps,
+    look_down_steps,
     release_steps,
     settle_ticks,
     spread_spot,
@@ -249,12 +250,9 @@ class RemoveCover(Skill):
         target: TagEstimate = self.get("target")
         self._target = target
         self.set("lifted_target", False)
-        x, y = float(target.position[0]), float(target.position[1])
         self._phase = "look down"
-        self._script = MotionScript(
-            self.ctx.robot,
-            [*lift_steps(self.ctx.robot), ToolMove((x, y, float(self.get("view_height"))), label="look down")],
-        )
+        view_height = float(self.get("view_height"))
+        self._script = MotionScript(self.ctx.robot, look_down_steps(self.ctx.robot, target.position[:2], view_height))
         self._readings: TagReadings | None = None
         self._grasp: GraspPrimitive | None = None
         self._job: Future[TopSurfaceGrasp | None] | None = None

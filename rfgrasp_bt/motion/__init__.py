@@ -12,7 +12,7 @@ Everything goes through :class:`rfgrasp_bt.interfaces.Robot`, never the simulato
 blocks: a skill advances a script or a primitive once per tick.
 """
 
-from .carry import CARRY_HEIGHT, MIN_CARRY_RADIUS, carry_waypoints, lift_steps, release_steps
+from .carry import CARRY_HEIGHT, MIN_CARRY_RADIUS, carry_waypoints, lift_steps, look_down_steps, release_steps
 from .grasp import GRASP_FAILURES, GraspOutcome, GraspPrimitive, clearer_half_turn
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT, STILL_HOLDING
 from .moves import move_straight_or_joint
@@ -40,6 +40,7 @@ __all__ = [
     "free_spot_near",
     "joint_step",
     "lift_steps",
+    "look_down_steps",
     "move_straight_or_joint",
     "release_steps",
     "set_aside_spot",

@@ -23,6 +23,7 @@ __all__ = [
     "ARC_STEP",
     "LIFT_STEP",
     "lift_steps",
+    "look_down_steps",
     "carry_waypoints",
     "release_steps",
 ]
@@ -55,6 +56,12 @@ def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
         if height <= z:
             return []
     return [ToolMove((x, y, height), yaw, linear=True, label=label)]
+
+
+def look_down_steps(robot: Robot, xy: np.ndarray, height: float) -> list[Step]:
+    """Up from where the tool is (:func:`lift_steps`), then to a top-down pose ``height`` (m) over ``xy``: the
+    wrist camera's view straight down on a spot, before a grasp there is chosen."""
+    return [*lift_steps(robot), ToolMove((float(xy[0]), float(xy[1]), height), label="look down")]
 
 
 def carry_waypoints(
