@@ -119,7 +119,7 @@ def test_densenet121_trunk_is_a_drop_in_option() -> None:
 
 @pytest.mark.parametrize("trunk", ["compact", "densenet121"])
 def test_decisions_without_autograd_give_the_training_paths_q_maps(trunk: str) -> None:
-    """Without autograd the rotations run channels-last (faster); the maps stay the same."""
+    """Without autograd the rotations run channels-last, a few per pass (faster); the maps stay the same."""
     torch.manual_seed(0)
     network = GraspQNetwork(NetworkConfig(trunk=trunk)).eval()
     color, height = _blocks([(20, 30), (35, 22)])

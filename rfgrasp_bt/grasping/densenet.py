@@ -46,6 +46,8 @@ class DenseNet121Trunk(nn.Module):
 
     out_channels = 1024
     stride = 32
+    #: Images per pass when deciding: all 16 rotations (its weights, not its activations, fill the cache).
+    decision_batch = 16
 
     def __init__(self, in_channels: int = 3, growth: int = 32, blocks: tuple[int, ...] = (6, 12, 24, 16)) -> None:
         super().__init__()

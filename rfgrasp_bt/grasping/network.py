@@ -74,6 +74,8 @@ class CompactTrunk(nn.Module):
     """Five 3x3 conv layers, stride 4, GroupNorm (batch-size independent: training uses batches of 1)."""
 
     stride = 4
+    #: Images per pass when deciding: four 79 x 79 inputs keep a layer's activations (3 MB) in cache.
+    decision_batch = 4
 
     def __init__(self, in_channels: int = 3, widths: tuple[int, ...] = (32, 64, 64, 96, 96)) -> None:
         super().__init__()
@@ -143,14 +145,21 @@ class GraspQNetwork(nn.Module):
         stacked = F.pad(torch.cat([color_in, depth_in], 1), (before, after, before, after))
         angles = self.angles[indices].repeat(n)
         rotated = rotate(stacked.repeat_interleave(r, 0), angles)
-        if not torch.is_grad_enabled():
-            # Decisions (no autograd): oneDNN's channels-last convolutions are 1.2-1.5x faster here and
-            # give the same maps to float rounding (benchmarks/bench_grasping.py). Training keeps NCHW.
+        if torch.is_grad_enabled():
+            logits = self._logits(rotated)
+        else:
+            # Decisions (no autograd): oneDNN's channels-last convolutions are 1.2-1.5x faster here, and the
+            # compact trunk's few rotations per pass keep each layer's activations in cache (1.2-1.3x); both
+            # give the same maps to float rounding (benchmarks/bench_grasping.py). Training: NCHW, one pass.
             rotated = rotated.contiguous(memory_format=torch.channels_last)
-
-        features = torch.cat([self.color_stream(rotated[:, :3]), self.depth_stream(rotated[:, 3:])], 1)
-        logits = self.head(features)
+            batch = self.color_stream.decision_batch
+            logits = torch.cat([self._logits(part) for part in rotated.split(batch)])
         logits = F.interpolate(logits, size=stacked.shape[-2:], mode="bilinear", align_corners=False)
         q = torch.sigmoid(logits) * self.config.q_max
         q = rotate_back(q, angles)[:, 0, before : before + crop, before : before + crop]
         return q.view(n, r, crop, crop) * kernel
+
+    def _logits(self, rotated: torch.Tensor) -> torch.Tensor:
+        """Both streams and the head over a batch of rotated (colour, depth) inputs."""
+        features = torch.cat([self.color_stream(rotated[:, :3]), self.depth_stream(rotated[:, 3:])], 1)
+        return self.head(features)

@@ -34,7 +34,14 @@ class ObstacleBox:
 
     def distance(self, point: np.ndarray) -> float:
         """Signed distance lower bound (L-infinity; negative inside), the planner's collision measure."""
-        return float(np.max(np.abs(self.local(point)) - self.half_extents))
+        return float(self.distances(np.asarray(point, dtype=float)[None])[0])
+
+    def distances(self, points: np.ndarray) -> np.ndarray:
+        """:meth:`distance` of each row of ``points`` (N, 3), at once."""
+        d = np.asarray(points, dtype=float).reshape(-1, 3) - self.center
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+        return np.max(np.abs(local) - self.half_extents, axis=1)
 
 
 def pedestal_box(workspace: Workspace = WORKSPACE) -> ObstacleBox:

@@ -87,7 +87,8 @@ def sight_is_clear(
         return False
     length = float(np.linalg.norm(target - camera))
     samples = np.linspace(0.0, max(length - 0.06, 0.0) / max(length, 1e-9), 24)
-    return not any(box.distance(camera + f * (target - camera)) < 0.0 for box in blocking for f in samples)
+    sight = camera + samples[:, None] * (target - camera)
+    return not any(np.min(box.distances(sight)) < 0.0 for box in blocking)
 
 
 def clear_viewpoint(
@@ -219,7 +220,7 @@ def over_the_top(
     """
     start, goal = np.asarray(start, dtype=float), np.asarray(goal, dtype=float)
     blocking = _blocking(boxes, target)
-    if all(_clear(start + f * (goal - start), blocking, drop, margin) for f in np.linspace(0.0, 1.0, 24)):
+    if _clear(start + np.linspace(0.0, 1.0, 24)[:, None] * (goal - start), blocking, drop, margin):
         return []
     top = max(float(box.center[2] + box.half_extents[2]) for box in blocking)
     height = max(float(start[2]), float(goal[2]), top + drop + margin)
@@ -231,8 +232,9 @@ def _blocking(boxes: Sequence[ObstacleBox], target: np.ndarray) -> list[Obstacle
     return [box for box in boxes if box.distance(target) > 0.02]
 
 
-def _clear(camera: np.ndarray, boxes: Sequence[ObstacleBox], drop: float, margin: float) -> bool:
-    """The camera and the points down to ``drop`` below it stay ``margin`` outside every box."""
-    return all(
-        box.distance(camera - np.array([0.0, 0.0, d])) >= margin for box in boxes for d in np.linspace(0.0, drop, 4)
-    )
+def _clear(cameras: np.ndarray, boxes: Sequence[ObstacleBox], drop: float, margin: float) -> bool:
+    """The camera positions ``cameras`` ((3,) or (N, 3)) and the points down to ``drop`` below each stay
+    ``margin`` outside every box."""
+    below = np.asarray(cameras, dtype=float).reshape(-1, 1, 3) - np.linspace(0.0, drop, 4)[:, None] * [0.0, 0.0, 1.0]
+    points = below.reshape(-1, 3)
+    return all(np.min(box.distances(points)) >= margin for box in boxes)
