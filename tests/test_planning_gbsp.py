@@ -164,3 +164,34 @@ def test_plan_evaluates_each_trajectory_once_and_plans_as_without_memoising(monk
     assert memoised.cost == direct.cost and memoised.seed_cost == direct.seed_cost
     np.testing.assert_array_equal(memoised.joint_trajectory, direct.joint_trajectory)
     np.testing.assert_array_equal(memoised.predicted_traces, direct.predicted_traces)
+
+
+def test_a_box_beside_the_arm_is_planned_around_when_many_boxes_crowd_the_regions() -> None:
+    """More boxes than the planner takes: the one beside the arm's path stays in (paper M3N10 seed 18, where
+    fragments of a pile crowded the regions and the plan drove the open jaws into the wall they stood by)."""
+    scene = planner_scene(0, regions=3)
+    config = PlannerConfig()
+    free = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    base = WORKSPACE.base_pose()
+    spheres = arm_spheres()
+    tip = [s.name for s in spheres].index("fingertips")
+
+    def centres(q: np.ndarray) -> np.ndarray:
+        frames = link_frames(q, base)
+        return np.array([(frames[s.frame] @ np.array([*s.offset, 1.0]))[:3] for s in spheres])
+
+    def clearance_at_start(box: ObstacleBox) -> float:
+        return min(box.distance(c) - s.radius for c, s in zip(centres(scene.q0), spheres, strict=True))
+
+    # A thin wall where the free plan's fingertips go next, clear of the arm where it stands but near it.
+    walls = [ObstacleBox(centres(q)[tip], np.array([0.02, 0.02, 0.02])) for q in free.joint_trajectory[2:]]
+    wall = next(w for w in walls if config.obstacle_margin + 0.01 < clearance_at_start(w) < config.near_box_distance)
+    crowd = [
+        ObstacleBox(region.mean + offset, np.full(3, 0.005))
+        for region in scene.regions
+        for offset in (np.array([0.03, 0.0, 0.0]), np.array([0.0, 0.03, 0.0]), np.array([-0.03, 0.0, 0.0]))
+    ]
+    boxes = [*crowd, *scene.boxes, wall]
+    assert len(boxes) > config.max_boxes
+    result = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, boxes)
+    assert_constraints_hold(result, [wall], config)

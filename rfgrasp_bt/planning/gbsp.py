@@ -87,6 +87,8 @@ class PlannerConfig:
     sharpness_tolerance: float = 0.1
     max_regions: int = 5
     max_boxes: int = 8
+    #: Boxes within this distance (m) of a collision sphere where the arm stands go to the planner first.
+    near_box_distance: float = 0.15
     line_samples: int = 4
     solver: str = "sqpmethod"  # "sqpmethod" (qpOASES, BFGS) or "ipopt" (L-BFGS)
     max_iterations: int = 20
@@ -602,15 +604,26 @@ class GBSPPlanner:
     def _select_boxes(
         self, obstacles: Sequence[ObstacleBox], q0: np.ndarray, regions: list, tag: TagEstimate | None
     ) -> list[ObstacleBox]:
-        """The ``max_boxes`` boxes nearest the camera, the regions and the tag (the ones that matter)."""
+        """The ``max_boxes`` boxes that matter: first those within ``near_box_distance`` of the arm where it
+        stands (the plan's first steps can strike them), nearest first; then the ones nearest the camera, the
+        regions and the tag (what hides the regions).
+
+        Ranking by the camera and the regions alone dropped the wall the fingers stood beside when a pile's
+        fragments crowded the regions (paper M3N10 seed 18: the plan drove the open jaws into it).
+        """
         boxes = list(obstacles)
         if len(boxes) <= self.config.max_boxes:
             return boxes
-        anchors = [camera_pose(q0, self.base, self.arm)[:3, 3]] + [np.asarray(r.mean) for r in regions]
+        spheres = np.asarray(self._arm_sym.sphere_centres(q0)).T
+        to_arm = [float(np.min(b.distances(spheres) - self._arm_sym.sphere_radii)) for b in boxes]
+        anchors = np.array([camera_pose(q0, self.base, self.arm)[:3, 3], *(np.asarray(r.mean) for r in regions)])
         if tag is not None:
-            anchors.append(tag.position)
-        score = [min(b.distance(a) for a in anchors) for b in boxes]
-        return [boxes[i] for i in np.argsort(score)[: self.config.max_boxes]]
+            anchors = np.vstack([anchors, tag.position])
+        score = [float(np.min(b.distances(anchors))) for b in boxes]
+        near = self.config.near_box_distance
+        rank = [(0, d) if d <= near else (1, s) for d, s in zip(to_arm, score, strict=True)]
+        order = sorted(range(len(boxes)), key=lambda i: rank[i])
+        return [boxes[i] for i in order[: self.config.max_boxes]]
 
     def _betas(self, M: int, biased: bool, elapsed: int) -> np.ndarray:
         """beta_t^m for t = 1..T: RF on, the tag's region (m = 0 here) heavy and growing; else uniform."""
