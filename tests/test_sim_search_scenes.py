@@ -101,3 +101,16 @@ def test_the_stress_suite_has_200_trials_over_the_four_trees() -> None:
         "multi_pile.yaml",
         "prioritized_sorting.yaml",
     }
+
+
+def test_a_distractor_hidden_beside_a_target_at_the_reachs_edge_stays_on_the_table() -> None:
+    """Stress soft_cover seed 140: the target at the corner of the reach, the distractor 7 cm beyond it was off
+    the table and the trial an ERROR; it goes to the target's other side."""
+    from rfgrasp_bt.sim.scenarios import generate_stress
+
+    scene = generate_stress("soft_cover", 140)
+    hidden = next(o for o in scene["objects"] if o["name"] == "hidden_distractor")
+    target = np.array(scene["objects"][0]["position"])
+    assert np.linalg.norm(np.array(hidden["position"]) - target) == pytest.approx(0.07, abs=2e-3)
+    with load_world(scene, seed=140) as world:
+        assert "hidden_distractor" in world.bodies

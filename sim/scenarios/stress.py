@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from rfgrasp_bt.config import WORKSPACE
+
 from ..scenario import DISTRACTOR_COLORS, SHAPES
 from .search import (
     REACH_X,
@@ -112,6 +114,10 @@ def _soft_cover(rng: np.random.Generator) -> dict[str, Any]:
         shape = str(rng.choice(SHAPES))
         offset = rng.normal(0.0, 1.0, 2)
         offset = 0.07 * offset / max(np.linalg.norm(offset), 1e-6)
+        beside = np.array(target["position"]) + offset
+        (x0, x1), (y0, y1) = WORKSPACE.x_range, WORKSPACE.y_range
+        if not (x0 < beside[0] < x1 and y0 < beside[1] < y1):
+            offset = -offset  # a target at the table's edge: the other side (seed 140 put it off the table)
         scene["objects"].append(
             {
                 "name": "hidden_distractor",
