@@ -25,6 +25,9 @@ __all__ = [
     "camera_pose",
     "LinkCylinder",
     "link_cylinders",
+    "CollisionSphere",
+    "arm_spheres",
+    "sphere_centres",
     "CAMERA_BODY_SIZE",
     "CAMERA_BODY_BEHIND",
 ]
@@ -220,3 +223,60 @@ def link_cylinders(arm: ArmModel = UR5E) -> list[list[LinkCylinder]]:
             link.append(LinkCylinder(corner, (joint.a, 0.0, joint.d), radius * 0.85, housing=False))
         shapes.append(link)
     return shapes
+
+
+@dataclass(frozen=True)
+class CollisionSphere:
+    """A sphere rigidly attached to a DH frame (index into ``link_frames``), bounding part of the arm."""
+
+    frame: int
+    offset: tuple[float, float, float]
+    radius: float
+    name: str
+
+
+def _link_spheres(
+    arm: ArmModel, joint: int, name: str, radius: float, fractions: tuple[float, ...]
+) -> list[CollisionSphere]:
+    """Spheres at ``fractions`` of the straight link from DH frame ``joint`` back to frame ``joint - 1``.
+
+    The sim draws that link as a cylinder between the two frame origins; in frame ``joint``'s
+    coordinates the previous origin is ``Rx(-alpha) (-a, 0, -d)``.
+    """
+    dh = arm.joints[joint - 1]
+    c, s = np.cos(dh.alpha), np.sin(dh.alpha)
+    back = np.array([-dh.a, dh.d * s, -dh.d * c])
+    return [
+        CollisionSphere(joint, tuple(float(v) for v in back * f), radius, f"{name}_{k}")
+        for k, f in enumerate(fractions)
+    ]
+
+
+def arm_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
+    """Spheres bounding the arm below the shoulder: upper arm, forearm, wrist, gripper, camera.
+
+    The gripper and camera spheres sit on ``arm.flange_to_tool`` / ``arm.flange_to_camera``; the
+    upper arm and forearm get spheres 8-9 cm apart, close enough that with the clearance margin they
+    cover the sim's link cylinders. The shoulder stays on its pedestal, above the table, so it is left out.
+    """
+    n = arm.dof
+    tool = arm.flange_to_tool[:3, 3]
+    camera = arm.flange_to_camera[:3, 3]
+    return (
+        *_link_spheres(arm, n - 4, "upper_arm", 0.06, (0.2, 0.4, 0.6, 0.8)),  # the shoulder end stays high
+        *_link_spheres(arm, n - 3, "forearm", 0.055, (0.2, 0.4, 0.6, 0.8, 1.0)),  # 1.0: the elbow
+        CollisionSphere(n - 3, (0.0, 0.0, 0.0), 0.06, "wrist1"),
+        CollisionSphere(n - 2, (0.0, 0.0, 0.0), 0.05, "wrist2"),
+        CollisionSphere(n, (0.0, 0.0, 0.0), 0.05, "flange"),
+        CollisionSphere(n, tuple(0.55 * tool), 0.055, "gripper_body"),
+        CollisionSphere(n, tuple(tool - [0.0, 0.0, 0.01]), 0.045, "fingertips"),
+        CollisionSphere(n, tuple(camera), 0.03, "camera"),
+    )
+
+
+def sphere_centres(
+    q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E, spheres: tuple[CollisionSphere, ...] = ()
+) -> np.ndarray:
+    """World centres (N, 3) of ``spheres`` (default: :func:`arm_spheres`) with the arm at ``q``."""
+    frames = link_frames(q, base, arm)
+    return np.array([(frames[s.frame] @ np.array([*s.offset, 1.0]))[:3] for s in spheres or arm_spheres(arm)])

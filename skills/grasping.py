@@ -34,7 +34,7 @@ import numpy as np
 
 from rfgrasp_bt.config import GraspingConfig
 from rfgrasp_bt.errors import InputError
-from rfgrasp_bt.grasping.clearance import feasibility, transit_height
+from rfgrasp_bt.grasping.clearance import arm_transit_height, feasibility, transit_height
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.motion import GraspPrimitive, MotionScript, look_down_steps
@@ -171,7 +171,10 @@ class AttemptGrasp(Skill):
         heightmaps = self._heightmaps
         cautious = self._map.cautious_heightmaps()
         self._decision = policy.decide(
-            attention, tried=self._tried(), feasible=feasibility(cautious, self.ctx.robot), q_maps=q_maps
+            attention,
+            tried=self._tried(),
+            feasible=feasibility(cautious, self.ctx.robot, self._map.obstacle_distance),
+            q_maps=q_maps,
         )
         if not self._decision.feasible and not self._looked and float(self.get("look_height")) > 0:
             return self._look_down()
@@ -180,7 +183,10 @@ class AttemptGrasp(Skill):
             # from above: now the grasps that clear what it saw (stress soft_cover seed 127: a cover sloping up
             # a tall box, where 1 of 968 sampled grasps cleared the cautious map and 22 the plain one).
             self._decision = policy.decide(
-                attention, tried=self._tried(), feasible=feasibility(heightmaps, self.ctx.robot), q_maps=q_maps
+                attention,
+                tried=self._tried(),
+                feasible=feasibility(heightmaps, self.ctx.robot, self._map.obstacle_distance),
+                q_maps=q_maps,
             )
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         if not self._decision.feasible:
@@ -190,14 +196,17 @@ class AttemptGrasp(Skill):
                 "camera would come down on something beside the target, or where no frame has seen"
             )
             return Status.FAILURE
-        tool_xy = self.ctx.robot.tool_pose()[:2, 3]
+        robot, decision = self.ctx.robot, self._decision
+        transit = transit_height(cautious, robot.tool_pose()[:2, 3], decision.position)
         self._primitive = GraspPrimitive(
-            self.ctx.robot,
-            self._decision.position,
-            self._decision.yaw,
+            robot,
+            decision.position,
+            decision.yaw,
             self.ctx.world.control_period,
             clearance=self._map.obstacle_distance,
-            transit_height=transit_height(cautious, tool_xy, self._decision.position),
+            transit_height=arm_transit_height(
+                robot, self._map.obstacle_distance, decision.position, decision.yaw, transit
+            ),
         )
         self.feedback_message = (
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"

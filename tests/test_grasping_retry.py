@@ -111,7 +111,7 @@ def _nothing_clears(monkeypatch: pytest.MonkeyPatch, world: object, until_call: 
 
     cameras: list[np.ndarray] = []
 
-    def feasibility(heightmaps: HeightMaps, robot: object) -> object:
+    def feasibility(heightmaps: HeightMaps, robot: object, obstacle_distance: object = None) -> object:
         cameras.append(world.robot.camera_pose()[:3, 3].copy())  # type: ignore[attr-defined]
         passes = until_call is not None and len(cameras) >= until_call
         return lambda decision: passes

@@ -7,9 +7,8 @@ import pytest
 from planning_scenes import HOME, planner_scene
 
 from rfgrasp_bt.config import WORKSPACE
-from rfgrasp_bt.kinematics import UR5E, camera_pose, link_frames
+from rfgrasp_bt.kinematics import UR5E, arm_spheres, camera_pose, link_frames
 from rfgrasp_bt.planning import GBSPPlanner, ObstacleBox, PlannerConfig, PlanResult, gbsp
-from rfgrasp_bt.planning.symbolic_kinematics import arm_spheres
 
 
 def assert_constraints_hold(result: PlanResult, boxes: list[ObstacleBox], config: PlannerConfig) -> None:

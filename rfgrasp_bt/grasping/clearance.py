@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..config import WORKSPACE
 from ..interfaces import Robot
-from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
+from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry, arm_spheres, sphere_centres
 from ..motion.grasp import wrist_points
 from ..motion.poses import top_down_pose
 
@@ -35,6 +36,8 @@ __all__ = [
     "jaws_span",
     "top_patch_extent",
     "transit_height",
+    "arm_transit_height",
+    "links_clear",
     "feasibility",
 ]
 
@@ -42,6 +45,15 @@ __all__ = [
 #: ``TRANSIT_HALF_WIDTH`` of its way (the open jaws and the wrist camera beside them).
 TRANSIT_CLEARANCE = 0.06
 TRANSIT_HALF_WIDTH = 0.08
+#: On the way across, the arm's links (the upper arm, forearm and wrist, which the transit height does not
+#: look at) keep this far (m) from what the map shows; the way rises in steps of ``ARM_RAISE_STEP`` up to
+#: ``ARM_TRANSIT_CEILING`` (tool height, m) to find such a way.
+ARM_CLEARANCE = 0.02
+ARM_RAISE_STEP = 0.05
+ARM_TRANSIT_CEILING = 0.55
+#: Tool poses checked along each leg of the way across.
+WAY_SAMPLES = 8
+_LINKS = ("upper_arm", "forearm", "wrist")
 #: The palm must stay this far (m) above what the map shows under it at the grasp.
 PALM_CLEARANCE = 0.01
 #: The wrist camera's housing, as a sphere (m) about its optical centre (the planner's camera sphere).
@@ -163,6 +175,56 @@ def transit_height(heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.nda
     return heightmaps.highest_along(tool_xy, position, TRANSIT_HALF_WIDTH) + TRANSIT_CLEARANCE
 
 
+def arm_transit_height(
+    robot: Robot,
+    obstacle_distance: Callable[[np.ndarray], np.ndarray],
+    position: np.ndarray,
+    yaw: float,
+    height: float,
+    arm: ArmModel = UR5E,
+) -> float:
+    """The lowest tool height from ``height`` up at which the arm's links clear the map on the way to a grasp.
+
+    The way is the grasp primitive's: straight up from where the tool is, then level to above ``position``.
+    :func:`transit_height` clears the tool's way only; reaching out over a tall divider the forearm runs
+    lower than the tool and struck it (stress multi_pile seed 142: ten approaches stopped against the same
+    divider). A link already closer than :data:`ARM_CLEARANCE` where the arm stands need only get no closer.
+    ``height`` itself when no height up to :data:`ARM_TRANSIT_CEILING` clears.
+    """
+    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(_LINKS))
+    radii = np.array([s.radius for s in spheres])
+    base = WORKSPACE.base_pose()
+    start_q = robot.joint_positions()
+    start = robot.tool_pose()
+    needed = np.minimum(ARM_CLEARANCE, obstacle_distance(sphere_centres(start_q, base, arm, spheres)) - radii - 0.005)
+    goal = top_down_pose(np.asarray(position, dtype=float), yaw)
+
+    def clear_at(level: float) -> bool:
+        top = start.copy()
+        top[2, 3] = max(float(start[2, 3]), level)
+        above = goal.copy()
+        above[2, 3] = level
+        q = start_q
+        for leg_start, leg_end in ((start, top), (top, above)):
+            for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
+                pose = leg_end.copy()
+                pose[:3, 3] = leg_start[:3, 3] + f * (leg_end[:3, 3] - leg_start[:3, 3])
+                solved = robot.solve_ik(pose, seed=q)
+                if solved is None:
+                    continue
+                q = solved
+                if np.any(obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii < needed):
+                    return False
+        return True
+
+    level = height
+    while level <= ARM_TRANSIT_CEILING + 1e-9:
+        if clear_at(level):
+            return level
+        level += ARM_RAISE_STEP
+    return height
+
+
 def camera_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, arm: ArmModel = UR5E) -> bool:
     """Whether the wrist camera and its mount, beside the gripper of a top-down grasp at ``position``, ``yaw``,
     stay above what the map shows under them: the camera comes down with the gripper, and beside a tall
@@ -186,15 +248,40 @@ def camera_clearance(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarra
     return clearance
 
 
-def feasibility(heightmaps: HeightMaps, robot: Robot) -> Callable[[GraspDecision], bool]:
+def links_clear(
+    obstacle_distance: Callable[[np.ndarray], np.ndarray], arm: ArmModel = UR5E
+) -> Callable[[np.ndarray], bool]:
+    """Whether the arm's links (upper arm, forearm, wrist) at joints ``q`` keep :data:`ARM_CLEARANCE` from the
+    map: at a grasp beyond a tall divider the upper arm comes down on it before the fingers reach the grasp
+    (stress multi_pile seed 142)."""
+    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(_LINKS))
+    radii = np.array([s.radius for s in spheres])
+    base = WORKSPACE.base_pose()
+
+    def clear(q: np.ndarray) -> bool:
+        return bool(np.all(obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii >= ARM_CLEARANCE))
+
+    return clear
+
+
+def feasibility(
+    heightmaps: HeightMaps,
+    robot: Robot,
+    obstacle_distance: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Callable[[GraspDecision], bool]:
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
     close on fits between them, and at one of the two half turns the wrist camera clears the map and the arm
-    reaches (IK).
+    reaches (IK), its links clear of ``obstacle_distance``'s obstacles (the map's, where there is one).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
     """
 
     extent = top_patch_extent(heightmaps)
+    arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance)
+
+    def reaches(pose: np.ndarray) -> bool:
+        q = robot.solve_ik(pose)
+        return q is not None and (arm_clear is None or arm_clear(q))
 
     def feasible(decision: GraspDecision) -> bool:
         if not palm_clears(heightmaps, decision.position, decision.yaw):
@@ -205,7 +292,7 @@ def feasibility(heightmaps: HeightMaps, robot: Robot) -> Callable[[GraspDecision
             return False
         return any(
             camera_clears(heightmaps, decision.position, decision.yaw + turn)
-            and robot.solve_ik(top_down_pose(decision.position, decision.yaw + turn)) is not None
+            and reaches(top_down_pose(decision.position, decision.yaw + turn))
             for turn in (0.0, math.pi)
         )
 

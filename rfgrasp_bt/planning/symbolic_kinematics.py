@@ -7,64 +7,13 @@ flange mounts) keeps it identical to the numeric FK the sim and the skills use.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import casadi as ca
 import numpy as np
 
 from ..config import WORKSPACE
-from ..kinematics import UR5E, ArmModel
+from ..kinematics import UR5E, ArmModel, arm_spheres
 
-__all__ = ["CollisionSphere", "arm_spheres", "symbolic_frames", "SymbolicArm"]
-
-
-@dataclass(frozen=True)
-class CollisionSphere:
-    """A sphere rigidly attached to a DH frame (index into ``link_frames``), bounding part of the arm."""
-
-    frame: int
-    offset: tuple[float, float, float]
-    radius: float
-    name: str
-
-
-def _link_spheres(
-    arm: ArmModel, joint: int, name: str, radius: float, fractions: tuple[float, ...]
-) -> list[CollisionSphere]:
-    """Spheres at ``fractions`` of the straight link from DH frame ``joint`` back to frame ``joint - 1``.
-
-    The sim draws that link as a cylinder between the two frame origins; in frame ``joint``'s
-    coordinates the previous origin is ``Rx(-alpha) (-a, 0, -d)``.
-    """
-    dh = arm.joints[joint - 1]
-    c, s = np.cos(dh.alpha), np.sin(dh.alpha)
-    back = np.array([-dh.a, dh.d * s, -dh.d * c])
-    return [
-        CollisionSphere(joint, tuple(float(v) for v in back * f), radius, f"{name}_{k}")
-        for k, f in enumerate(fractions)
-    ]
-
-
-def arm_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
-    """Spheres bounding the arm below the shoulder: upper arm, forearm, wrist, gripper, camera.
-
-    The gripper and camera spheres sit on ``arm.flange_to_tool`` / ``arm.flange_to_camera``; the
-    upper arm and forearm get spheres 8-9 cm apart, close enough that with the clearance margin they
-    cover the sim's link cylinders. The shoulder stays on its pedestal, above the table, so it is left out.
-    """
-    n = arm.dof
-    tool = arm.flange_to_tool[:3, 3]
-    camera = arm.flange_to_camera[:3, 3]
-    return (
-        *_link_spheres(arm, n - 4, "upper_arm", 0.06, (0.2, 0.4, 0.6, 0.8)),  # the shoulder end stays high
-        *_link_spheres(arm, n - 3, "forearm", 0.055, (0.2, 0.4, 0.6, 0.8, 1.0)),  # 1.0: the elbow
-        CollisionSphere(n - 3, (0.0, 0.0, 0.0), 0.06, "wrist1"),
-        CollisionSphere(n - 2, (0.0, 0.0, 0.0), 0.05, "wrist2"),
-        CollisionSphere(n, (0.0, 0.0, 0.0), 0.05, "flange"),
-        CollisionSphere(n, tuple(0.55 * tool), 0.055, "gripper_body"),
-        CollisionSphere(n, tuple(tool - [0.0, 0.0, 0.01]), 0.045, "fingertips"),
-        CollisionSphere(n, tuple(camera), 0.03, "camera"),
-    )
+__all__ = ["symbolic_frames", "SymbolicArm"]
 
 
 def _dh_sx(theta: ca.SX, d: float, a: float, alpha: float) -> ca.SX:

@@ -1,0 +1,67 @@
+"""The arm's links on the way to a grasp and at it: the tool's transit height does not look at the forearm."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.grasping.clearance import ARM_CLEARANCE, arm_transit_height, links_clear
+from rfgrasp_bt.kinematics import arm_spheres, sphere_centres
+from rfgrasp_bt.motion import top_down_pose
+
+GRASP = np.array([0.28, 0.40, 0.03])
+YAW = 0.3
+
+
+@pytest.fixture()
+def robot() -> Iterator[object]:
+    from rfgrasp_bt.sim.world import load_world
+
+    world = load_world({"name": "arm_clearance_test", "targets": [], "objects": []}, seed=0)
+    yield world.robot
+    world.close()
+
+
+def _cube(centre: np.ndarray, half: float = 0.03, step: float = 0.01) -> Callable[[np.ndarray], np.ndarray]:
+    """The map's obstacle distance with one solid cube of voxel centres round ``centre``."""
+    axis = np.arange(-half, half + 1e-9, step)
+    points = np.asarray(centre) + np.stack(np.meshgrid(axis, axis, axis), axis=-1).reshape(-1, 3)
+    tree = cKDTree(points)
+    return lambda query: tree.query(np.atleast_2d(query))[0]
+
+
+def _forearm(q: np.ndarray) -> np.ndarray:
+    spheres = tuple(s for s in arm_spheres() if s.name.startswith("forearm"))
+    return sphere_centres(q, WORKSPACE.base_pose(), spheres=spheres)
+
+
+def test_a_grasp_whose_forearm_would_stand_in_a_mapped_wall_is_not_clear(robot: object) -> None:
+    q = robot.solve_ik(top_down_pose(GRASP, YAW))  # type: ignore[attr-defined]
+    assert q is not None
+    wall = _cube(_forearm(q)[2])
+    assert not links_clear(wall)(q)
+    assert links_clear(_cube(np.array([-0.3, -0.5, 0.05])))(q), "a box far from the arm does not count"
+
+
+def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: object) -> None:
+    low = 0.20
+    above = top_down_pose(GRASP + [0.0, 0.0, low - GRASP[2]], YAW)
+    q_above = robot.solve_ik(above)  # type: ignore[attr-defined]
+    assert q_above is not None
+    wall_centre = _forearm(q_above)[1]  # where the forearm passes arriving over the grasp at the low height
+    wall = _cube(wall_centre)
+    start = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose())  # type: ignore[attr-defined]
+    assert np.min(wall(start)) > 0.1, "the wall is nowhere near the arm where it stands"
+
+    level = arm_transit_height(robot, wall, GRASP, YAW, low)  # type: ignore[arg-type]
+    assert level > low
+    q_high = robot.solve_ik(top_down_pose(GRASP + [0.0, 0.0, level - GRASP[2]], YAW), seed=q_above)  # type: ignore[attr-defined]
+    spheres = tuple(s for s in arm_spheres() if s.name.startswith("forearm"))
+    radii = np.array([s.radius for s in spheres])
+    assert np.all(wall(_forearm(q_high)) - radii >= ARM_CLEARANCE)
+    nothing = _cube(np.array([-0.3, -0.5, 0.05]))
+    assert arm_transit_height(robot, nothing, GRASP, YAW, low) == low  # type: ignore[arg-type]
