@@ -53,6 +53,7 @@ ARM_RAISE_STEP = 0.05
 ARM_TRANSIT_CEILING = 0.55
 #: Tool poses checked along each leg of the way across.
 WAY_SAMPLES = 8
+#: The collision spheres (names' prefixes) checked on the way across, and at the grasp pose (:func:`links_clear`).
 _LINKS = ("upper_arm", "forearm", "wrist")
 _GRASP_LINKS = ("upper_arm", "forearm")
 #: The palm must stay this far (m) above what the map shows under it at the grasp.
