@@ -190,7 +190,7 @@ def arm_transit_height(
     The way is the grasp primitive's: straight up from where the tool is, then level to above ``position``.
     :func:`transit_height` clears the tool's way only; reaching out over a tall divider the forearm runs
     lower than the tool and struck it (stress multi_pile seed 142: ten approaches stopped against the same
-    divider). A link already closer than :data:`ARM_CLEARANCE` where the arm stands need only get no closer.
+    divider). A link already closer than :data:`ARM_CLEARANCE` where the arm stands may come at most 5 mm closer.
     ``height`` itself when no height up to :data:`ARM_TRANSIT_CEILING` clears.
     """
     spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(_LINKS))
@@ -274,7 +274,8 @@ def feasibility(
 ) -> Callable[[GraspDecision], bool]:
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
     close on fits between them, and at one of the two half turns the wrist camera clears the map and the arm
-    reaches (IK), its links clear of ``obstacle_distance``'s obstacles (the map's, where there is one).
+    reaches (IK) with its upper arm and forearm out of ``obstacle_distance``'s obstacles (:func:`links_clear`; the
+    map's, where there is one).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
     """
