@@ -275,8 +275,12 @@ def arm_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
 
 
 def sphere_centres(
-    q: np.ndarray, base: np.ndarray | None = None, arm: ArmModel = UR5E, spheres: tuple[CollisionSphere, ...] = ()
+    q: np.ndarray,
+    base: np.ndarray | None = None,
+    arm: ArmModel = UR5E,
+    spheres: tuple[CollisionSphere, ...] | None = None,
 ) -> np.ndarray:
-    """World centres (N, 3) of ``spheres`` (default: :func:`arm_spheres`) with the arm at ``q``."""
+    """World centres (N, 3) of ``spheres`` (None: :func:`arm_spheres`) with the arm at ``q``."""
     frames = link_frames(q, base, arm)
-    return np.array([(frames[s.frame] @ np.array([*s.offset, 1.0]))[:3] for s in spheres or arm_spheres(arm)])
+    chosen = arm_spheres(arm) if spheres is None else spheres
+    return np.array([(frames[s.frame] @ np.array([*s.offset, 1.0]))[:3] for s in chosen])

@@ -193,12 +193,10 @@ def arm_transit_height(
     divider). A link already closer than :data:`ARM_CLEARANCE` where the arm stands may come at most 5 mm closer.
     ``height`` itself when no height up to :data:`ARM_TRANSIT_CEILING` clears.
     """
-    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(_LINKS))
-    radii = np.array([s.radius for s in spheres])
-    base = WORKSPACE.base_pose()
+    clearances = _link_clearances(obstacle_distance, _LINKS, arm)
     start_q = robot.joint_positions()
     start = robot.tool_pose()
-    needed = np.minimum(ARM_CLEARANCE, obstacle_distance(sphere_centres(start_q, base, arm, spheres)) - radii - 0.005)
+    needed = np.minimum(ARM_CLEARANCE, clearances(start_q) - 0.005)
     goal = top_down_pose(np.asarray(position, dtype=float), yaw)
 
     def clear_at(level: float) -> bool:
@@ -206,8 +204,9 @@ def arm_transit_height(
         top[2, 3] = max(float(start[2, 3]), level)
         above = goal.copy()
         above[2, 3] = level
+        legs = [(top, above)] if top[2, 3] == start[2, 3] else [(start, top), (top, above)]  # no rise: no leg
         q = start_q
-        for leg_start, leg_end in ((start, top), (top, above)):
+        for leg_start, leg_end in legs:
             for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
                 pose = leg_end.copy()
                 pose[:3, 3] = leg_start[:3, 3] + f * (leg_end[:3, 3] - leg_start[:3, 3])
@@ -215,7 +214,7 @@ def arm_transit_height(
                 if solved is None:
                     continue
                 q = solved
-                if np.any(obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii < needed):
+                if np.any(clearances(q) < needed):
                     return False
         return True
 
@@ -257,14 +256,19 @@ def links_clear(
     mapped voxel): at a grasp beyond a tall divider the upper arm comes down on it before the fingers reach the
     grasp (stress multi_pile seed 142). The wrist is left to the camera and palm checks: beside a tall box it
     passes within a few millimetres of its sphere's bound, and a margin there refused the shipped scene's grasps."""
-    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(_GRASP_LINKS))
+    clearances = _link_clearances(obstacle_distance, _GRASP_LINKS, arm)
+    return lambda q: bool(np.all(clearances(q) >= 0.0))
+
+
+def _link_clearances(
+    obstacle_distance: Callable[[np.ndarray], np.ndarray], prefixes: tuple[str, ...], arm: ArmModel
+) -> Callable[[np.ndarray], np.ndarray]:
+    """Joints -> the distance (m) from each collision sphere named with one of ``prefixes`` to the map, less its
+    radius (the planner's spheres, :func:`~rfgrasp_bt.kinematics.arm_spheres`, at the project's base pose)."""
+    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(prefixes))
     radii = np.array([s.radius for s in spheres])
     base = WORKSPACE.base_pose()
-
-    def clear(q: np.ndarray) -> bool:
-        return bool(np.all(obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii >= 0.0))
-
-    return clear
+    return lambda q: obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii
 
 
 def feasibility(
