@@ -50,7 +50,14 @@ if TYPE_CHECKING:  # torch, scipy and rerun are imported when a grasp is attempt
     #: What the worker hands back: the policy, the attention crop and its Q maps.
     _Evaluation: TypeAlias = tuple[GraspPolicy, AttentionCrop, np.ndarray]
 
-__all__ = ["AttemptGrasp", "VerifyRFIDMoved", "GRASP_REPORT", "GRASP_FAILURES_METRIC", "tried_key"]
+__all__ = [
+    "AttemptGrasp",
+    "VerifyRFIDMoved",
+    "GRASP_REPORT",
+    "GRASP_FAILURES_METRIC",
+    "WRIST_CLEAR_Q_FRACTION",
+    "tried_key",
+]
 
 #: The blackboard entry ``attempt_grasp`` writes its report to and ``verify_rfid_moved`` reads, unless wired.
 GRASP_REPORT = "grasp_report"
@@ -62,6 +69,11 @@ GRASP_FAILURES_METRIC = "grasp_failures"
 def tried_key(epc: str | None) -> str:
     """The entry of the ``tried`` port's mapping that holds one target's failed grasps."""
     return epc or "color"
+
+
+#: A grasp whose wrist clears the map is taken over the network's best (whose wrist would graze a box's edge)
+#: when its Q value is at least this fraction of the best's.
+WRIST_CLEAR_Q_FRACTION = 0.8
 
 
 @register_skill
@@ -170,24 +182,14 @@ class AttemptGrasp(Skill):
         policy, attention, q_maps = evaluation
         heightmaps = self._heightmaps
         cautious = self._map.cautious_heightmaps()
-        self._decision = policy.decide(
-            attention,
-            tried=self._tried(),
-            feasible=feasibility(cautious, self.ctx.robot, self._map.obstacle_distance),
-            q_maps=q_maps,
-        )
+        self._decision = self._decide(policy, attention, q_maps, cautious)
         if not self._decision.feasible and not self._looked and float(self.get("look_height")) > 0:
             return self._look_down()
         if not self._decision.feasible:
             # What the cautious map still raises after the look down lies in the shadows of what the camera saw
             # from above: now the grasps that clear what it saw (stress soft_cover seed 127: a cover sloping up
             # a tall box, where 1 of 968 sampled grasps cleared the cautious map and 22 the plain one).
-            self._decision = policy.decide(
-                attention,
-                tried=self._tried(),
-                feasible=feasibility(heightmaps, self.ctx.robot, self._map.obstacle_distance),
-                q_maps=q_maps,
-            )
+            self._decision = self._decide(policy, attention, q_maps, heightmaps)
         log_decision(self.ctx.logger, heightmaps, attention, self._decision)
         if not self._decision.feasible:
             self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/refused")
@@ -212,6 +214,33 @@ class AttemptGrasp(Skill):
             f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
         )
         return Status.RUNNING
+
+    def _decide(
+        self, policy: GraspPolicy, attention: AttentionCrop, q_maps: np.ndarray, heightmaps: HeightMaps
+    ) -> GraspDecision:
+        """The best grasp whose arm below the wrist clears the map; where its wrist does not (a small item beside
+        a box as tall as the wrist above it: top-down, every yaw puts the wrist in the same place), the best
+        whose wrist clears too, if the network values it at least :data:`WRIST_CLEAR_Q_FRACTION` as much.
+        Otherwise the wrist grazes the box's edge: better than a grasp the network thinks worse, or none."""
+        assert self._map is not None
+        robot, obstacle_distance, tried = self.ctx.robot, self._map.obstacle_distance, self._tried()
+        best = policy.decide(
+            attention, tried=tried, feasible=feasibility(heightmaps, robot, obstacle_distance), q_maps=q_maps
+        )
+        if not best.feasible or feasibility(heightmaps, robot, obstacle_distance, wrist=True)(best):
+            return best
+        wrist_clear = feasibility(heightmaps, robot, obstacle_distance, wrist=True)
+        floor = WRIST_CLEAR_Q_FRACTION * best.q_value if best.q_value > 0 else best.q_value
+        clear = policy.decide(
+            attention,
+            tried=tried,
+            feasible=lambda decision: decision.q_value >= floor and wrist_clear(decision),
+            q_maps=q_maps,
+        )
+        if clear.feasible:
+            return clear
+        self.ctx.metrics.add("grasp_wrist_over_edge")
+        return best
 
     def _look_down(self) -> Status:
         """Lift and look straight down over the target before refusing: the gap between a target and the box

@@ -43,9 +43,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rfgrasp_bt.config import ServoingConfig
+from rfgrasp_bt.config import WORKSPACE, ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
-from rfgrasp_bt.motion import move_straight_or_joint
+from rfgrasp_bt.kinematics import ArmModel, arm_spheres, sphere_centres
+from rfgrasp_bt.motion import move_straight_or_joint, way_clear
+from rfgrasp_bt.motion.links import ALL_SPHERES
 from rfgrasp_bt.perception.color import count_green_pixels
 from rfgrasp_bt.perception.rf_reads import fuse_reads
 from rfgrasp_bt.registry import register_skill
@@ -55,7 +57,7 @@ if TYPE_CHECKING:  # casadi, scipy and rerun are imported when a search runs, no
     from rfgrasp_bt.perception import WorkspaceMap
     from rfgrasp_bt.planning import CameraModel, GBSPPlanner, ObstacleBox, PlanResult
 
-__all__ = ["RFVisualServo", "ExplorationDone", "shared_map", "termination_met"]
+__all__ = ["RFVisualServo", "ExplorationDone", "seen_prefix", "shared_map", "termination_met"]
 
 #: When a plan holds still the tool is lifted this much (m, up to the ceiling) before replanning, at
 #: most this many times per search.
@@ -83,6 +85,11 @@ _BLOCKED_VIEW_RADIUS = 0.10
 _RESEED_CLEARANCE = 0.05
 #: Ticks one straight leg of the move to the seed's viewpoint may take.
 _ROUTE_LEG_TICKS = 160
+#: A plan's waypoint may take the gripper and camera at most this much (m) deeper into space no frame has seen
+#: (:meth:`WorkspaceMap.unseen_depth`) than they are where the arm stands; the plan is executed up to there.
+_UNSEEN_SLACK = 0.02
+#: The spheres of the tool end that the unseen-space check follows.
+_TOOL_END_SPHERES = ("flange", "gripper_body", "fingertips", "camera")
 _planners: dict[tuple[Any, ...], GBSPPlanner] = {}
 #: The run's exploration travel: the metric the evaluation judges the budget by, and the budget's meter.
 EXPLORATION_DISTANCE = "exploration_distance"
@@ -112,6 +119,24 @@ def termination_met(
 def _clear_of(boxes: list[ObstacleBox], points: list[np.ndarray], clearance: float) -> bool:
     """Whether every point stays ``clearance`` (m) outside every box (the planner's L-infinity measure)."""
     return all(box.distance(point) > clearance for box in boxes for point in points)
+
+
+def seen_prefix(world_map: WorkspaceMap, q: np.ndarray, waypoints: list[np.ndarray], arm: ArmModel) -> list[np.ndarray]:
+    """The waypoints up to the first that takes the gripper or camera deeper into space no frame has seen than
+    they are at joints ``q`` (by more than :data:`_UNSEEN_SLACK`; :meth:`WorkspaceMap.unseen_depth`).
+
+    The planner plans around the boxes the map holds, and a box no frame saw is not among them (paper
+    M4N13/25: the palm into a 20 cm box beside the camera's view). Executed up to there, the next frame shows
+    what stands beyond.
+    """
+    spheres = tuple(s for s in arm_spheres(arm) if s.name in _TOOL_END_SPHERES)
+    radii = np.array([s.radius for s in spheres])
+    base = WORKSPACE.base_pose()
+    allowed = np.maximum(world_map.unseen_depth(sphere_centres(q, base, arm, spheres), radii), 0.0) + _UNSEEN_SLACK
+    for k, waypoint in enumerate(waypoints):
+        if np.any(world_map.unseen_depth(sphere_centres(np.asarray(waypoint), base, arm, spheres), radii) > allowed):
+            return waypoints[:k]
+    return waypoints
 
 
 def _planner(camera: CameraModel, horizon: int) -> GBSPPlanner:
@@ -281,8 +306,9 @@ class RFVisualServo(Skill):
         """The search stalled: take the camera over the boxes to a view of the tag the arm can reach, then replan.
 
         The viewpoints of :func:`~rfgrasp_bt.planning.ranked_viewpoints` are tried in order (clear
-        sight of the tag first, nearest first); the first one whose tool pose has an IK solution is the
-        goal, reached over the tops of the mapped boxes.
+        sight of the tag first, nearest first); the first one whose tool pose has an IK solution, and whose
+        route over the tops of the mapped boxes keeps the arm's links clear of the map too
+        (:func:`~rfgrasp_bt.motion.way_clear`), is the goal.
         """
         if self._reseeds >= _MAX_RESEEDS:
             self._phase = "plan"
@@ -305,12 +331,14 @@ class RFVisualServo(Skill):
                 continue
             if not _clear_of(boxes, [goal[:3, 3], tool_goal[:3, 3]], _RESEED_CLEARANCE):
                 continue  # the view itself would put the camera or the gripper into a box
-            self._reseed_view = goal[:3, 3].copy()
-            self._route = []
+            route = []
             for corner in [*over_the_top(camera[:3, 3], goal[:3, 3], self._tag.position, boxes), goal[:3, 3]]:
                 pose = goal.copy()
                 pose[:3, 3] = corner
-                self._route.append(pose @ camera_to_tool)
+                route.append(pose @ camera_to_tool)
+            if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES):
+                continue  # the route clears the boxes with the camera, not with the forearm (paper M5N15/23)
+            self._reseed_view, self._route = goal[:3, 3].copy(), route
             where = np.round(goal[:3, 3], 2).tolist()
             self.feedback_message = f"search stalled: moving the camera to a view of the tag at {where}"
             self._phase = "reseed"
@@ -432,11 +460,16 @@ class RFVisualServo(Skill):
     def _start_plan(self, result: PlanResult, q: np.ndarray, regions: int, boxes: int) -> Status:
         self._replans += 1
         self._report(result, regions, boxes)
-        n = max(1, min(int(self.get("execute_steps")), result.horizon))
-        self._queue = [w for w in result.joint_trajectory[1 : n + 1]]
+        planned = max(1, min(int(self.get("execute_steps")), result.horizon))
+        waypoints = [w for w in result.joint_trajectory[1 : planned + 1]]
+        self._queue = seen_prefix(shared_map(self.ctx), q, waypoints, self._planner.arm)
+        if not self._queue:
+            self.ctx.metrics.add("servo_unseen_stops")
+            return self._back_off(result)
+        n = len(self._queue)
         self._executed = n
         self._steps_done += n
-        if self.ctx.realtime and n < result.horizon:
+        if self.ctx.realtime and n == planned and n < result.horizon:
             self._bridge = np.array(result.joint_trajectory[n + 1])
         if np.max(np.abs(self._queue[-1] - q)) < 1e-3:
             return self._back_off(result)

@@ -9,9 +9,10 @@ import pytest
 from scipy.spatial import cKDTree
 
 from rfgrasp_bt.config import WORKSPACE
-from rfgrasp_bt.grasping.clearance import ARM_CLEARANCE, arm_transit_height, links_clear
+from rfgrasp_bt.grasping.clearance import arm_transit_height, links_clear
 from rfgrasp_bt.kinematics import arm_spheres, sphere_centres
 from rfgrasp_bt.motion import top_down_pose
+from rfgrasp_bt.motion.links import ARM_CLEARANCE, way_clear
 
 GRASP = np.array([0.28, 0.40, 0.03])
 YAW = 0.3
@@ -47,6 +48,18 @@ def test_a_grasp_whose_forearm_would_stand_in_a_mapped_wall_is_not_clear(robot: 
     assert links_clear(_cube(np.array([-0.3, -0.5, 0.05])))(q), "a box far from the arm does not count"
 
 
+def test_a_box_edge_under_the_wrist_counts_only_where_the_wrist_is_checked(robot: object) -> None:
+    """Paper M1N1/27: a small item beside a box as tall as the wrist above it; the wrist grazes the box's top."""
+    q = robot.solve_ik(top_down_pose(GRASP, YAW))  # type: ignore[attr-defined]
+    assert q is not None
+    wrist = tuple(s for s in arm_spheres() if s.name == "wrist1")
+    centre = sphere_centres(q, WORKSPACE.base_pose(), spheres=wrist)[0]
+    box_top = _cube(centre - [0.0, 0.0, 0.08])  # its top 5 cm under the wrist's centre, inside the sphere
+    assert links_clear(box_top)(q), "the upper arm and forearm clear it"
+    assert not links_clear(box_top, wrist=True)(q)
+    assert links_clear(_cube(centre - [0.0, 0.0, 0.12]), wrist=True)(q), "a box 9 cm under the wrist does not count"
+
+
 def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: object) -> None:
     low = 0.20
     above = top_down_pose(GRASP + [0.0, 0.0, low - GRASP[2]], YAW)
@@ -65,3 +78,19 @@ def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: ob
     assert np.all(wall(_forearm(q_high)) - radii >= ARM_CLEARANCE)
     nothing = _cube(np.array([-0.3, -0.5, 0.05]))
     assert arm_transit_height(robot, nothing, GRASP, YAW, low) == low  # type: ignore[arg-type]
+
+
+def test_a_route_whose_forearm_sweeps_through_a_wall_is_not_clear(robot: object) -> None:
+    """Paper M5N15/23: the servo's reseed route cleared the mapped boxes with the camera while the forearm
+    crossed one. ``way_clear`` follows the route's straight legs with IK and checks the links on each."""
+    start = robot.tool_pose()  # type: ignore[attr-defined]
+    corner = top_down_pose(np.array([0.28, -0.45, 0.25]), YAW)
+    q_mid = robot.solve_ik(top_down_pose(0.5 * (start[:3, 3] + corner[:3, 3]), YAW))  # type: ignore[attr-defined]
+    assert q_mid is not None
+    standing = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose())  # type: ignore[attr-defined]
+    passing = _forearm(q_mid)
+    away = passing[np.argmax([np.min(np.linalg.norm(standing - p, axis=1)) for p in passing])]
+    wall = _cube(away)  # where the forearm passes halfway along, away from where the arm stands
+    assert np.min(wall(standing)) > 0.1
+    assert not way_clear(robot, wall, [corner])  # type: ignore[arg-type]
+    assert way_clear(robot, _cube(np.array([-0.3, -0.5, 0.05])), [corner])  # type: ignore[arg-type]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 import numpy as np
 import pytest
@@ -15,14 +15,14 @@ from ticking import tick_until_done
 
 from rfgrasp_bt.grasping.clearance import fingers_clear, jaws_span, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
-from rfgrasp_bt.grasping.policy import GraspPolicy, TriedGrasp, load_policy
+from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
 from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import GRASP_REPORT, AttemptGrasp
+from rfgrasp_bt.skills.grasping import GRASP_REPORT, WRIST_CLEAR_Q_FRACTION, AttemptGrasp
 
 torch.set_num_threads(1)
 
@@ -111,8 +111,11 @@ def _nothing_clears(monkeypatch: pytest.MonkeyPatch, world: object, until_call: 
 
     cameras: list[np.ndarray] = []
 
-    def feasibility(heightmaps: HeightMaps, robot: object, obstacle_distance: object = None) -> object:
-        cameras.append(world.robot.camera_pose()[:3, 3].copy())  # type: ignore[attr-defined]
+    def feasibility(
+        heightmaps: HeightMaps, robot: object, obstacle_distance: object = None, wrist: bool = False
+    ) -> object:
+        if not wrist:  # each decision checks without the wrist first
+            cameras.append(world.robot.camera_pose()[:3, 3].copy())  # type: ignore[attr-defined]
         passes = until_call is not None and len(cameras) >= until_call
         return lambda decision: passes
 
@@ -169,6 +172,76 @@ def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_g
     assert "grasp_attempts" not in ctx.metrics.as_dict()
     assert ctx.metrics.as_dict()["grasp_failures/refused"] == 1
     assert world.robot.tool_pose()[2, 3] > 0.4, "the arm stayed at the look-down view"  # type: ignore[attr-defined]
+
+
+def _wrist_grazes(monkeypatch: pytest.MonkeyPatch, grazing: Callable[[GraspDecision, GraspDecision], bool]) -> list:
+    """Every grasp clears the map below the wrist; ``grazing(best, decision)`` says whose wrist would not (``best``:
+    the first decision checked, the network's best). Returns the decisions checked with the wrist."""
+    import rfgrasp_bt.skills.grasping as grasping_skills
+
+    seen: list = []
+
+    def feasibility(
+        heightmaps: HeightMaps, robot: object, obstacle_distance: object = None, wrist: bool = False
+    ) -> object:
+        def check(decision: GraspDecision) -> bool:
+            if not wrist:
+                seen.append(("arm", decision))
+                return True
+            seen.append(("wrist", decision))
+            return not grazing(seen[0][1], decision)
+
+        return check
+
+    monkeypatch.setattr(grasping_skills, "feasibility", feasibility)
+    return seen
+
+
+def _same(a: GraspDecision, b: GraspDecision) -> bool:
+    return bool(np.allclose(a.position, b.position)) and math.isclose(a.yaw, b.yaw)
+
+
+def test_where_no_good_grasp_keeps_the_wrist_off_the_map_the_best_grasp_is_taken_and_counted(
+    world: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Paper M5N15/24: every grasp of a small item beside a tall box puts the wrist over the box's edge. The skill
+    takes the network's best (its arm below the wrist clear) rather than refusing, and says so in its metrics."""
+    seen = _wrist_grazes(monkeypatch, lambda best, decision: True)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS
+    metrics = ctx.metrics.as_dict()
+    assert metrics["grasp_wrist_over_edge"] == 1 and metrics["grasp_attempts"] == 1
+    assert "grasp_look_downs" not in metrics, "a grasp that clears below the wrist needs no look down"
+    best = seen[0][1]
+    assert np.allclose(skill._decision.position, best.position), "the network's best"  # type: ignore[union-attr]
+
+
+@pytest.mark.parametrize("fraction", [0.0, WRIST_CLEAR_Q_FRACTION])
+def test_a_grasp_whose_wrist_clears_the_map_is_taken_over_the_best_only_if_the_network_values_it_nearly_as_much(
+    world: object, monkeypatch: pytest.MonkeyPatch, fraction: float
+) -> None:
+    """Only the network's best would put the wrist over a box's edge. With no floor on Q the skill grasps at the
+    next best; with the default floor it keeps the best here (the heuristic's Q map falls off steeply round
+    its peak: the next candidates are worth far less)."""
+    import rfgrasp_bt.skills.grasping as grasping_skills
+
+    monkeypatch.setattr(grasping_skills, "WRIST_CLEAR_Q_FRACTION", fraction)
+    seen = _wrist_grazes(monkeypatch, _same)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS
+    best, taken = seen[0][1], skill._decision  # type: ignore[union-attr]
+    assert taken is not None
+    if fraction == 0.0:
+        assert not _same(best, taken)
+        assert "grasp_wrist_over_edge" not in ctx.metrics.as_dict()
+    else:
+        assert all(_same(best, d) for _, d in seen), "no other candidate was worth checking"
+        assert _same(best, taken)
+        assert ctx.metrics.as_dict()["grasp_wrist_over_edge"] == 1
 
 
 def test_without_a_look_down_the_skill_refuses_at_once_and_the_arm_stays(

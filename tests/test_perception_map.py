@@ -284,3 +284,18 @@ def test_a_wall_seen_only_from_the_side_may_reach_above_what_the_height_maps_sho
     from_above = world_map.cautious_heightmaps()
     seen_from_above = from_above.highest_along(np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
     assert seen_from_above == pytest.approx(0.25, abs=0.021), "seen from above, the top is where the camera saw it"
+
+
+def test_a_sphere_reaches_into_unseen_space_only_where_no_frame_saw_down_to_it() -> None:
+    """The servo's check before each waypoint (paper M4N13/25: a box no frame had seen, the palm into it)."""
+    wall = Box.on_table((0.10, 0.0), (0.03, 0.20, 0.25))
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([wall]), np.array([-0.20, 0.0, 0.45]), (0.10, 0.0, 0.0)))
+    radius = np.array([0.04, 0.04, 0.04])
+    in_front = np.array([[0.0, 0.0, 0.10], [0.0, 0.0, 0.20], [0.0, 0.0, 0.35]])
+    assert np.all(world_map.unseen_depth(in_front, radius) < 0.0), "the table between the camera and the wall was seen"
+    behind = np.array([[0.25, 0.0, 0.10], [0.25, 0.0, 0.20], [0.25, 0.0, 0.45]])
+    depth = world_map.unseen_depth(behind, radius)
+    assert depth[0] > depth[1] > 0.0, "in the wall's shadow: the lower, the deeper into space no frame saw"
+    assert depth[2] < 0.0, "above the map's top nothing is unseen"
+    assert np.all(np.isneginf(world_map.unseen_depth(np.array([[2.0, 0.0, 0.1]]), radius[:1]))), "outside the map"

@@ -266,3 +266,29 @@ def test_a_blocked_motion_is_stopped_at_once_and_backed_out_of() -> None:
     blocked_start, retreat_goal = log[1][1], log[3][1]
     np.testing.assert_allclose(retreat_goal, blocked_start, atol=1e-9, err_msg="back to where the motion started")
     assert context.metrics.values["servo_blocked_moves"] == 1
+
+
+def test_a_plan_is_executed_only_up_to_where_it_would_take_the_gripper_into_space_no_frame_has_seen() -> None:
+    """Paper M4N13/25: the planner plans around the boxes the map holds; a box no frame had seen stood where
+    the plan took the palm. The servo runs a plan's waypoints up to the first that goes deeper into unseen
+    space, so the next frame shows what stands there first."""
+    from rfgrasp_bt.motion import top_down_pose
+    from rfgrasp_bt.skills.servoing import seen_prefix
+
+    scenario = servo_scenario(0)
+    world = load_world(scenario, seed=0)
+    world_map = WorkspaceMap()
+    world_map.integrate(world.camera.capture())
+    robot = world.robot
+    q = robot.joint_positions()
+    wall = np.array(scenario["occluders"][0]["position"][:2])
+    behind = np.array(scenario["objects"][0]["position"][:2])
+    in_front = wall - 1.5 * (behind - wall)
+    over_the_seen_table = robot.solve_ik(top_down_pose(np.array([*in_front, 0.25]), 0.0))
+    low_behind_the_wall = robot.solve_ik(top_down_pose(np.array([*behind, 0.12]), 0.0))
+    assert over_the_seen_table is not None and low_behind_the_wall is not None
+    route = [over_the_seen_table, low_behind_the_wall, over_the_seen_table]
+    assert len(seen_prefix(world_map, q, route, UR5E)) == 1, "up to the wall's shadow"
+    assert seen_prefix(world_map, q, route[1:], UR5E) == []
+    assert len(seen_prefix(world_map, q, route[:1], UR5E)) == 1
+    world.close()

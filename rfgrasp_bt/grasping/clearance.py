@@ -14,10 +14,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..config import WORKSPACE
 from ..interfaces import Robot
-from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry, arm_spheres, sphere_centres
+from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
 from ..motion.grasp import wrist_points
+from ..motion.links import link_clearances, way_clear
 from ..motion.poses import top_down_pose
 
 if TYPE_CHECKING:  # scipy is imported when a map is built, not when this module loads
@@ -45,17 +45,15 @@ __all__ = [
 #: ``TRANSIT_HALF_WIDTH`` of its way (the open jaws and the wrist camera beside them).
 TRANSIT_CLEARANCE = 0.06
 TRANSIT_HALF_WIDTH = 0.08
-#: On the way across, the arm's links (the upper arm, forearm and wrist, which the transit height does not
-#: look at) keep this far (m) from what the map shows; the way rises in steps of ``ARM_RAISE_STEP`` up to
-#: ``ARM_TRANSIT_CEILING`` (tool height, m) to find such a way.
-ARM_CLEARANCE = 0.02
+#: The way across rises in steps of ``ARM_RAISE_STEP`` up to ``ARM_TRANSIT_CEILING`` (tool height, m) until the
+#: arm's links (the upper arm, forearm and wrist, which the transit height does not look at) keep
+#: :data:`~rfgrasp_bt.motion.links.ARM_CLEARANCE` from what the map shows.
 ARM_RAISE_STEP = 0.05
 ARM_TRANSIT_CEILING = 0.55
-#: Tool poses checked along each leg of the way across.
-WAY_SAMPLES = 8
-#: The collision spheres (names' prefixes) checked on the way across, and at the grasp pose (:func:`links_clear`).
-_LINKS = ("upper_arm", "forearm", "wrist")
+#: The collision spheres (names' prefixes) checked at the grasp pose (:func:`links_clear`).
 _GRASP_LINKS = ("upper_arm", "forearm")
+#: The wrist's spheres, which a grasp beside a tall box may only graze (see :func:`links_clear`).
+_WRIST_LINKS = ("wrist1", "wrist2")
 #: The palm must stay this far (m) above what the map shows under it at the grasp.
 PALM_CLEARANCE = 0.01
 #: The wrist camera's housing, as a sphere (m) about its optical centre (the planner's camera sphere).
@@ -190,13 +188,10 @@ def arm_transit_height(
     The way is the grasp primitive's: straight up from where the tool is, then level to above ``position``.
     :func:`transit_height` clears the tool's way only; reaching out over a tall divider the forearm runs
     lower than the tool and struck it (stress multi_pile seed 142: ten approaches stopped against the same
-    divider). A link already closer than :data:`ARM_CLEARANCE` where the arm stands may come at most 5 mm closer.
+    divider). Each height is checked by :func:`~rfgrasp_bt.motion.links.way_clear`.
     ``height`` itself when no height up to :data:`ARM_TRANSIT_CEILING` clears.
     """
-    clearances = _link_clearances(obstacle_distance, _LINKS, arm)
-    start_q = robot.joint_positions()
     start = robot.tool_pose()
-    needed = np.minimum(ARM_CLEARANCE, clearances(start_q) - 0.005)
     goal = top_down_pose(np.asarray(position, dtype=float), yaw)
 
     def clear_at(level: float) -> bool:
@@ -204,19 +199,7 @@ def arm_transit_height(
         top[2, 3] = max(float(start[2, 3]), level)
         above = goal.copy()
         above[2, 3] = level
-        legs = [(top, above)] if top[2, 3] == start[2, 3] else [(start, top), (top, above)]  # no rise: no leg
-        q = start_q
-        for leg_start, leg_end in legs:
-            for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
-                pose = leg_end.copy()
-                pose[:3, 3] = leg_start[:3, 3] + f * (leg_end[:3, 3] - leg_start[:3, 3])
-                solved = robot.solve_ik(pose, seed=q)
-                if solved is None:
-                    continue
-                q = solved
-                if np.any(clearances(q) < needed):
-                    return False
-        return True
+        return way_clear(robot, obstacle_distance, [top, above], arm)
 
     level = height
     while level <= ARM_TRANSIT_CEILING + 1e-9:
@@ -250,42 +233,33 @@ def camera_clearance(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarra
 
 
 def links_clear(
-    obstacle_distance: Callable[[np.ndarray], np.ndarray], arm: ArmModel = UR5E
+    obstacle_distance: Callable[[np.ndarray], np.ndarray], arm: ArmModel = UR5E, wrist: bool = False
 ) -> Callable[[np.ndarray], bool]:
     """Whether the upper arm and forearm at joints ``q`` stay out of the map (their collision spheres touch no
     mapped voxel): at a grasp beyond a tall divider the upper arm comes down on it before the fingers reach the
-    grasp (stress multi_pile seed 142). The wrist is left to the camera and palm checks: beside a tall box it
-    passes within a few millimetres of its sphere's bound, and a margin there refused the shipped scene's grasps."""
-    clearances = _link_clearances(obstacle_distance, _GRASP_LINKS, arm)
+    grasp (stress multi_pile seed 142). With ``wrist``, the first two wrist links too: beside a box as tall as
+    the wrist above the grasp, the wrist hangs over its top edge and grazes it (paper M1N1/27, M5N15/24). No
+    margin: the spheres already bound the links, and the wrist passes within millimetres of a box it clears."""
+    clearances = link_clearances(obstacle_distance, _GRASP_LINKS + (_WRIST_LINKS if wrist else ()), arm)
     return lambda q: bool(np.all(clearances(q) >= 0.0))
-
-
-def _link_clearances(
-    obstacle_distance: Callable[[np.ndarray], np.ndarray], prefixes: tuple[str, ...], arm: ArmModel
-) -> Callable[[np.ndarray], np.ndarray]:
-    """Joints -> the distance (m) from each collision sphere named with one of ``prefixes`` to the map, less its
-    radius (the planner's spheres, :func:`~rfgrasp_bt.kinematics.arm_spheres`, at the project's base pose)."""
-    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(prefixes))
-    radii = np.array([s.radius for s in spheres])
-    base = WORKSPACE.base_pose()
-    return lambda q: obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii
 
 
 def feasibility(
     heightmaps: HeightMaps,
     robot: Robot,
     obstacle_distance: Callable[[np.ndarray], np.ndarray] | None = None,
+    wrist: bool = False,
 ) -> Callable[[GraspDecision], bool]:
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
     close on fits between them, and at one of the two half turns the wrist camera clears the map and the arm
-    reaches (IK) with its upper arm and forearm out of ``obstacle_distance``'s obstacles (:func:`links_clear`; the
-    map's, where there is one).
+    reaches (IK) with its upper arm and forearm (and, with ``wrist``, its wrist) out of ``obstacle_distance``'s
+    obstacles (:func:`links_clear`; the map's, where there is one).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
     """
 
     extent = top_patch_extent(heightmaps)
-    arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance)
+    arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance, wrist=wrist)
 
     def reaches(pose: np.ndarray) -> bool:
         q = robot.solve_ik(pose)

@@ -6,6 +6,7 @@
 - :mod:`.script`: :class:`MotionScript`, non-blocking sequences of tool moves, gripper moves and pauses.
 - :mod:`.carry`: carrying a held item (lift, level carry round the base axis, release).
 - :mod:`.spots`: where an item goes down (spread along a place, a free spot near the work).
+- :mod:`.links`: the arm's links against the fused map (:func:`way_clear`: a route of straight legs).
 - :mod:`.grasp`: :class:`GraspPrimitive`, the ticked top-down grasp (open, rise, approach, descend, close, lift).
 
 Everything goes through :class:`rfgrasp_bt.interfaces.Robot`, never the simulator, and nothing here
@@ -15,12 +16,14 @@ blocks: a skill advances a script or a primitive once per tick.
 from .carry import CARRY_HEIGHT, MIN_CARRY_RADIUS, carry_waypoints, lift_steps, look_down_steps, release_steps
 from .grasp import GRASP_FAILURES, GraspOutcome, GraspPrimitive, clearer_half_turn
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT, STILL_HOLDING
+from .links import ARM_CLEARANCE, way_clear
 from .moves import move_straight_or_joint
 from .poses import joint_step, tool_yaw, top_down_pose, yaw_near
 from .script import GripperMove, MotionScript, Pause, Step, ToolMove, settle_ticks
 from .spots import choose_set_aside_spot, free_spot_near, set_aside_spot, spread_spot
 
 __all__ = [
+    "ARM_CLEARANCE",
     "GRASP_FAILURES",
     "CARRY_HEIGHT",
     "GRIPPER_OPEN",
@@ -48,5 +51,6 @@ __all__ = [
     "spread_spot",
     "tool_yaw",
     "top_down_pose",
+    "way_clear",
     "yaw_near",
 ]

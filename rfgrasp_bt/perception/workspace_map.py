@@ -215,6 +215,22 @@ class WorkspaceMap:
             self._cache["possible_tops"] = self.grid.origin[2] + first_known * self.voxel_size
         return np.array(self._cache["possible_tops"])
 
+    def unseen_depth(self, points: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """How far (m) spheres at world points (N, 3) with ``radii`` (N,) reach below :meth:`possible_tops`: into
+        space of their voxel columns that no frame has seen, where anything may stand. Negative: that far
+        above it. The column under each sphere's centre and under four points of its rim count; outside the
+        map, -inf (nothing is placed there)."""
+        points = np.atleast_2d(np.asarray(points, dtype=np.float64))
+        radii = np.asarray(radii, dtype=np.float64)
+        tops = self.possible_tops()
+        rim = np.array([[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]])
+        xy = points[:, None, :2] + rim[None] * radii[:, None, None]
+        columns = np.floor((xy - self.grid.origin[:2]) / self.voxel_size).astype(np.int64)
+        inside = np.all((columns >= 0) & (columns < np.array(tops.shape)), axis=2)
+        clipped = np.minimum(np.maximum(columns, 0), np.array(tops.shape) - 1)
+        highest = np.where(inside, tops[clipped[..., 0], clipped[..., 1]], -np.inf).max(axis=1)
+        return highest - (points[:, 2] - radii)
+
     # Heightmaps ---------------------------------------------------------------------------------
 
     def heightmaps(self, resolution: float | None = None) -> HeightMaps:

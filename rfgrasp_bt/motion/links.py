@@ -1,0 +1,74 @@
+"""The arm's links against the fused map: how far each collision sphere stands from what the map shows.
+
+The tool end has its own checks (the grasp's palm, fingers and camera; the servo's planned boxes); the upper arm,
+forearm and wrist reach places the tool never goes: over a tall divider on the way to a grasp, or across a box
+on a route the servo takes outside its planner. These queries use the planner's collision spheres
+(:func:`~rfgrasp_bt.kinematics.arm_spheres`) and a map's ``obstacle_distance``, so every motion checks its links
+the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from ..config import WORKSPACE
+from ..interfaces import Robot
+from ..kinematics import UR5E, ArmModel, arm_spheres, sphere_centres
+
+__all__ = ["ARM_CLEARANCE", "WAY_SAMPLES", "LINKS", "ALL_SPHERES", "link_clearances", "way_clear"]
+
+#: On a way across, the arm's links keep this far (m) from what the map shows.
+ARM_CLEARANCE = 0.02
+#: Tool poses checked along each straight leg of a way.
+WAY_SAMPLES = 8
+#: The collision spheres (names' prefixes) a way across checks: the links above the tool end.
+LINKS = ("upper_arm", "forearm", "wrist")
+#: Every collision sphere of the arm: the links, the flange, the gripper, its fingertips and the camera.
+ALL_SPHERES = ("",)
+
+
+def link_clearances(
+    obstacle_distance: Callable[[np.ndarray], np.ndarray], prefixes: tuple[str, ...] = LINKS, arm: ArmModel = UR5E
+) -> Callable[[np.ndarray], np.ndarray]:
+    """Joints -> the distance (m) from each collision sphere named with one of ``prefixes`` to the map, less its
+    radius (at the project's base pose)."""
+    spheres = tuple(s for s in arm_spheres(arm) if s.name.startswith(prefixes))
+    radii = np.array([s.radius for s in spheres])
+    base = WORKSPACE.base_pose()
+    return lambda q: obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii
+
+
+def way_clear(
+    robot: Robot,
+    obstacle_distance: Callable[[np.ndarray], np.ndarray],
+    corners: Sequence[np.ndarray],
+    arm: ArmModel = UR5E,
+    prefixes: tuple[str, ...] = LINKS,
+) -> bool:
+    """Whether straight tool legs from where the tool is through the poses ``corners`` keep the collision spheres
+    named with one of ``prefixes`` (the links above the tool end; ``ALL_SPHERES`` for the whole arm)
+    :data:`ARM_CLEARANCE` from the map (IK at :data:`WAY_SAMPLES` poses per leg, each seeded from the last).
+
+    A link already closer than that where the arm stands may come at most 5 mm closer: it is leaving, or the
+    way could never start. Poses without an IK solution are skipped (the motion there is a joint move).
+    """
+    clearances = link_clearances(obstacle_distance, prefixes, arm)
+    q = robot.joint_positions()
+    needed = np.minimum(ARM_CLEARANCE, clearances(q) - 0.005)
+    leg_start = robot.tool_pose()
+    for leg_end in corners:
+        if np.allclose(leg_end[:3, 3], leg_start[:3, 3]):
+            continue  # no leg (a rise of zero length)
+        for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
+            pose = np.array(leg_end, dtype=float)
+            pose[:3, 3] = leg_start[:3, 3] + f * (pose[:3, 3] - leg_start[:3, 3])
+            solved = robot.solve_ik(pose, seed=q)
+            if solved is None:
+                continue
+            q = solved
+            if np.any(clearances(q) < needed):
+                return False
+        leg_start = np.asarray(leg_end, dtype=float)
+    return True
