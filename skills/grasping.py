@@ -120,6 +120,7 @@ class AttemptGrasp(Skill):
         self._heightmaps: HeightMaps | None = None
         self._look: MotionScript | None = None
         self._looked = False
+        self._wrist_over_edge = False
 
     def _policy(self, kind: str, model: str) -> GraspPolicy:
         from rfgrasp_bt.grasping.policy import load_policy
@@ -221,25 +222,29 @@ class AttemptGrasp(Skill):
         """The best grasp whose arm below the wrist clears the map; where its wrist does not (a small item beside
         a box as tall as the wrist above it: top-down, every yaw puts the wrist in the same place), the best
         whose wrist clears too, if the network values it at least :data:`WRIST_CLEAR_Q_FRACTION` as much.
-        Otherwise the wrist grazes the box's edge: better than a grasp the network thinks worse, or none."""
+        Otherwise the wrist grazes the box's edge (better than a grasp the network thinks worse, or none), but
+        once per target: after such a grasp failed, only grasps whose wrist clears are taken."""
         assert self._map is not None
         robot, obstacle_distance, tried = self.ctx.robot, self._map.obstacle_distance, self._tried()
+        self._wrist_over_edge = False
         best = policy.decide(
             attention, tried=tried, feasible=feasibility(heightmaps, robot, obstacle_distance), q_maps=q_maps
         )
-        if not best.feasible or feasibility(heightmaps, robot, obstacle_distance, wrist=True)(best):
-            return best
         wrist_clear = feasibility(heightmaps, robot, obstacle_distance, wrist=True)
-        floor = WRIST_CLEAR_Q_FRACTION * best.q_value if best.q_value > 0 else best.q_value
+        if not best.feasible or wrist_clear(best):
+            return best
+        grazed_before = any(grasp.wrist_over_edge for grasp in tried)
+        floor = -np.inf if grazed_before else WRIST_CLEAR_Q_FRACTION * best.q_value
         clear = policy.decide(
             attention,
             tried=tried,
             feasible=lambda decision: decision.q_value >= floor and wrist_clear(decision),
             q_maps=q_maps,
         )
-        if clear.feasible:
+        if clear.feasible or grazed_before:
             return clear
         self.ctx.metrics.add("grasp_wrist_over_edge")
+        self._wrist_over_edge = True
         return best
 
     def _look_down(self) -> Status:
@@ -306,7 +311,7 @@ class AttemptGrasp(Skill):
 
         self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
         tried = dict(self.get("tried")) if self.has("tried") else {}
-        failed = TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation)
+        failed = TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation, self._wrist_over_edge)
         tried[tried_key(self._epc)] = [*tried.get(tried_key(self._epc), []), failed]
         self.set("tried", tried)
         self.feedback_message = f"grasp failed: {outcome.reason}"

@@ -218,6 +218,30 @@ def test_where_no_good_grasp_keeps_the_wrist_off_the_map_the_best_grasp_is_taken
     assert np.allclose(skill._decision.position, best.position), "the network's best"  # type: ignore[union-attr]
 
 
+def test_after_a_grasp_with_the_wrist_over_an_edge_failed_the_next_keeps_the_wrist_clear_or_refuses(
+    world: object, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Stress sorting seed 130: thirteen grasps in a row beside the same box, each with the wrist on its edge,
+    each holding nothing. The first such grasp of a target is taken; once it failed, the tried port says so and
+    the next attempt takes only grasps whose wrist clears (here none: it refuses without grasping)."""
+    _wrist_grazes(monkeypatch, lambda best, decision: True)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    read = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    empty_table = TagEstimate(TARGET, np.array([0.05, -0.15, 0.02]), read.covariance, read.time, read.antennas_used)
+    first = AttemptGrasp("grasp0", {"target": empty_table, "policy": "heuristic"})
+    first.setup(context=ctx)
+    assert tick_until_done(first, world) == Status.FAILURE
+    assert first.feedback_message.startswith("grasp failed")
+    (tried,) = Blackboard.get("/tried_grasps")[TARGET]
+    assert tried.wrist_over_edge
+    second = AttemptGrasp("grasp1", {"target": empty_table, "policy": "heuristic", "look_height": 0.0})
+    second.setup(context=ctx)
+    assert tick_until_done(second, world) == Status.FAILURE
+    assert second.feedback_message.startswith("no grasp among the network's best clears the map")
+    metrics = ctx.metrics.as_dict()
+    assert metrics["grasp_attempts"] == 1 and metrics["grasp_wrist_over_edge"] == 1
+
+
 @pytest.mark.parametrize("fraction", [0.0, WRIST_CLEAR_Q_FRACTION])
 def test_a_grasp_whose_wrist_clears_the_map_is_taken_over_the_best_only_if_the_network_values_it_nearly_as_much(
     world: object, monkeypatch: pytest.MonkeyPatch, fraction: float

@@ -61,10 +61,12 @@ class GraspDecision:
 
 @dataclass(frozen=True)
 class TriedGrasp:
-    """A grasp that failed: its world (x, y) and the rotation index it used."""
+    """A grasp that failed: its world (x, y), the rotation index it used, and whether it was taken with the
+    wrist over a box's edge (the next grasp of the target then keeps the wrist clear)."""
 
     xy: np.ndarray
     rotation: int
+    wrist_over_edge: bool = False
 
 
 def suppress_tried(
