@@ -307,8 +307,8 @@ class RFVisualServo(Skill):
 
         The viewpoints of :func:`~rfgrasp_bt.planning.ranked_viewpoints` are tried in order (clear
         sight of the tag first, nearest first); the first one whose tool pose has an IK solution, and whose
-        route over the tops of the mapped boxes keeps the arm's links clear of the map too
-        (:func:`~rfgrasp_bt.motion.way_clear`), is the goal.
+        route over the tops of the mapped boxes keeps the whole arm (its collision spheres) clear of the mapped
+        voxels too (:func:`~rfgrasp_bt.motion.way_clear`), is the goal.
         """
         if self._reseeds >= _MAX_RESEEDS:
             self._phase = "plan"
