@@ -46,8 +46,7 @@ import numpy as np
 from rfgrasp_bt.config import WORKSPACE, ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.kinematics import ArmModel, arm_spheres, sphere_centres
-from rfgrasp_bt.motion import move_straight_or_joint, way_clear
-from rfgrasp_bt.motion.links import ALL_SPHERES
+from rfgrasp_bt.motion import ALL_SPHERES, move_straight_or_joint, way_clear
 from rfgrasp_bt.perception.color import count_green_pixels
 from rfgrasp_bt.perception.rf_reads import fuse_reads
 from rfgrasp_bt.registry import register_skill

@@ -7,7 +7,7 @@ import pytest
 from planning_scenes import HOME, planner_scene
 
 from rfgrasp_bt.config import WORKSPACE
-from rfgrasp_bt.kinematics import UR5E, arm_spheres, camera_pose, link_frames
+from rfgrasp_bt.kinematics import UR5E, arm_spheres, camera_pose, sphere_centres
 from rfgrasp_bt.planning import GBSPPlanner, ObstacleBox, PlannerConfig, PlanResult, gbsp
 
 
@@ -19,9 +19,7 @@ def assert_constraints_hold(result: PlanResult, boxes: list[ObstacleBox], config
     assert np.all(np.abs(np.diff(q, axis=0)) <= config.step_limit + 1e-6)
     np.testing.assert_array_equal(result.controls[-1], 0.0)  # u_T = 0
     for qt in q[1:]:
-        frames = link_frames(qt, base)
-        for sphere in arm_spheres():
-            centre = (frames[sphere.frame] @ np.array([*sphere.offset, 1.0]))[:3]
+        for sphere, centre in zip(arm_spheres(), sphere_centres(qt, base), strict=True):
             assert centre[2] - sphere.radius >= config.table_margin - 1e-4, sphere.name
             for box in boxes:
                 assert box.distance(centre) - sphere.radius >= config.obstacle_margin - 1e-4, sphere.name
@@ -104,11 +102,8 @@ def test_start_breaking_a_margin_relaxes_that_bound_instead_of_failing() -> None
     result = planner.plan(scene.q0, scene.regions, scene.tag, [*scene.boxes, near])
     assert "relaxed" in result.message and not result.used_fallback
     base = WORKSPACE.base_pose()
-    for sphere in arm_spheres():
-        clearance = []
-        for q in result.joint_trajectory:
-            centre = (link_frames(q, base)[sphere.frame] @ np.array([*sphere.offset, 1.0]))[:3]
-            clearance.append(near.distance(centre) - sphere.radius)
+    for k, sphere in enumerate(arm_spheres()):
+        clearance = [near.distance(sphere_centres(q, base)[k]) - sphere.radius for q in result.joint_trajectory]
         # Each sphere keeps the margin, or, where it started inside it, gets no closer (up to the
         # planner's smoothing of the box distance, at most log(3)/200 + 1 mm).
         assert min(clearance[1:]) >= min(planner.config.obstacle_margin, clearance[0]) - 7e-3, sphere.name
@@ -176,8 +171,7 @@ def test_a_box_beside_the_arm_is_planned_around_when_many_boxes_crowd_the_region
     tip = [s.name for s in spheres].index("fingertips")
 
     def centres(q: np.ndarray) -> np.ndarray:
-        frames = link_frames(q, base)
-        return np.array([(frames[s.frame] @ np.array([*s.offset, 1.0]))[:3] for s in spheres])
+        return sphere_centres(q, base, spheres=spheres)
 
     def clearance_at_start(box: ObstacleBox) -> float:
         return min(box.distance(c) - s.radius for c, s in zip(centres(scene.q0), spheres, strict=True))

@@ -16,13 +16,14 @@ blocks: a skill advances a script or a primitive once per tick.
 from .carry import CARRY_HEIGHT, MIN_CARRY_RADIUS, carry_waypoints, lift_steps, look_down_steps, release_steps
 from .grasp import GRASP_FAILURES, GraspOutcome, GraspPrimitive, clearer_half_turn
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT, STILL_HOLDING
-from .links import ARM_CLEARANCE, way_clear
+from .links import ALL_SPHERES, ARM_CLEARANCE, way_clear
 from .moves import move_straight_or_joint
 from .poses import joint_step, tool_yaw, top_down_pose, yaw_near
 from .script import GripperMove, MotionScript, Pause, Step, ToolMove, settle_ticks
 from .spots import choose_set_aside_spot, free_spot_near, set_aside_spot, spread_spot
 
 __all__ = [
+    "ALL_SPHERES",
     "ARM_CLEARANCE",
     "GRASP_FAILURES",
     "CARRY_HEIGHT",

@@ -26,11 +26,11 @@ class ObstacleBox:
     half_extents: np.ndarray  # (3,) along the box's own axes
     yaw: float = 0.0  # rotation of the box's x axis about world z (rad)
 
-    def local(self, point: np.ndarray) -> np.ndarray:
-        """A world point in the box's frame."""
-        d = np.asarray(point, dtype=float) - self.center
+    def local(self, points: np.ndarray) -> np.ndarray:
+        """World points ((3,) or (N, 3)) in the box's frame."""
+        d = np.asarray(points, dtype=float) - self.center
         c, s = np.cos(self.yaw), np.sin(self.yaw)
-        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+        return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1], d[..., 2]], axis=-1)
 
     def distance(self, point: np.ndarray) -> float:
         """Signed distance lower bound (L-infinity; negative inside), the planner's collision measure."""
@@ -38,9 +38,7 @@ class ObstacleBox:
 
     def distances(self, points: np.ndarray) -> np.ndarray:
         """:meth:`distance` of each row of ``points`` (N, 3), at once."""
-        d = np.asarray(points, dtype=float).reshape(-1, 3) - self.center
-        c, s = np.cos(self.yaw), np.sin(self.yaw)
-        local = np.stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+        local = self.local(np.asarray(points, dtype=float).reshape(-1, 3))
         return np.max(np.abs(local) - self.half_extents, axis=1)
 
 
@@ -99,7 +97,7 @@ def _split_boxes(
     footprint = 4.0 * box.half_extents[0] * box.half_extents[1] / voxel_size**2
     if depth == 0 or len(cells) >= _MIN_FILL * footprint or len(centres) < 2 * min_voxels:
         return [box]
-    along = np.array([box.local(c)[0] for c in centres])
+    along = box.local(centres)[:, 0]
     # A wall seen edge-on stacks many voxels at one position along the axis, which can then be the
     # median itself: cut at the middle of the extent instead, and keep the one box if neither cut
     # leaves two real clusters.
