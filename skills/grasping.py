@@ -56,6 +56,7 @@ __all__ = [
     "GRASP_REPORT",
     "GRASP_FAILURES_METRIC",
     "WRIST_CLEAR_Q_FRACTION",
+    "remember_tried",
     "tried_key",
 ]
 
@@ -69,6 +70,13 @@ GRASP_FAILURES_METRIC = "grasp_failures"
 def tried_key(epc: str | None) -> str:
     """The entry of the ``tried`` port's mapping that holds one target's failed grasps."""
     return epc or "color"
+
+
+def remember_tried(skill: Skill, epc: str | None, grasp: TriedGrasp) -> None:
+    """Append ``grasp`` to this target's entry of ``skill``'s ``tried`` port (read back, written whole)."""
+    tried = dict(skill.get("tried")) if skill.has("tried") else {}
+    tried[tried_key(epc)] = [*tried.get(tried_key(epc), []), grasp]
+    skill.set("tried", tried)
 
 
 #: A grasp whose wrist clears the map is taken over the network's best (whose wrist would graze a box's edge)
@@ -310,10 +318,8 @@ class AttemptGrasp(Skill):
         from rfgrasp_bt.grasping.policy import TriedGrasp
 
         self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
-        tried = dict(self.get("tried")) if self.has("tried") else {}
         failed = TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation, self._wrist_over_edge)
-        tried[tried_key(self._epc)] = [*tried.get(tried_key(self._epc), []), failed]
-        self.set("tried", tried)
+        remember_tried(self, self._epc, failed)
         self.feedback_message = f"grasp failed: {outcome.reason}"
         return Status.FAILURE
 

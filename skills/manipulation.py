@@ -12,6 +12,7 @@ from concurrent.futures import Future
 import numpy as np
 
 from rfgrasp_bt.grasping.clearance import camera_clearance
+from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.grasping.top_surface import TopSurfaceGrasp, find_top_surface_grasp
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.motion import (
@@ -31,7 +32,7 @@ from rfgrasp_bt.motion import (
 from rfgrasp_bt.perception.rf_reads import TagReadings, tag_follows_tool
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Port, Skill, Status
-from rfgrasp_bt.skills.grasping import GRASP_FAILURES_METRIC
+from rfgrasp_bt.skills.grasping import GRASP_FAILURES_METRIC, remember_tried
 from rfgrasp_bt.skills.rfid import ON_TABLE
 
 __all__ = ["MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
@@ -130,7 +131,9 @@ class PlaceInBin(Skill):
 
     The check after the release is the reader's, not the robot's belief: a fused RF estimate of
     ``tag`` must lie inside the place's box (within ``margin``). FAILURE at once when the jaws lose
-    the item on the way (they close on nothing), so a tree can retrieve it again.
+    the item on the way (they close on nothing), so a tree can retrieve it again; the grasp that held it
+    (``report``, when bound) then joins ``tried``: it lifted the item but did not hold it, and an unchanged
+    retry would take the same grasp again.
     """
 
     NAME = "place_in_bin"
@@ -141,8 +144,18 @@ class PlaceInBin(Skill):
         "reads": InputPort(int, 5, doc="RF reads fused for the final check"),
         "margin": InputPort(float, 0.02, doc="tolerance around the bin's box for RF noise (m)"),
         "on_table": ON_TABLE,
+        "report": InputPort(
+            GraspReport,
+            None,
+            doc="the grasp that picked the item up (attempt_grasp's report); none: a slip is not remembered",
+        ),
         "items_placed": OutputPort(
             int, doc="items placed so far (read back, written one higher): they spread over the bin", key="items_placed"
+        ),
+        "tried": OutputPort(
+            dict,
+            doc="attempt_grasp's tried grasps per target EPC: the report's grasp joins them when the item slips out",
+            key="tried_grasps",
         ),
     }
 
@@ -158,6 +171,7 @@ class PlaceInBin(Skill):
         robot = self.ctx.robot
         if robot.gripper_opening() < STILL_HOLDING:
             self._error = "nothing is held (the jaws are closed)"
+            self._remember_slip()
             return
         self._place = places[name]
         height = float(self._place.center[2]) + float(self.get("release_height"))
@@ -173,6 +187,8 @@ class PlaceInBin(Skill):
             status = self._script.advance()
             if status != Status.SUCCESS:
                 self.feedback_message = self._script.error or f"placing in '{self._place.name}': {self._script.current}"
+                if self._script.slipped_during is not None:
+                    self._remember_slip()
                 return status
             reads = int(self.get("reads"))
             self._readings = TagReadings(str(self.get("tag")), reads, 3 * reads)
@@ -193,6 +209,18 @@ class PlaceInBin(Skill):
             return Status.SUCCESS
         self.feedback_message = f"{where}: outside '{self._place.name}' at {np.round(self._place.center, 2).tolist()}"
         return Status.FAILURE
+
+    def _remember_slip(self) -> None:
+        """The grasp that lifted this item and lost it on the way joins the ``tried`` grasps (counted)."""
+        from rfgrasp_bt.grasping.policy import TriedGrasp
+
+        report = self.get("report") if self.has("report") else None
+        if report is None or report.epc != str(self.get("tag")) or not report.holding:
+            return
+        self.ctx.metrics.add("carry_slips")
+        remember_tried(
+            self, report.epc, TriedGrasp(report.decision.position[:2].copy(), report.decision.rotation, slipped=True)
+        )
 
 
 #: A cover that slipped out of the jaws while being lowered at the set-aside place, at least this far (m,

@@ -15,7 +15,7 @@ from ticking import tick_until_done
 
 from rfgrasp_bt.grasping.clearance import fingers_clear, jaws_span, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
-from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy
+from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import UR5E
 from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
@@ -63,6 +63,26 @@ def test_each_failed_grasp_is_not_chosen_again(kind: str) -> None:
     assert (first.rotation, first.row, first.col) == seen[0], "without failures the decision is unchanged"
     again = [policy.decide(attention, tried=tried[:1]) for _ in range(2)]
     assert (again[0].rotation, again[0].row, again[0].col) == (again[1].rotation, again[1].row, again[1].col)
+
+
+def test_a_grasp_that_slipped_rules_out_nearby_jaw_directions_over_the_item() -> None:
+    """A grasp that lifted nothing is avoided at its spot and rotation (and one either side); one whose item
+    slid out of the jaws in the carry rules out three rotations either side, over a wider patch."""
+    maps = _scene_maps()
+    attention = rf_attention(maps, _tag())
+    q = np.ones((16, *attention.observation.height.shape), np.float32)
+    q[0, 0, 0] = 0.0  # the maps' minimum, which suppressed cells are pulled towards
+    rows, cols = np.indices(q.shape[1:])
+    cells = attention.crop.pixel_to_world(np.stack([rows, cols], axis=-1))
+    here = np.array([0.2, 0.0])
+    two_cm = np.linalg.norm(cells - (here + [0.02, 0.0]), axis=-1).argmin()
+    two_cm = np.unravel_index(two_cm, q.shape[1:])
+    missed = suppress_tried(q, attention.crop, [TriedGrasp(here, 5)])
+    slipped = suppress_tried(q, attention.crop, [TriedGrasp(here, 5, slipped=True)])
+    centre = np.unravel_index(np.linalg.norm(cells - here, axis=-1).argmin(), q.shape[1:])
+    assert [r for r in range(16) if missed[(r, *centre)] < 0.5] == [4, 5, 6]
+    assert [r for r in range(16) if slipped[(r, *centre)] < 0.5] == [2, 3, 4, 5, 6, 7, 8]
+    assert missed[(5, *two_cm)] > 0.5 > slipped[(5, *two_cm)], "2 cm away: only the slip's patch reaches"
 
 
 @pytest.fixture()

@@ -8,8 +8,11 @@ import numpy as np
 import py_trees
 import pytest
 from fakes import Box, BoxWorld
+from py_trees.blackboard import Blackboard
 from ticking import tick_until_done
 
+from rfgrasp_bt.grasping.policy import GraspDecision, TriedGrasp
+from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.grasping.top_surface import find_top_surface_grasp
 from rfgrasp_bt.interfaces import Place, TagEstimate
 from rfgrasp_bt.motion import (
@@ -400,6 +403,47 @@ def test_a_carry_fails_as_soon_as_the_item_slips_out() -> None:
     skill.tick_once()
     assert skill.status == Status.FAILURE
     assert skill.feedback_message.startswith("the held item slipped out of the jaws during '")
+
+
+def _report(epc: str, xy: tuple[float, float], rotation: int) -> GraspReport:
+    position = np.array([*xy, 0.02])
+    decision = GraspDecision(rotation, 0, 0, 0.5, np.zeros((1, 1)), position, 0.0)
+    return GraspReport("rf", epc, True, "lifted", decision, position, position + [0.0, 0.0, 0.15])
+
+
+@pytest.mark.parametrize("when", ["in the carry", "before it starts"])
+def test_the_grasp_that_lost_the_item_joins_the_tried_grasps(when: str) -> None:
+    """A grasp that lifted the item but lost it on the way is remembered (``slipped``): the retry grasps it
+    along other directions. Without a bound report nothing is remembered."""
+    item = _block("item", (0.0, 0.2), epc="b-1")
+    world = BoxWorld([item], {"bin": BIN})
+    _holding(world, item)
+    earlier = TriedGrasp(np.array([0.1, 0.1]), 3)
+    Blackboard.set("/tried", {"b-1": [earlier]})
+    ports = {"tag": "b-1", "place": "bin", "report": _report("b-1", (0.0, 0.2), 7), "tried": BlackboardRef("/tried")}
+    skill = PlaceInBin("place", ports)
+    context = SkillContext(world)
+    if when == "before it starts":
+        world.robot.held, world.robot.opening, world.robot.opening_target = None, 0.0, 0.0
+    skill.setup(context=context)
+    for _ in range(15 if when == "in the carry" else 1):
+        skill.tick_once()
+        world.step()
+    if when == "in the carry":
+        world.robot.held, world.robot.opening, world.robot.opening_target = None, 0.0, 0.0
+        skill.tick_once()
+    assert skill.status == Status.FAILURE
+    first, slipped = Blackboard.get("/tried")["b-1"]
+    assert first is earlier and slipped.slipped and slipped.rotation == 7
+    assert np.allclose(slipped.xy, (0.0, 0.2))
+    assert context.metrics.values["carry_slips"] == 1
+
+    Blackboard.clear()
+    _holding(world, item)
+    unbound = PlaceInBin("place", {"tag": "b-1", "place": "bin", "tried": BlackboardRef("/tried")})
+    world.robot.held, world.robot.opening, world.robot.opening_target = None, 0.0, 0.0
+    assert run_skill(unbound, world) == Status.FAILURE
+    assert not Blackboard.exists("/tried")
 
 
 def test_fusing_reads_drops_a_multipath_read_and_widens_for_scatter() -> None:

@@ -31,6 +31,14 @@ root:
                       name: retrieve and bin one item
                       memory: true
                       children:
-                        - subtree: {file: lib/retrieve.yaml, with: {target: "{target}", max_grasp_attempts: "{max_grasp_attempts}", exploration_budget: "{exploration_budget}", grasp_policy: "{grasp_policy}"}}
-                        - place_in_bin: {tag: "{target}", place: "{bin}"}
+                        - subtree:
+                            file: lib/retrieve.yaml
+                            with:
+                              target: "{target}"
+                              max_grasp_attempts: "{max_grasp_attempts}"
+                              exploration_budget: "{exploration_budget}"
+                              grasp_policy: "{grasp_policy}"
+                              grasp_report: "{grasp_report}"
+                              tried_grasps: "{tried_grasps}"
+                        - place_in_bin: {tag: "{target}", place: "{bin}", report: "{grasp_report}", tried: "{tried_grasps}"}
       - tags_in_place: {tags: "{targets}", place: "{bin}"}

@@ -61,12 +61,20 @@ class GraspDecision:
 
 @dataclass(frozen=True)
 class TriedGrasp:
-    """A grasp that failed: its world (x, y), the rotation index it used, and whether it was taken with the
-    wrist over a box's edge (the next grasp of the target then keeps the wrist clear)."""
+    """A grasp that failed: its world (x, y), the rotation index it used, whether it was taken with the
+    wrist over a box's edge (the next grasp of the target then keeps the wrist clear), and whether it lifted
+    the item but lost it on the way (``slipped``: the jaws' direction, not the spot, is what failed)."""
 
     xy: np.ndarray
     rotation: int
     wrist_over_edge: bool = False
+    slipped: bool = False
+
+
+#: Rotations either side of a slipped grasp's that are suppressed, and the world radius (std, m) around it:
+#: an item that slid out between the jaws slides out of them along nearby directions anywhere on it too.
+SLIPPED_NEIGHBOURS = 3
+SLIPPED_STD = 0.03
 
 
 def suppress_tried(
@@ -92,9 +100,11 @@ def suppress_tried(
     out = q.astype(np.float64, copy=True)
     count = q.shape[0]
     for grasp in tried:
+        spread = SLIPPED_STD if grasp.slipped else std
         d2 = np.sum((cells_xy - np.asarray(grasp.xy, dtype=float)[:2]) ** 2, axis=-1)
-        factor = 1.0 - np.exp(-d2 / (2.0 * std**2))
-        for offset in range(-neighbours, neighbours + 1):
+        factor = 1.0 - np.exp(-d2 / (2.0 * spread**2))
+        reach = SLIPPED_NEIGHBOURS if grasp.slipped else neighbours
+        for offset in range(-reach, reach + 1):
             r = (grasp.rotation + offset) % count
             out[r] = floor + (out[r] - floor) * factor
     return out.astype(q.dtype)

@@ -9,6 +9,9 @@ parameters:
   max_grasp_attempts: {type: int, default: 10, doc: grasp attempts before giving up}
   grasp_policy: {type: str, default: rf, doc: "attempt_grasp's policy: rf (RF-attention DQN) or heuristic"}
   items_set_aside: {type: int, default: 0, doc: "items set aside so far (the caller's count, so that items spread out)"}
+outputs:
+  grasp_report: {type: any, doc: "the last grasp's report (a carry that loses the item adds its grasp to tried_grasps)"}
+  tried_grasps: {type: dict, doc: "grasps per target that lifted nothing (or lost the item), which the next attempt avoids"}
 root:
   retry:
     name: until the target is in the gripper
@@ -20,7 +23,7 @@ root:
         children:
           - locate_rfid: {tag: "{target}", estimate: "{target_estimate}"}
           - rf_visual_servo: {target: "{target_estimate}", budget: "{exploration_budget}"}
-          - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}", report: "{grasp_report}"}
+          - attempt_grasp: {target: "{target_estimate}", policy: "{grasp_policy}", report: "{grasp_report}", tried: "{tried_grasps}"}
           - fallback:
               name: target, or set it aside
               memory: true
