@@ -39,7 +39,7 @@ seed, and the green-pixel test to stop.
 from __future__ import annotations
 
 from concurrent.futures import Future
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -89,7 +89,6 @@ _ROUTE_LEG_TICKS = 160
 _UNSEEN_SLACK = 0.02
 #: The spheres of the tool end that the unseen-space check follows.
 _TOOL_END_SPHERES = ("flange", "gripper_body", "fingertips", "camera")
-_planners: dict[tuple[Any, ...], GBSPPlanner] = {}
 #: The run's exploration travel: the metric the evaluation judges the budget by, and the budget's meter.
 EXPLORATION_DISTANCE = "exploration_distance"
 
@@ -138,14 +137,14 @@ def seen_prefix(world_map: WorkspaceMap, q: np.ndarray, waypoints: list[np.ndarr
     return waypoints
 
 
-def _planner(camera: CameraModel, horizon: int) -> GBSPPlanner:
-    """Planners are shared per process: their casadi problems are built once (seconds per shape)."""
+def run_planner(ctx: SkillContext, camera: CameraModel, horizon: int) -> GBSPPlanner:
+    """The run's planner for this camera and horizon: its solvers (about 1 s to build per problem shape) serve
+    every search of the run, and a new run starts with fresh ones, so that a run does not depend on what its
+    process solved before (the casadi problems themselves are shared per process)."""
     from rfgrasp_bt.planning import GBSPPlanner, PlannerConfig
 
-    key = (camera, horizon)
-    if key not in _planners:
-        _planners[key] = GBSPPlanner(PlannerConfig(horizon=horizon), camera)
-    return _planners[key]
+    config = PlannerConfig(horizon=horizon)
+    return ctx.resource(f"gbsp_planner/{horizon}/{camera!r}", lambda: GBSPPlanner(config, camera))
 
 
 @register_skill
@@ -203,7 +202,7 @@ class RFVisualServo(Skill):
         self._replans = 0
         self._recent_cameras: list[np.ndarray] = []
         self._route: list[np.ndarray] = []
-        self._job: Future[tuple[GBSPPlanner, PlanResult]] | None = None
+        self._job: Future[PlanResult] | None = None
         self._segment_start = self.ctx.robot.joint_positions().copy()
         self._joint_track: list[np.ndarray] = []
         self._bridge: np.ndarray | None = None
@@ -431,20 +430,13 @@ class RFVisualServo(Skill):
             executed = None if executed is None else executed + 1
             self._steps_done += 1
         options = {"rf_bias": rf_bias, "elapsed_steps": self._steps_done, "executed_steps": executed}
-        self._job = self.ctx.compute(self._solve, camera, int(self.get("horizon")), (q, regions, tag, boxes), options)
+        if self._planner is None:  # this search's first plan: nothing to warm-start from
+            self._planner = run_planner(self.ctx, camera, int(self.get("horizon")))
+            self._planner.forget_plan()
+        self._job = self.ctx.compute(self._planner.plan, q, regions, tag, boxes, **options)
         self._job_shape = (q, len(regions), len(boxes))
         self._phase = "planning"
         return self._await_plan()
-
-    def _solve(
-        self, camera: CameraModel, horizon: int, args: tuple[Any, ...], options: dict[str, Any]
-    ) -> tuple[GBSPPlanner, PlanResult]:
-        """Build this search's planner on its first plan (seconds, once per shape), then solve (no world access)."""
-        planner = self._planner
-        if planner is None:
-            planner = _planner(camera, horizon)
-            planner.reset()
-        return planner, planner.plan(*args, **options)
 
     def _await_plan(self) -> Status:
         """RUNNING until the solve is done (real-time: in the worker); then its plan replaces the old one."""
@@ -453,7 +445,7 @@ class RFVisualServo(Skill):
             self.feedback_message = "planning (in the worker)"
             return Status.RUNNING
         job, self._job = self._job, None
-        self._planner, result = job.result()  # a solver error: this node's FAILURE
+        result = job.result()  # a solver error: this node's FAILURE
         return self._start_plan(result, *self._job_shape)
 
     def _start_plan(self, result: PlanResult, q: np.ndarray, regions: int, boxes: int) -> Status:

@@ -395,11 +395,16 @@ class GBSPPlanner:
 
     # Planning -------------------------------------------------------------------------------------
 
-    def reset(self) -> None:
-        """Start a new search: forget the previous plan and the solvers' hot-start state.
+    def forget_plan(self) -> None:
+        """Start a new search: the next plan is not warm-started from the previous one. The solvers stay, with
+        their QP hot-start state (what earlier searches leave there moves plans by about 1e-11 rad)."""
+        self._previous = None
 
-        New solvers are built on first use (about 0.5 s per problem shape), so a search gives the same
-        result whatever this process solved before.
+    def reset(self) -> None:
+        """Start afresh: forget the previous plan and the solvers' hot-start state.
+
+        New solvers are built on first use (about 1 s per problem shape), so what follows gives the same
+        result whatever this planner solved before.
         """
         self._previous = None
         self._solvers.clear()
