@@ -15,7 +15,7 @@ from rfgrasp_bt.planning import CameraModel, ObstacleBox
 from rfgrasp_bt.registry import default_registry
 from rfgrasp_bt.sim import SimWorld, load_world
 from rfgrasp_bt.skill import SkillContext, Status
-from rfgrasp_bt.skills.servoing import ExplorationDone, RFVisualServo, shared_map
+from rfgrasp_bt.skills.servoing import ExplorationDone, RFVisualServo, run_planner, shared_map
 
 EPC = "E200-0000-0001"
 MAX_TICKS = 2500
@@ -139,6 +139,36 @@ def test_rf_biased_explorer_travels_less_than_the_unbiased_one() -> None:
     ratio = sum(travelled[True]) / sum(travelled[False])
     print(f"RF-biased / unbiased travelled distance: {ratio:.2f} ({travelled[True]} vs {travelled[False]})")
     assert ratio < 1.0
+
+
+def test_the_searches_of_a_run_share_its_planners_solvers_and_a_new_run_starts_afresh() -> None:
+    """Building a solver takes about a second per problem shape: a run builds each once, whatever the number of
+    searches, and a second search is not warm-started from the first one's plan. Another run has its own planner."""
+    run = run_servo(servo_scenario(0), 0, rf_bias=True)
+    with run.world:
+        assert run.status == Status.SUCCESS, run.message
+        (planner,) = [v for k, v in run.context.resources.items() if k.startswith("gbsp_planner/")]
+        solvers = dict(planner._solvers)
+        assert solvers, "the search planned"
+        # Search again from the start, with nothing mapped: the same run, so the same planner.
+        run.world.robot.command_joints(run.joints[0])
+        for _ in range(400):
+            run.world.step()
+            if run.world.robot.motion_done():
+                break
+        run.context.resources["workspace_map"] = WorkspaceMap()
+        second = RFVisualServo("again", {"target": run.estimate, "rf_bias": True, "horizon": planner.config.horizon})
+        second.setup(context=run.context)
+        for _ in range(MAX_TICKS):
+            second.tick_once()
+            if second._replans or second.status != Status.RUNNING:
+                break
+            run.world.step()
+        assert second._replans == 1 and second._planner is planner
+        assert all(planner._solvers[key] is solver for key, solver in solvers.items()), "no solver was rebuilt"
+        frame = run.world.camera.capture()
+        camera = CameraModel.from_intrinsics(frame.intrinsics, frame.width, frame.height, frame.depth_range)
+        assert run_planner(SkillContext(run.world), camera, planner.config.horizon) is not planner
 
 
 def test_exploration_budget_failure_says_so() -> None:
