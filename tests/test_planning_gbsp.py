@@ -63,13 +63,11 @@ def test_warm_started_replan_continues_from_the_executed_steps() -> None:
 
 
 class _DivergingSolver:
-    """Stands in for a solver that diverges: every joint at full step, into the table (its variables are
-    the positions relative to the start, in step units)."""
+    """Stands in for a solver that diverges: every joint at full step, into the table."""
 
     def __call__(self, **args: object) -> dict:
         x0 = np.asarray(args["x0"])
-        steps = len(x0) // 6
-        return {"x": np.repeat(np.arange(1.0, steps + 1), 6), "lam_g": np.zeros(1), "lam_x": np.zeros_like(x0)}
+        return {"x": np.ones_like(x0), "lam_g": np.zeros(1), "lam_x": np.zeros_like(x0)}
 
     def stats(self) -> dict:
         return {"return_status": "Search_Direction_Becomes_Too_Small", "iter_count": 7, "success": False}

@@ -1,8 +1,7 @@
 """RF-biased Gaussian belief-space trajectory optimisation (the paper's Sec. IV, eq. (1)) in casadi.
 
-A plan is the joint steps ``u_0 .. u_{T-1}`` (``u_T = 0``, ``x_{t+1} = x_t + u_t``); the solver's variables
-are the positions ``x_1 .. x_T`` they reach (relative to ``x_0``, in step-limit units), so that each state
-constraint depends on one step's variables (see :meth:`GBSPPlanner._build`). The cost is
+Decision variables are the joint steps ``u_0 .. u_{T-1}`` (``u_T = 0``, ``x_{t+1} = x_t + u_t``, so the
+joint trajectory is their running sum: single shooting). The cost is
 ``alpha * sum ||u_t||^2 + sum_t sum_m beta_t^m tr(Sigma_t^m)`` with the covariances propagated by the
 EKF of :mod:`rfgrasp_bt.planning.belief`; with RF on, ``beta^1`` (the tag's region) is much larger than
 the others and grows over time. Constraints: joint limits, per-step joint limits (velocity), and the
@@ -127,7 +126,7 @@ class PlanResult:
 
 @dataclass
 class _Problem:
-    nlp: ca.Function  # (z, p) -> (f, g), z the positions x_1 .. x_T relative to x_0 in step-limit units
+    nlp: ca.Function  # (x, p) -> (f, g), x in units of the step limit
     evaluate: ca.Function | _Memoised  # (U, P) -> (control cost, uncertainty cost, traces (M x T+1), g)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -277,7 +276,7 @@ class GBSPPlanner:
         return _PROBLEMS[key]
 
     def _step_function(self, M: int, B: int) -> ca.Function:
-        """One time step as an SX function: (q, Sigma eigenvalues, parameters) -> (next eigenvalues, clearances).
+        """One time step as an SX function: (q, Sigma eigenvalues, parameters) -> (next eigenvalues, g_t).
 
         Built once in Python and called T times on SX symbols (casadi inlines the calls in C++), so the
         Python-side construction costs one step instead of T while the problem stays one fast SX graph.
@@ -297,8 +296,8 @@ class GBSPPlanner:
             delta = visibility(cam, means[:, m], boxes, slope, self.camera, cfg.line_samples, skips)
             noise = cfg.noise * (1.0 + ca.sumsqr(means[:, m] - cam[:3, 3]) / cfg.noise_range**2)
             columns.append(ekf_update_eigenvalues(lam[:, m], delta, noise))
-        # Constraints of the state besides the joints: spheres above the table, spheres outside boxes.
-        g = []
+        # Constraints of the state: joints, spheres above the table, spheres outside boxes.
+        g = [q]
         centres = [ca.mtimes(frames[s.frame], ca.DM([*s.offset, 1.0]))[:3] for s in self._arm_sym.spheres]
         radii = self._arm_sym.sphere_radii
         g += [c[2] - r for c, r in zip(centres, radii, strict=True)]
@@ -307,18 +306,9 @@ class GBSPPlanner:
         return ca.Function("step", [q, lam, means, boxes, skip, slope], [ca.horzcat(*columns), ca.vertcat(*g)])
 
     def _build(self, M: int, B: int) -> _Problem:
-        """The cost and constraints as functions of the joint positions, wrapped twice: over the controls
-        (``evaluate``) and over the positions (the solver's ``nlp``).
-
-        The solver's variables are the positions x_1 .. x_T relative to x_0, in units of the step limit.
-        Each state constraint then depends on one time step's variables only (a block-diagonal Jacobian,
-        against a dense lower-triangular one over the controls: half the time per SQP iteration), and
-        the step limits become linear constraints. The feasible set and the cost are the same as over the
-        controls; only the solver's path through them differs.
-        """
         cfg, n, T = self.config, self.arm.dof, self.config.horizon
         step = self._step_function(M, B)
-        X = ca.SX.sym("X", n, T)
+        U = ca.SX.sym("U", n, T)
         q0 = ca.SX.sym("q0", n)
         means = ca.SX.sym("means", 3, M)
         lam0 = ca.SX.sym("lam0", 3, M)
@@ -337,29 +327,23 @@ class GBSPPlanner:
         uncertainty = 0
         lam = lam0
         traces = [ca.sum1(lam0)]
-        clearances = []
+        g = []
+        q = q0
         for t in range(T):
-            lam, clear_t = step(X[:, t], lam, means, boxes, skip, slope)
+            q = q + U[:, t]
+            lam, g_t = step(q, lam, means, boxes, skip, slope)
             trace = ca.sum1(lam)
             traces.append(trace)
             uncertainty = uncertainty + ca.dot(betas[:, t], trace.T)
-            clearances.append(clear_t)
-        steps = X - ca.horzcat(q0, X[:, :-1])
-        control = ca.sumsqr(steps) * cfg.alpha
-        core = ca.Function("core", [X, P], [control, uncertainty, ca.vertcat(*traces), ca.horzcat(*clearances), steps])
-
-        # Over the controls (the planner's own bookkeeping): g per step is (joints, clearances).
-        x = ca.SX.sym("x", n * T)
-        positions = q0 + ca.cumsum(ca.reshape(x, n, T), 1)
-        control_u, uncertainty_u, traces_u, clear_u, _ = core(positions, P)
-        g_u = ca.vec(ca.vertcat(positions, clear_u))
-        evaluate = ca.Function("evaluate", [x, P], [control_u, uncertainty_u, traces_u, g_u])
-
-        # Over the positions, for the solver: g per step is (step / step limit, clearances).
-        z = ca.SX.sym("z", n * T)
-        control_z, uncertainty_z, _, clear_z, steps_z = core(q0 + cfg.step_limit * ca.reshape(z, n, T), P)
-        g_z = ca.vec(ca.vertcat(steps_z / cfg.step_limit, clear_z))
-        nlp = ca.Function("nlp", [z, P], [control_z + uncertainty_z, g_z], ["x", "p"], ["f", "g"])
+            g.append(g_t)
+        g_all = ca.vertcat(*g)
+        control = ca.sumsqr(U) * cfg.alpha
+        x = ca.vec(U)
+        evaluate = ca.Function("evaluate", [x, P], [control, uncertainty, ca.vertcat(*traces), g_all])
+        # The solver works on joint steps in units of the step limit (each in [-1, 1]): better scaled.
+        v = ca.SX.sym("v", x.shape[0])
+        scaled = ca.Function("scaled", [x, P], [control + uncertainty, g_all])(cfg.step_limit * v, P)
+        nlp = ca.Function("nlp", [v, P], [scaled[0], scaled[1]], ["x", "p"], ["f", "g"])
         return _Problem(nlp, evaluate, np.tile(lbg_t, T), np.tile(ubg_t, T), block)
 
     def _solver_options(self) -> dict[str, Any]:
@@ -573,16 +557,15 @@ class GBSPPlanner:
         cfg, problem, solver, bounds = self.config, setup.problem, setup.solver, setup.bounds
         x_init, lam_g, lam_x = start.x, start.lam_g, start.lam_x
         stage = _Stage(x=None, slope=start.slopes[0], lam_g=lam_g, lam_x=lam_x)
-        lbg, ubg, lbx, ubx = self._solver_bounds(setup)
         for slope in start.slopes:
             p = setup.params.vector(slope)
             args: dict[str, Any] = {
-                "x0": self._to_positions(x_init),
+                "x0": x_init / cfg.step_limit,
                 "p": p,
-                "lbg": lbg,
-                "ubg": ubg,
-                "lbx": lbx,
-                "ubx": ubx,
+                "lbg": bounds[0],
+                "ubg": bounds[1],
+                "lbx": -1.0,
+                "ubx": 1.0,
             }
             if lam_g is not None:
                 args["lam_g0"], args["lam_x0"] = lam_g, lam_x
@@ -594,7 +577,7 @@ class GBSPPlanner:
             stats = solver.stats()
             stage.status = status = str(stats.get("return_status", "unknown"))
             stage.iterations += int(stats.get("iter_count", 0))
-            x = self._to_controls(np.asarray(sol["x"]).ravel())
+            x = np.asarray(sol["x"]).ravel() * cfg.step_limit
             # An unconverged but feasible iterate is still a usable plan in a receding horizon (it is
             # compared with the seed by the caller); an infeasible or non-finite one is a failure.
             if not np.all(np.isfinite(x)) or not self._feasible(problem, x, p, bounds):
@@ -606,27 +589,6 @@ class GBSPPlanner:
             if self._sharp_enough(problem, x, p, setup.params.vector(_HARD_SLOPE)):
                 break
         return stage
-
-    def _to_positions(self, controls: np.ndarray) -> np.ndarray:
-        """Controls ``u_0 .. u_{T-1}`` (flat) as the solver's variables: positions relative to x_0 in step units."""
-        n = self.arm.dof
-        return np.cumsum(controls.reshape(-1, n), axis=0).ravel() / self.config.step_limit
-
-    def _to_controls(self, positions: np.ndarray) -> np.ndarray:
-        """The solver's variables back to controls (flat)."""
-        n = self.arm.dof
-        relative = positions.reshape(-1, n) * self.config.step_limit
-        return np.diff(relative, axis=0, prepend=np.zeros((1, n))).ravel()
-
-    def _solver_bounds(self, setup: _Setup) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """``setup.bounds`` in the solver's variables: the joint rows become bounds on the positions
-        (relaxed as they were), the step rows lie in [-1, 1]."""
-        n, T, block, s = self.arm.dof, self.config.horizon, setup.problem.block, self.config.step_limit
-        lbg, ubg = (b.reshape(T, block).copy() for b in setup.bounds)
-        q0 = setup.params.q0
-        lbx, ubx = (lbg[:, :n] - q0) / s, (ubg[:, :n] - q0) / s
-        lbg[:, :n], ubg[:, :n] = -1.0, 1.0
-        return lbg.ravel(), ubg.ravel(), lbx.ravel(), ubx.ravel()
 
     def _select_regions(self, regions: Sequence[RegionLike], tag: TagEstimate | None) -> tuple[list[int], int | None]:
         """Region indices to plan for (the tag's first), and the tag's region index."""
