@@ -143,8 +143,9 @@ def run_planner(ctx: SkillContext, camera: CameraModel, horizon: int) -> GBSPPla
     process solved before (the casadi problems themselves are shared per process)."""
     from rfgrasp_bt.planning import GBSPPlanner, PlannerConfig
 
-    config = PlannerConfig(horizon=horizon)
-    return ctx.resource(f"gbsp_planner/{horizon}/{camera!r}", lambda: GBSPPlanner(config, camera))
+    return ctx.resource(
+        f"gbsp_planner/{horizon}/{camera!r}", lambda: GBSPPlanner(PlannerConfig(horizon=horizon), camera)
+    )
 
 
 @register_skill
