@@ -56,7 +56,7 @@ from typing import Any, ClassVar
 import py_trees
 from py_trees.common import Access, Status
 
-from .interfaces import Camera, RFIDReader, Robot, World
+from .interfaces import Camera, CameraFrame, RFIDReader, Robot, World
 from .viz.logger import NULL_LOGGER, RerunLogger
 
 __all__ = [
@@ -156,6 +156,14 @@ class SkillContext:
     @property
     def rfid(self) -> RFIDReader:
         return self.world.rfid
+
+    def capture(self) -> CameraFrame:
+        """A wrist-camera frame with the arm itself masked out (no return on its collision spheres): what skills
+        fuse and search, so that no link or finger in view is taken for something in the scene."""
+        from rfgrasp_bt.motion.links import own_body
+        from rfgrasp_bt.perception.heightmap import without_spheres
+
+        return without_spheres(self.camera.capture(), own_body(self.robot))
 
     def resource(self, name: str, factory: Callable[[], Any]) -> Any:
         """A shared object (the workspace map, a loaded policy) created once per run on first use."""

@@ -149,7 +149,7 @@ class AttemptGrasp(Skill):
             self.feedback_message = f"policy {kind!r} needs a target tag estimate"
             return Status.FAILURE
         self._map = self.ctx.resource("workspace_map", WorkspaceMap)
-        self._map.integrate(self.ctx.camera.capture())
+        self._map.integrate(self.ctx.capture())
         self._heightmaps = self._map.heightmaps()
         self._epc = target.epc if target is not None else None
         self._target = target

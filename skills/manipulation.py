@@ -7,11 +7,14 @@ in-and-out port, read back and written one higher, so a tree shares it explicitl
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from concurrent.futures import Future
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rfgrasp_bt.grasping.clearance import camera_clearance
+from rfgrasp_bt.grasping.clearance import arm_reaches, arm_transit_height, camera_clearance
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.grasping.top_surface import TopSurfaceGrasp, find_top_surface_grasp
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
@@ -28,12 +31,16 @@ from rfgrasp_bt.motion import (
     release_steps,
     settle_ticks,
     spread_spot,
+    top_down_pose,
 )
 from rfgrasp_bt.perception.rf_reads import TagReadings, tag_follows_tool
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Port, Skill, Status
 from rfgrasp_bt.skills.grasping import GRASP_FAILURES_METRIC, remember_tried
 from rfgrasp_bt.skills.rfid import ON_TABLE
+
+if TYPE_CHECKING:
+    from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 
 __all__ = ["MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
 
@@ -284,6 +291,7 @@ class RemoveCover(Skill):
         self._readings: TagReadings | None = None
         self._grasp: GraspPrimitive | None = None
         self._job: Future[TopSurfaceGrasp | None] | None = None
+        self._map: WorkspaceMap | None = None
 
     def update(self) -> Status:
         if self._phase == "find":
@@ -302,7 +310,13 @@ class RemoveCover(Skill):
         elif status == Status.RUNNING:
             self.feedback_message = f"{self._phase}: {self._script.current}"
         elif self._phase == "look down":
-            self._job = self.ctx.compute(self._find, self.ctx.camera.capture(), self._missed())
+            from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
+            frame = self.ctx.capture()
+            self._map = self.ctx.resource("workspace_map", WorkspaceMap)
+            self._map.integrate(frame)
+            reaches = arm_reaches(self.ctx.robot, self._map.obstacle_distance, seed=self.ctx.robot.joint_positions())
+            self._job = self.ctx.compute(self._find, frame, self._missed(), reaches)
             self._phase = "find"
             return self._plan_grasp()
         else:
@@ -324,8 +338,15 @@ class RemoveCover(Skill):
             return ""
         return f"while being lowered at the set-aside place, {away:.2f} m from the target"
 
-    def _find(self, frame: CameraFrame, missed: list[np.ndarray]) -> TopSurfaceGrasp | None:
-        """What to pinch in the look-down frame: within ``radius``, else within ``wider_radius`` (in the worker)."""
+    def _find(
+        self, frame: CameraFrame, missed: list[np.ndarray], reaches: Callable[[np.ndarray], bool]
+    ) -> TopSurfaceGrasp | None:
+        """What to pinch in the look-down frame: within ``radius``, else within ``wider_radius`` (in the worker),
+        where the arm ``reaches`` down to it with its upper arm and forearm clear of the map at one half turn."""
+
+        def arm_clear(point: np.ndarray, yaw: float) -> bool:
+            return any(reaches(top_down_pose(point, yaw + turn)) for turn in (0.0, math.pi))
+
         for radius in (float(self.get("radius")), float(self.get("wider_radius"))):
             grasp = find_top_surface_grasp(
                 frame,
@@ -334,6 +355,7 @@ class RemoveCover(Skill):
                 missed,
                 openings=[float(v) for v in self.get("pre_openings")],
                 grip_depth=float(self.get("grip_depth")),
+                reaches=arm_clear,
             )
             if grasp is not None:
                 return grasp
@@ -354,12 +376,16 @@ class RemoveCover(Skill):
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
         grip_z = max(top - grip_depth, 0.01)
+        point = np.array([x, y, grip_z])
+        assert self._map is not None
+        transit = arm_transit_height(self.ctx.robot, self._map.obstacle_distance, point, grasp.yaw, top + 0.10)
         self._grasp = GraspPrimitive(
             self.ctx.robot,
-            np.array([x, y, grip_z]),
+            point,
             grasp.yaw,
             self.ctx.world.control_period,
             approach_height=top + 0.10 - grip_z,
+            transit_height=transit,
             lift_height=top + 0.15 - grip_z,
             held_opening=STILL_HOLDING,  # a cover pinched at its fold keeps the jaws only a few mm apart
             opening=grasp.opening,

@@ -250,7 +250,7 @@ class RFVisualServo(Skill):
     # Phases ---------------------------------------------------------------------------------------
 
     def _observe(self, rf_bias: bool) -> Status:
-        frame = self.ctx.camera.capture()
+        frame = self.ctx.capture()
         self._frame = frame
         world_map = shared_map(self.ctx)
         world_map.integrate(frame)
@@ -551,7 +551,7 @@ class ExplorationDone(Skill):
     }
 
     def update(self) -> Status:
-        frame = self.ctx.camera.capture()
+        frame = self.ctx.capture()
         shared_map(self.ctx).integrate(frame)
         done, why = termination_met(self.ctx, frame, self.get("target"), bool(self.get("rf_bias")), ServoingConfig())
         self.feedback_message = why

@@ -13,7 +13,7 @@ from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
 
-from rfgrasp_bt.grasping.clearance import fingers_clear, jaws_span, palm_clears
+from rfgrasp_bt.grasping.clearance import closes_on_item, fingers_clear, jaws_span, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
 from rfgrasp_bt.interfaces import TagEstimate
@@ -559,6 +559,24 @@ def test_the_corner_of_a_tall_box_is_no_grasp_though_both_fingers_clear() -> Non
     assert fingers_clear(maps, grasp, yaw) and palm_clears(maps, grasp, yaw)
     assert not jaws_span(maps, grasp, yaw)
     assert jaws_span(_scene_maps(), np.array([0.2, 0.0, 0.02]), math.pi / 2), "a 5 cm item fits between the jaws"
+
+
+def test_the_top_edge_of_a_divider_is_no_item_though_the_jaws_span_it() -> None:
+    """Stress single_target seed 197: the network rated a divider's 2 cm top ridge, 5 cm from the target, best;
+    the jaws closed on it eight times, each a contact, none a grasp."""
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(np.abs(x - 0.2) < 0.04) & (np.abs(y - 0.06) < 0.01)] = 0.236  # 8 cm of its top seen
+    ridge = np.array([0.2, 0.06, 0.216])
+    closing_across = math.pi / 2
+    assert fingers_clear(maps, ridge, closing_across) and jaws_span(maps, ridge, closing_across)
+    assert not closes_on_item(maps, ridge), "a wall 24 cm high"
+    assert closes_on_item(maps, np.array([0.2, 0.0, 0.02])), "the 5 cm item beside it"
+    stack = _scene_maps()
+    stack.height[(np.abs(x - 0.2) < 0.02) & (np.abs(y) < 0.015)] = 0.13
+    assert closes_on_item(stack, np.array([0.2, 0.0, 0.11])), "two items stacked: 13 cm"
 
 
 class _FixedInTheJaws(_RecordingRobot):

@@ -13,6 +13,7 @@ from rfgrasp_bt.perception import (
     CRITERION_VISIBILITY,
     WorkspaceMap,
 )
+from rfgrasp_bt.perception.heightmap import without_spheres
 from rfgrasp_bt.viz.logger import RerunLogger
 
 EYE_WEST = np.array([-0.35, 0.0, 0.50])
@@ -194,7 +195,7 @@ def test_pixels_inside_ignored_spheres_are_not_fused() -> None:
     box = Box.on_table((0.05, 0.0), (0.06, 0.10, 0.10))
     frame = view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0))
     filtered = WorkspaceMap()
-    filtered.integrate(frame, ignore_spheres=np.array([[0.05, 0.0, 0.05, 0.12]]))
+    filtered.integrate(without_spheres(frame, np.array([[0.05, 0.0, 0.05, 0.12]])))
     assert filtered.occluded_regions() == []
     assert len(filtered.occupied_points()) == 0
     unfiltered = WorkspaceMap()

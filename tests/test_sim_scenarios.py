@@ -177,3 +177,22 @@ def test_cli_run_exits_2_on_a_bad_scenario(tmp_path):
     result = CliRunner().invoke(main, ["run", str(tree), "--scenario", str(bad)])
     assert result.exit_code == 2
     assert f"{bad}:3:17:" in result.output
+
+
+def test_the_frames_skills_fuse_leave_out_the_arm_in_view() -> None:
+    """Stress soft_cover seed 181 starts elbow-low: in 33 of its 48 frames the wrist camera saw its own forearm
+    (up to a quarter of the frame), which the map took for an obstacle and the cover grasp for the highest fold
+    (three grasps at 30-41 cm). The joints are those of one such frame."""
+    from rfgrasp_bt.sim.scenarios import generate_stress
+    from rfgrasp_bt.skill import SkillContext
+
+    with load_world(generate_stress("soft_cover", seed=181), seed=181) as world:
+        world.robot.reset_joints(np.array([-1.3197, -3.2372, 1.8184, 2.9897, 1.5708, -6.0321]))
+        raw = world.camera.capture()
+        own = world.camera.last_segmentation == world.robot.body_id
+        scene = (raw.depth > 0) & ~own
+        assert (own & (raw.depth > 0)).mean() > 0.05, "the arm is in view at this start"
+        masked = SkillContext(world).capture()
+    assert not np.any((masked.depth > 0) & own), "no return left on the arm"
+    kept = (masked.depth > 0) & scene
+    assert kept.sum() >= 0.9 * scene.sum(), "the scene around it stays"

@@ -34,10 +34,12 @@ __all__ = [
     "camera_clearance",
     "fingers_clear",
     "jaws_span",
+    "closes_on_item",
     "top_patch_extent",
     "transit_height",
     "arm_transit_height",
     "links_clear",
+    "arm_reaches",
     "feasibility",
 ]
 
@@ -68,6 +70,9 @@ FINGER_CLEARANCE = 0.008
 TABLE_LEVEL = 0.008
 #: What a grasp closes on is the highest cell this close (m, xy) to its point.
 GRASPED_TOP_RADIUS = 0.01
+#: The highest top (m above the table) a grasp closes on: the cell's items are 3.5-7 cm tall (two stacked at most
+#: 14 cm); its dividers and boxes stand 18-24 cm. A cell with taller items raises it.
+MAX_ITEM_TOP = 0.15
 #: Height band (m) of a cell's top patch: the cells about as high as it that join it.
 PATCH_BAND = 0.005
 
@@ -139,6 +144,21 @@ def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], floa
     return extent
 
 
+def _grasped_top(heightmaps: HeightMaps, position: np.ndarray) -> tuple[int, int] | None:
+    """The cell of the top a grasp at ``position`` closes on (the highest within :data:`GRASPED_TOP_RADIUS`), or None
+    where the grasp is off the map or over bare table."""
+    center = heightmaps.world_to_pixel(np.asarray(position, dtype=float)[:2])
+    n = int(math.ceil(GRASPED_TOP_RADIUS / heightmaps.resolution))
+    low, high = np.maximum(center - n, 0), np.minimum(center + n + 1, heightmaps.shape)
+    if np.any(low >= high):
+        return None
+    window = heightmaps.height[low[0] : high[0], low[1] : high[1]]
+    top = low + np.array(np.unravel_index(int(np.argmax(window)), window.shape))
+    if heightmaps.height[top[0], top[1]] < TABLE_LEVEL:
+        return None  # bare table: nothing there to strike (and a miss there tells the RF estimate is off)
+    return int(top[0]), int(top[1])
+
+
 def jaws_span(
     heightmaps: HeightMaps,
     position: np.ndarray,
@@ -153,17 +173,22 @@ def jaws_span(
     and the box top reaches on for 12. ``extent``: :func:`top_patch_extent` of the map, to share its work
     over many checks.
     """
-    center = heightmaps.world_to_pixel(np.asarray(position, dtype=float)[:2])
-    n = int(math.ceil(GRASPED_TOP_RADIUS / heightmaps.resolution))
-    low, high = np.maximum(center - n, 0), np.minimum(center + n + 1, heightmaps.shape)
-    if np.any(low >= high):
+    top = _grasped_top(heightmaps, position)
+    if top is None:
         return True
-    window = heightmaps.height[low[0] : high[0], low[1] : high[1]]
-    top = low + np.array(np.unravel_index(int(np.argmax(window)), window.shape))  # the top the grasp closes on
-    if heightmaps.height[top[0], top[1]] < TABLE_LEVEL:
-        return True  # bare table: nothing there to strike (and a miss there tells the RF estimate is off)
-    reach = (extent or top_patch_extent(heightmaps))(int(top[0]), int(top[1]), yaw)
-    return reach <= gripper.stroke
+    return (extent or top_patch_extent(heightmaps))(*top, yaw) <= gripper.stroke
+
+
+def closes_on_item(heightmaps: HeightMaps, position: np.ndarray) -> bool:
+    """Whether what a grasp at ``position`` closes on stands low enough to be an item, not the top edge of a fixture.
+
+    A divider's top is a 2 cm ridge: it fits between the jaws closing across it, both fingers come down beside
+    it, and the network (which sees an 11 cm crop of it) can rate it best; the jaws then clamp a wall the arm
+    cannot lift (stress single_target seed 197: eight grasps on one divider, each a contact). Nothing of the
+    cell stands higher than :data:`MAX_ITEM_TOP` but its fixtures (and a cover over one).
+    """
+    top = _grasped_top(heightmaps, position)
+    return top is None or float(heightmaps.height[top]) <= MAX_ITEM_TOP
 
 
 def transit_height(heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray) -> float:
@@ -244,6 +269,25 @@ def links_clear(
     return lambda q: bool(np.all(clearances(q) >= 0.0))
 
 
+def arm_reaches(
+    robot: Robot,
+    obstacle_distance: Callable[[np.ndarray], np.ndarray] | None = None,
+    wrist: bool = False,
+    seed: np.ndarray | None = None,
+) -> Callable[[np.ndarray], bool]:
+    """Whether the arm reaches a tool pose (IK from ``seed``, else from where it stands) with its upper arm and
+    forearm (and, with ``wrist``, its wrist) out of ``obstacle_distance``'s obstacles (:func:`links_clear`).
+
+    Pass ``seed`` to call it off the control thread: IK from an explicit seed reads no robot state."""
+    arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance, wrist=wrist)
+
+    def reaches(pose: np.ndarray) -> bool:
+        q = robot.solve_ik(pose, seed)
+        return q is not None and (arm_clear is None or arm_clear(q))
+
+    return reaches
+
+
 def feasibility(
     heightmaps: HeightMaps,
     robot: Robot,
@@ -251,19 +295,15 @@ def feasibility(
     wrist: bool = False,
 ) -> Callable[[GraspDecision], bool]:
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
-    close on fits between them, and at one of the two half turns the wrist camera clears the map and the arm
-    reaches (IK) with its upper arm and forearm (and, with ``wrist``, its wrist) out of ``obstacle_distance``'s
-    obstacles (:func:`links_clear`; the map's, where there is one).
+    close on fits between them and is no fixture's edge, and at one of the two half turns the wrist camera clears
+    the map and the arm reaches (IK) with its upper arm and forearm (and, with ``wrist``, its wrist) out of
+    ``obstacle_distance``'s obstacles (:func:`arm_reaches`; the map's, where there is one).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
     """
 
     extent = top_patch_extent(heightmaps)
-    arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance, wrist=wrist)
-
-    def reaches(pose: np.ndarray) -> bool:
-        q = robot.solve_ik(pose)
-        return q is not None and (arm_clear is None or arm_clear(q))
+    reaches = arm_reaches(robot, obstacle_distance, wrist=wrist)
 
     def feasible(decision: GraspDecision) -> bool:
         if not palm_clears(heightmaps, decision.position, decision.yaw):
@@ -271,6 +311,8 @@ def feasibility(
         if not fingers_clear(heightmaps, decision.position, decision.yaw):
             return False
         if not jaws_span(heightmaps, decision.position, decision.yaw, extent=extent):
+            return False
+        if not closes_on_item(heightmaps, decision.position):
             return False
         return any(
             camera_clears(heightmaps, decision.position, decision.yaw + turn)

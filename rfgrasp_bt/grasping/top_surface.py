@@ -13,7 +13,7 @@ map.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -154,6 +154,7 @@ def find_top_surface_grasp(
     openings: Sequence[float] = (0.03, 0.045, 0.06, 0.08),
     grip_depth: float = 0.012,
     gripper: GripperGeometry = GRIPPER,
+    reaches: Callable[[np.ndarray, float], bool] | None = None,
 ) -> TopSurfaceGrasp | None:
     """The best pinch within ``radius`` (xy) of ``center`` in a depth frame: the highest, nearest spot the
     jaws (opened to one of ``openings``, closing ``grip_depth`` below its top) can close around, with the palm
@@ -162,7 +163,8 @@ def find_top_surface_grasp(
     cover lie a few centimetres apart, and wider jaws land on the next fold.
 
     Spots within ``avoid_radius`` (xy) of an ``avoid`` point (grasps that held nothing) are left out, so that a
-    retry aims elsewhere.
+    retry aims elsewhere. ``reaches(grasp_point, yaw)``: whether the arm takes the pinch with its links clear of
+    the workspace map (a cover draped over a tall divider: reaching in low to its ridge, the forearm lies on it).
     """
     around = local_heightmaps(frame, center, radius + CLEARANCE_MARGIN)  # for the palm and the camera
     maps = _cropped(around, center, radius + max(openings) / 2 + gripper.finger_size[0] + PINCH_TOLERANCE)
@@ -191,6 +193,10 @@ def find_top_surface_grasp(
             if not len(fitting):
                 continue
             for yaw in (yaws[k], yaws[k] + math.pi):
-                if palm_clears(around, grasp_point, yaw, gripper) and camera_clears(around, grasp_point, yaw):
+                if (
+                    palm_clears(around, grasp_point, yaw, gripper)
+                    and camera_clears(around, grasp_point, yaw)
+                    and (reaches is None or reaches(grasp_point, yaw))
+                ):
                     return TopSurfaceGrasp(position, yaw, float(fitting.min()), candidates, around)
     return None

@@ -40,12 +40,13 @@ ARC_STEP = 0.35
 LIFT_STEP = 0.05
 
 
-def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
+def lift_steps(robot: Robot, label: str = "lift", joint_fallback: bool = False) -> list[Step]:
     """Straight up from where the tool is to the carry height, or as high as the arm reaches there.
 
     Close to the robot's base axis a top-down tool at carry height has no IK solution: the lift then
     stops at the highest reachable height in :data:`LIFT_STEP` steps (none above the tool: no lift
-    step at all), and the next move starts from there.
+    step at all), and the next move starts from there. With ``joint_fallback`` (nothing in the jaws), a
+    lift whose straight line has no IK solution on the way (the top does) is a joint move instead.
     """
     pose = robot.tool_pose()
     x, y, z = (float(v) for v in pose[:3, 3])
@@ -55,13 +56,14 @@ def lift_steps(robot: Robot, label: str = "lift") -> list[Step]:
         height -= LIFT_STEP
         if height <= z:
             return []
-    return [ToolMove((x, y, height), yaw, linear=True, label=label)]
+    return [ToolMove((x, y, height), yaw, linear=True, label=label, joint_fallback=joint_fallback)]
 
 
 def look_down_steps(robot: Robot, xy: np.ndarray, height: float) -> list[Step]:
     """Up from where the tool is (:func:`lift_steps`), then to a top-down pose ``height`` (m) over ``xy``: the
-    wrist camera's view straight down on a spot, before a grasp there is chosen."""
-    return [*lift_steps(robot), ToolMove((float(xy[0]), float(xy[1]), height), label="look down")]
+    wrist camera's view straight down on a spot, before a grasp there is chosen (the jaws are empty: a lift
+    without a straight line is a joint move, as the move to the view is; stress soft_cover seed 200)."""
+    return [*lift_steps(robot, joint_fallback=True), ToolMove((float(xy[0]), float(xy[1]), height), label="look down")]
 
 
 def carry_waypoints(
@@ -103,8 +105,12 @@ def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_
             ToolMove((float(wx), float(wy), CARRY_HEIGHT), yaw, linear=True, label="carry", joint_fallback=True)
             for wx, wy in route
         ),
-        # Lowering onto what is already there may stall: the jaws then open where the tool stopped.
-        ToolMove((x, y, release_height), yaw, linear=True, label="lower", give_up_ticks=settle_ticks * 6),
+        # Lowering onto what is already there may stall: the jaws then open where the tool stopped. A short
+        # way down with no straight line (stress soft_cover seed 185: a cover held at the set-aside place) is
+        # a joint move, not a failure that leaves the item hanging in the jaws over the next look-down.
+        ToolMove(
+            (x, y, release_height), yaw, linear=True, label="lower", give_up_ticks=settle_ticks * 6, joint_fallback=True
+        ),
         GripperMove(GRIPPER_OPEN, label="release"),
         Pause(settle_ticks, label="settle"),
         ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="retreat"),

@@ -17,7 +17,16 @@ from ..config import WORKSPACE
 from ..interfaces import Robot
 from ..kinematics import UR5E, ArmModel, arm_spheres, sphere_centres
 
-__all__ = ["ARM_CLEARANCE", "WAY_SAMPLES", "LINKS", "ALL_SPHERES", "link_clearances", "way_clear"]
+__all__ = [
+    "ARM_CLEARANCE",
+    "WAY_SAMPLES",
+    "LINKS",
+    "ALL_SPHERES",
+    "SELF_FILTER_MARGIN",
+    "link_clearances",
+    "own_body",
+    "way_clear",
+]
 
 #: On a way across, the arm's links keep this far (m) from what the map shows.
 ARM_CLEARANCE = 0.02
@@ -27,6 +36,23 @@ WAY_SAMPLES = 8
 LINKS = ("upper_arm", "forearm", "wrist")
 #: Every collision sphere of the arm: the links, the flange, the gripper, its fingertips and the camera.
 ALL_SPHERES = ("",)
+#: How much (m) the spheres grow to mask the arm out of its own camera's frames: they bound the links within a
+#: centimetre or two, and depth noise spreads a link's surface.
+SELF_FILTER_MARGIN = 0.02
+
+
+def own_body(robot: Robot, arm: ArmModel = UR5E, margin: float = SELF_FILTER_MARGIN) -> np.ndarray:
+    """The arm where it stands as spheres (S, 4: world centre, radius), for
+    :meth:`~rfgrasp_bt.perception.WorkspaceMap.integrate`'s ``ignore_spheres``.
+
+    The wrist camera sees the arm's own forearm and fingers (from an elbow-low start, from a look-down); fused,
+    they become obstacles that cast occluded regions, and a pinch search takes a link in view for the highest
+    thing to grasp (stress soft_cover seed 181: three cover grasps at 30-41 cm, on the forearm).
+    """
+    spheres = arm_spheres(arm)
+    centres = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose(), arm, spheres)
+    radii = np.array([s.radius + margin for s in spheres])
+    return np.column_stack([centres, radii])
 
 
 def link_clearances(

@@ -101,7 +101,7 @@ def choose_set_aside_spot(ctx: SkillContext, place: str, target: np.ndarray | No
         from ..perception.workspace_map import WorkspaceMap
 
         workspace_map = ctx.resource("workspace_map", WorkspaceMap)
-        workspace_map.integrate(ctx.camera.capture())
+        workspace_map.integrate(ctx.capture())
         spot = free_spot_near(workspace_map.heightmaps(), target, places, ctx.robot.tool_pose()[:2, 3])
         if spot is not None:
             return spot

@@ -14,7 +14,7 @@ footprint). Cells no frame has covered stay ``observed = False`` with height 0.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -22,7 +22,7 @@ from scipy import ndimage
 from rfgrasp_bt.config import WORKSPACE, Workspace
 from rfgrasp_bt.interfaces import CameraFrame
 
-__all__ = ["HeightMaps", "HeightMapFusion", "rf_crop", "rf_kernel", "world_image"]
+__all__ = ["HeightMaps", "HeightMapFusion", "rf_crop", "rf_kernel", "without_spheres", "world_image"]
 
 _HEIGHT_STEPS_PER_M = 100_000
 
@@ -92,6 +92,21 @@ def world_image(frame: CameraFrame) -> tuple[np.ndarray, np.ndarray]:
         r = T[axis, :3].astype(np.float32)
         points[..., axis] = depth * (r[0] * a + r[1] * b + r[2]) + np.float32(T[axis, 3])
     return points, valid
+
+
+def without_spheres(frame: CameraFrame, spheres: np.ndarray) -> CameraFrame:
+    """``frame`` with no return where a pixel's point falls inside one of ``spheres`` (S, 4: world centre,
+    radius): self-filtering, with the arm's own spheres (:func:`~rfgrasp_bt.motion.links.own_body`)."""
+    spheres = np.asarray(spheres, dtype=np.float32).reshape(-1, 4)
+    if not len(spheres):
+        return frame
+    points, valid = world_image(frame)
+    inside = np.zeros(valid.shape, dtype=bool)
+    for centre_radius in spheres:
+        offset = points - centre_radius[:3]
+        inside |= np.einsum("hwi,hwi->hw", offset, offset) <= centre_radius[3] ** 2
+    depth = np.where(valid & ~inside, frame.depth, np.float32(0.0)).astype(np.float32)
+    return replace(frame, depth=depth)
 
 
 class HeightMapFusion:

@@ -22,7 +22,7 @@ from scipy.spatial.transform import Rotation
 
 from rfgrasp_bt.config import WORKSPACE, GraspingConfig, ServoingConfig, Workspace
 from rfgrasp_bt.interfaces import CameraFrame
-from rfgrasp_bt.perception.heightmap import HeightMapFusion, HeightMaps, world_image
+from rfgrasp_bt.perception.heightmap import HeightMapFusion, HeightMaps
 from rfgrasp_bt.perception.regions import OccludedRegion, extract_regions, frontier_mask
 from rfgrasp_bt.perception.tsdf import TSDFGrid
 from rfgrasp_bt.viz.logger import RerunLogger
@@ -79,16 +79,14 @@ class WorkspaceMap:
 
     # Fusion -------------------------------------------------------------------------------------
 
-    def integrate(self, frame: CameraFrame, ignore_spheres: np.ndarray | None = None) -> None:
+    def integrate(self, frame: CameraFrame) -> None:
         """Fuse one wrist-camera frame into the TSDF and the heightmaps.
 
-        ``ignore_spheres`` (S, 4) rows of world centre and radius: pixels whose point falls inside one
-        count as no return (self-filtering: pass the arm's collision spheres so that links or fingers
-        in view do not become obstacles and cast occluded regions).
+        Mask the arm out first (:func:`~rfgrasp_bt.perception.heightmap.without_spheres`, as
+        :meth:`SkillContext.capture <rfgrasp_bt.skill.SkillContext.capture>` does): links or fingers in view
+        would become obstacles and cast occluded regions.
         """
         _check_frame(frame)
-        if ignore_spheres is not None and len(ignore_spheres):
-            frame = _without_spheres(frame, np.asarray(ignore_spheres, dtype=np.float64).reshape(-1, 4))
         self.grid.integrate(frame)
         self.heights.integrate(frame)
         self._cache.clear()
@@ -350,16 +348,6 @@ def _check_frame(frame: CameraFrame) -> None:
             f"frame intrinsics {np.shape(frame.intrinsics)} must be (3, 3) and "
             f"T_world_camera {np.shape(frame.T_world_camera)} (4, 4)"
         )
-
-
-def _without_spheres(frame: CameraFrame, spheres: np.ndarray) -> CameraFrame:
-    points, valid = world_image(frame)
-    inside = np.zeros(valid.shape, dtype=bool)
-    for centre_radius in spheres.astype(np.float32):
-        offset = points - centre_radius[:3]
-        inside |= np.einsum("hwi,hwi->hw", offset, offset) <= centre_radius[3] ** 2
-    depth = np.where(valid & ~inside, frame.depth, np.float32(0.0)).astype(np.float32)
-    return replace(frame, depth=depth)
 
 
 def _subsample(points: np.ndarray, limit: int) -> np.ndarray:
