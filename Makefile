@@ -22,13 +22,13 @@ demo: $(STAMP)
 	$(BIN)/rfgrasp run single_target --seed 0 --rerun runs/demo.rrd
 
 lint: $(DEV_STAMP)
-	$(BIN)/ruff check rfgrasp_bt skills sim tests benchmarks
-	$(BIN)/ruff format --check rfgrasp_bt skills sim tests benchmarks
+	$(BIN)/ruff check rfgrasp_bt skills sim tests benchmarks scripts
+	$(BIN)/ruff format --check rfgrasp_bt skills sim tests benchmarks scripts
 	$(BIN)/mypy  # the files of [tool.mypy] in pyproject.toml
 
 format: $(DEV_STAMP)
-	$(BIN)/ruff format rfgrasp_bt skills sim tests benchmarks
-	$(BIN)/ruff check --fix rfgrasp_bt skills sim tests benchmarks
+	$(BIN)/ruff format rfgrasp_bt skills sim tests benchmarks scripts
+	$(BIN)/ruff check --fix rfgrasp_bt skills sim tests benchmarks scripts
 
 test: $(DEV_STAMP) lint
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup

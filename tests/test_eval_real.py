@@ -99,3 +99,33 @@ def test_a_trial_runs_in_real_time_and_records_its_tick_latency(tmp_path: Path) 
     assert result.spec["realtime"] is True and result.status in ("SUCCESS", "FAILURE"), result.failure
     assert result.tick_latency_p99 is not None and 0.0 < result.tick_latency_p99 <= result.tick_latency_max
     assert "## Real-time ticks" in outcome.summary_path.read_text()
+
+
+def test_the_contact_trace_reruns_a_recorded_trial_and_meets_its_contacts(tmp_path: Path) -> None:
+    """scripts/trace_contacts.py: the rerun of a bench trial from its results.jsonl spec counts what the bench did."""
+    import re
+
+    suite_path = tmp_path / "real.yaml"
+    suite_path.write_text(REAL_SUITE.format(), encoding="utf-8")
+    outcome = run_suite(
+        load_suite(suite_path), tmp_path / "out", LocalExecutor(1), filters=[("system", "rfgrasp")], progress=False
+    )
+    (recorded,) = ResultStore(outcome.results_path).results().values()
+    script = Path(__file__).resolve().parents[1] / "scripts" / "trace_contacts.py"
+    done = subprocess.run(
+        [sys.executable, str(script), str(outcome.results_path), "M1N1", "0"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.strip().splitlines()
+    end = re.fullmatch(r"(\w+), (\d+) contacts \(recorded: (\w+), (\d+)\)", lines[-1])
+    assert end is not None, lines[-1]
+    assert (end[1], int(end[2])) == (recorded.status, recorded.collisions), "the rerun is the recorded trial"
+    assert len(lines) - 1 == recorded.collisions, "one line per contact"
+    assert all(" on " in line and " during " in line for line in lines[:-1])
+    missing = subprocess.run(
+        [sys.executable, str(script), str(outcome.results_path), "M1N1", "7"], capture_output=True, text=True
+    )
+    assert missing.returncode == 1 and "no trial of scenario 'M1N1', seed 7" in missing.stderr

@@ -570,13 +570,27 @@ def test_the_top_edge_of_a_divider_is_no_item_though_the_jaws_span_it() -> None:
     y = maps.origin[1] + (cols + 0.5) * maps.resolution
     maps.height[(np.abs(x - 0.2) < 0.04) & (np.abs(y - 0.06) < 0.01)] = 0.236  # 8 cm of its top seen
     ridge = np.array([0.2, 0.06, 0.216])
-    closing_across = math.pi / 2
-    assert fingers_clear(maps, ridge, closing_across) and jaws_span(maps, ridge, closing_across)
-    assert not closes_on_item(maps, ridge), "a wall 24 cm high"
+    across, aslant = math.pi / 2, math.pi / 2 - 0.65  # 0.65 rad: seed 197's grasps closed up to 37 deg aslant
+    assert fingers_clear(maps, ridge, across) and jaws_span(maps, ridge, across)
+    assert fingers_clear(maps, ridge, aslant) and jaws_span(maps, ridge, aslant), "one finger on the ridge itself"
+    assert not closes_on_item(maps, ridge), "a wall 24 cm high, 19 cm above the table either side of it"
     assert closes_on_item(maps, np.array([0.2, 0.0, 0.02])), "the 5 cm item beside it"
-    stack = _scene_maps()
-    stack.height[(np.abs(x - 0.2) < 0.02) & (np.abs(y) < 0.015)] = 0.13
-    assert closes_on_item(stack, np.array([0.2, 0.0, 0.11])), "two items stacked: 13 cm"
+
+
+def test_the_top_of_a_tall_heap_is_an_item() -> None:
+    """Stress multi_pile seed 230: five items heaped in an open box, the top one 15-16 cm up; a rule on height
+    alone refused every grasp there (ten refusals, the trial lost)."""
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(np.abs(x - 0.2) < 0.06) & (np.abs(y) < 0.06)] = 0.09  # the items under it
+    maps.height[(np.abs(x - 0.2) < 0.02) & (np.abs(y) < 0.015)] = 0.16
+    top = np.array([0.2, 0.0, 0.14])
+    assert closes_on_item(maps, top)
+    alone = _scene_maps()
+    alone.height[(np.abs(x - 0.2) < 0.02) & (np.abs(y) < 0.015)] = 0.16
+    assert not closes_on_item(alone, top), "16 cm up with nothing under either finger: a wall's end"
 
 
 class _FixedInTheJaws(_RecordingRobot):

@@ -13,13 +13,16 @@ import re
 import time
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .spec import TrialResult, TrialSpec
 
-__all__ = ["run_trial", "recording_name"]
+if TYPE_CHECKING:
+    from ..tree import TreeDocument
+
+__all__ = ["run_trial", "recording_name", "trial_scenario", "tree_parameters"]
 
 
 def recording_name(spec: TrialSpec) -> str:
@@ -162,18 +165,12 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         raise ValueError("a tree trial needs a tree")
     document = load_tree(project_path(spec.tree))
     logger = RerunLogger.to_file(record_path, default_blueprint()) if record_path else NULL_LOGGER
-    scenario = _scenario(spec)
+    scenario = trial_scenario(spec)
     scene_info = dict(scenario.get("generated", {})) if isinstance(scenario, dict) else {}
     world = load_world(scenario, seed=spec.seed, logger=logger)
     try:
         targets = list(world.spec.targets)
-        parameters = dict(spec.parameters)
-        if "target" in document.parameters and "target" not in parameters and targets:
-            parameters["target"] = targets[0]
-        # The completion limits reach the tree where it declares them, so the robot stops where the judge does.
-        for key in TREE_LIMITS:
-            if key in document.parameters and key not in parameters and key in spec.limits:
-                parameters[key] = spec.limits[key]
+        parameters = tree_parameters(spec, document, targets)
         if spec.realtime:
             run = run_tree_realtime(
                 document, world, parameters=parameters, limits=RunLimits(**spec.run_limits), logger=logger
@@ -226,7 +223,19 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
     )
 
 
-def _scenario(spec: TrialSpec) -> Any:
+def tree_parameters(spec: TrialSpec, document: TreeDocument, targets: list[str]) -> dict[str, Any]:
+    """The parameters a trial hands its tree: the spec's, the scenario's first target where the tree takes a
+    ``target``, and the completion limits the tree declares (so the robot stops where the judge does)."""
+    parameters = dict(spec.parameters)
+    if "target" in document.parameters and "target" not in parameters and targets:
+        parameters["target"] = targets[0]
+    for key in TREE_LIMITS:
+        if key in document.parameters and key not in parameters and key in spec.limits:
+            parameters[key] = spec.limits[key]
+    return parameters
+
+
+def trial_scenario(spec: TrialSpec) -> Any:
     """The scenario ``load_world`` takes: a generated dict or a file path."""
     from .suite import project_path
 

@@ -70,9 +70,12 @@ FINGER_CLEARANCE = 0.008
 TABLE_LEVEL = 0.008
 #: What a grasp closes on is the highest cell this close (m, xy) to its point.
 GRASPED_TOP_RADIUS = 0.01
-#: The highest top (m above the table) a grasp closes on: the cell's items are 3.5-7 cm tall (two stacked at most
-#: 14 cm); its dividers and boxes stand 18-24 cm. A cell with taller items raises it.
+#: A top higher than this (m above the table) whose surroundings (the seen cells SUPPORT_RING, m, around it) stand
+#: by their median more than WALL_DROP (m) lower is a wall's edge, no item: the cell's items are 3.5-7 cm tall,
+#: its dividers and boxes 18-24 cm. A cell with taller items standing alone raises MAX_ITEM_TOP.
 MAX_ITEM_TOP = 0.15
+WALL_DROP = 0.10
+SUPPORT_RING = (0.03, 0.06)
 #: Height band (m) of a cell's top patch: the cells about as high as it that join it.
 PATCH_BAND = 0.005
 
@@ -90,33 +93,42 @@ def palm_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, grippe
     return top < bottom - PALM_CLEARANCE
 
 
+def _finger_tops(
+    heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER
+) -> tuple[float, tuple[float, float]]:
+    """The top a grasp at ``position`` closes on (the highest cell within :data:`GRASPED_TOP_RADIUS`), and the
+    highest the map stands under each open finger's footprint (its thickness along the closing axis, its width
+    across, plus :data:`FINGER_CLEARANCE` all round)."""
+    center = np.asarray(position, dtype=float)[:2]
+    grasped_top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
+    closing = np.array([math.cos(yaw), math.sin(yaw)])
+    offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
+    margin = max(heightmaps.resolution, FINGER_CLEARANCE)
+    half_thickness = gripper.finger_size[0] / 2 + margin
+    tops = []
+    for side in (1.0, -1.0):
+        finger = center + side * offset * closing
+        tops.append(
+            heightmaps.highest_along(
+                finger - half_thickness * closing,
+                finger + half_thickness * closing,
+                gripper.finger_size[1] / 2 + margin,
+            )
+        )
+    return grasped_top, (tops[0], tops[1])
+
+
 def fingers_clear(heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> bool:
     """Whether both open fingers come down beside what the grasp closes on, not onto something taller.
 
     A grasp on an item against a box wall or a divider closes across it: one finger lands on the wall
-    (the palm, higher up, may still clear a low box). The top the grasp closes on is the highest cell
-    within 1 cm of ``position``; each finger's footprint (its thickness along the closing axis, its
-    width across, plus :data:`FINGER_CLEARANCE` all round) may rise at most :data:`FINGER_TOLERANCE`
-    above it. A finger on a top as high as the grasped one passes (loose clutter slides aside):
-    :func:`jaws_span` rejects the grasp whose "item" is the top of a box reaching past the jaws.
+    (the palm, higher up, may still clear a low box). Under each finger's footprint (:func:`_finger_tops`) the
+    map may rise at most :data:`FINGER_TOLERANCE` above the top the grasp closes on. A finger on a top as high
+    as the grasped one passes (loose clutter slides aside): :func:`jaws_span` rejects the grasp whose "item" is
+    the top of a box reaching past the jaws.
     """
-    center = np.asarray(position, dtype=float)[:2]
-    cell = heightmaps.resolution
-    grasped_top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
-    closing = np.array([math.cos(yaw), math.sin(yaw)])
-    offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
-    margin = max(cell, FINGER_CLEARANCE)
-    half_thickness = gripper.finger_size[0] / 2 + margin
-    for side in (1.0, -1.0):
-        finger = center + side * offset * closing
-        top = heightmaps.highest_along(
-            finger - half_thickness * closing,
-            finger + half_thickness * closing,
-            gripper.finger_size[1] / 2 + margin,
-        )
-        if top > grasped_top + FINGER_TOLERANCE:
-            return False
-    return True
+    grasped_top, fingers = _finger_tops(heightmaps, position, yaw, gripper)
+    return all(top <= grasped_top + FINGER_TOLERANCE for top in fingers)
 
 
 def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], float]:
@@ -180,15 +192,29 @@ def jaws_span(
 
 
 def closes_on_item(heightmaps: HeightMaps, position: np.ndarray) -> bool:
-    """Whether what a grasp at ``position`` closes on stands low enough to be an item, not the top edge of a fixture.
+    """Whether what a grasp at ``position`` closes on can be an item, not the top edge of a wall.
 
-    A divider's top is a 2 cm ridge: it fits between the jaws closing across it, both fingers come down beside
-    it, and the network (which sees an 11 cm crop of it) can rate it best; the jaws then clamp a wall the arm
-    cannot lift (stress single_target seed 197: eight grasps on one divider, each a contact). Nothing of the
-    cell stands higher than :data:`MAX_ITEM_TOP` but its fixtures (and a cover over one).
+    A divider's top is a 2 cm ridge: it fits between the jaws, both fingers come down beside it (or one on the
+    ridge itself, closing aslant), and the network (which sees an 11 cm crop of it) can rate it best; the jaws
+    then clamp a wall the arm cannot lift (stress single_target seed 197: eight grasps on one divider, each a
+    contact). A top higher than :data:`MAX_ITEM_TOP` is an item only where it stands on others: where the seen
+    cells :data:`SUPPORT_RING` (m) around it stand, by their median, at most :data:`WALL_DROP` lower (stress
+    multi_pile seed 230: five items heaped in an open box, the top one 15 cm up). Around a wall's edge most of
+    them are the floor either side of it.
     """
-    top = _grasped_top(heightmaps, position)
-    return top is None or float(heightmaps.height[top]) <= MAX_ITEM_TOP
+    center = np.asarray(position, dtype=float)[:2]
+    top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
+    if top <= MAX_ITEM_TOP:
+        return True
+    inner, outer = SUPPORT_RING
+    low = np.maximum(heightmaps.world_to_pixel(center - outer), 0)
+    high = np.minimum(heightmaps.world_to_pixel(center + outer) + 1, heightmaps.shape)
+    window = (slice(int(low[0]), int(high[0])), slice(int(low[1]), int(high[1])))
+    rows, cols = np.indices(heightmaps.height[window].shape)
+    xy = heightmaps.pixel_to_world(np.stack([rows + low[0], cols + low[1]], axis=-1))
+    distance = np.linalg.norm(xy - center, axis=-1)
+    ring = (distance >= inner) & (distance <= outer) & heightmaps.observed[window]
+    return bool(ring.any()) and float(np.median(heightmaps.height[window][ring])) >= top - WALL_DROP
 
 
 def transit_height(heightmaps: HeightMaps, tool_xy: np.ndarray, position: np.ndarray) -> float:

@@ -1,0 +1,76 @@
+"""Which leaf of the tree was running when each contact of a bench trial began.
+
+    .venv/bin/python scripts/trace_contacts.py RESULTS.jsonl SCENARIO SEED [--system rfgrasp]
+
+Reruns the trial from its spec in a bench's ``results.jsonl`` (a lock-step trial is a function of its spec,
+so the rerun meets the same contacts) and prints a line per contact the world counts (a robot link other
+than the fingers on an item touching something: ``SimWorld.ground_truth.collision_log``), with the running
+leaf and its feedback, then the run's end status and contact count beside the recorded one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import py_trees
+import torch
+
+from rfgrasp_bt.eval.spec import TrialSpec
+from rfgrasp_bt.eval.suite import project_path
+from rfgrasp_bt.eval.trial import tree_parameters, trial_scenario
+from rfgrasp_bt.runtime import RunLimits, run_tree
+from rfgrasp_bt.sim import load_world
+from rfgrasp_bt.tree import load_tree
+
+
+def _recorded(path: str, scenario: str, seed: int, system: str | None) -> dict:
+    with open(path, encoding="utf-8") as results:
+        for line in results:
+            record = json.loads(line)
+            spec = record["spec"]
+            if spec["scenario_name"] == scenario and spec["seed"] == seed and system in (None, spec["system"]):
+                return record
+    sys.exit(f"{path}: no trial of scenario {scenario!r}, seed {seed}" + (f", system {system!r}" if system else ""))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results")
+    parser.add_argument("scenario")
+    parser.add_argument("seed", type=int)
+    parser.add_argument("--system", help="the system's key in the suite (rfgrasp, baseline); default: the first")
+    args = parser.parse_args()
+    record = _recorded(args.results, args.scenario, args.seed, args.system)
+    spec = TrialSpec(**{k: v for k, v in record["spec"].items() if k in TrialSpec.__dataclass_fields__})
+    torch.set_num_threads(1)  # as in a bench trial: the same reductions, the same run
+    document = load_tree(project_path(spec.tree))
+    world = load_world(trial_scenario(spec), seed=spec.seed)
+    log = world.ground_truth.collision_log
+    reported = 0
+
+    def on_tick(root: py_trees.behaviour.Behaviour, tick: int) -> None:
+        nonlocal reported
+        running = [b for b in root.iterate() if not b.children and b.status == py_trees.common.Status.RUNNING]
+        leaf = running[0] if running else None
+        for time, link, body in log[reported:]:
+            doing = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None else "(no leaf running)"
+            print(f"tick {tick} t={time:.2f} s  {link} on {body}  during {doing}")
+        reported = len(log)
+
+    try:
+        run = run_tree(
+            document,
+            world,
+            tree_parameters(spec, document, list(world.spec.targets)),
+            RunLimits(**spec.run_limits),
+            on_tick=on_tick,
+        )
+    finally:
+        world.close()
+    print(f"{run.status}, {len(log)} contacts (recorded: {record['status']}, {record['collisions']})")
+
+
+if __name__ == "__main__":
+    main()
