@@ -42,8 +42,8 @@ SELF_FILTER_MARGIN = 0.02
 
 
 def own_body(robot: Robot, arm: ArmModel = UR5E, margin: float = SELF_FILTER_MARGIN) -> np.ndarray:
-    """The arm where it stands as spheres (S, 4: world centre, radius), for
-    :meth:`~rfgrasp_bt.perception.WorkspaceMap.integrate`'s ``ignore_spheres``.
+    """The arm where it stands as spheres (S, 4: world centre, radius), to mask it out of a frame with
+    :func:`~rfgrasp_bt.perception.heightmap.without_spheres` (as :meth:`SkillContext.capture` does).
 
     The wrist camera sees the arm's own forearm and fingers (from an elbow-low start, from a look-down); fused,
     they become obstacles that cast occluded regions, and a pinch search takes a link in view for the highest
