@@ -300,3 +300,27 @@ def test_a_sphere_reaches_into_unseen_space_only_where_no_frame_saw_down_to_it()
     assert depth[0] > depth[1] > 0.0, "in the wall's shadow: the lower, the deeper into space no frame saw"
     assert depth[2] < 0.0, "above the map's top nothing is unseen"
     assert np.all(np.isneginf(world_map.unseen_depth(np.array([[2.0, 0.0, 0.1]]), radius[:1]))), "outside the map"
+
+
+def test_the_arm_mask_tests_each_sphere_over_its_own_pixels_and_drops_the_same_ones() -> None:
+    """without_spheres tests a sphere only where its bounding cube projects; the result is the whole-image test's."""
+    from rfgrasp_bt.perception.heightmap import world_image
+
+    box = Box.on_table((0.05, 0.0), (0.06, 0.10, 0.10))
+    frame = view(Scene([box]), EYE_WEST, (0.1, 0.0, 0.0))
+    spheres = np.array(
+        [
+            [0.05, 0.0, 0.05, 0.05],  # on the box, in view
+            [0.30, 0.25, 0.0, 0.08],  # on the table at the image's edge
+            [-0.35, 0.0, 0.50, 0.06],  # around the camera itself
+            [-0.60, 0.0, 0.70, 0.05],  # behind it
+        ]
+    )
+    points, valid = world_image(frame)
+    inside = np.zeros(valid.shape, dtype=bool)
+    for centre_radius in spheres.astype(np.float32):
+        offset = points - centre_radius[:3]
+        inside |= np.einsum("hwi,hwi->hw", offset, offset) <= centre_radius[3] ** 2
+    masked = without_spheres(frame, spheres)
+    assert np.array_equal(masked.depth, np.where(valid & ~inside, frame.depth, 0.0).astype(np.float32))
+    assert np.count_nonzero(frame.depth) > np.count_nonzero(masked.depth) > 0

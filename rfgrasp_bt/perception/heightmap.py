@@ -96,15 +96,34 @@ def world_image(frame: CameraFrame) -> tuple[np.ndarray, np.ndarray]:
 
 def without_spheres(frame: CameraFrame, spheres: np.ndarray) -> CameraFrame:
     """``frame`` with no return where a pixel's point falls inside one of ``spheres`` (S, 4: world centre,
-    radius): self-filtering, with the arm's own spheres (:func:`~rfgrasp_bt.motion.links.own_body`)."""
-    spheres = np.asarray(spheres, dtype=np.float32).reshape(-1, 4)
+    radius): self-filtering, with the arm's own spheres (:func:`~rfgrasp_bt.motion.links.own_body`).
+
+    Each sphere is tested only over the pixels its bounding cube projects to (none for a sphere behind the
+    camera): most of the arm is out of view.
+    """
+    spheres = np.asarray(spheres, dtype=np.float64).reshape(-1, 4)
     if not len(spheres):
         return frame
     points, valid = world_image(frame)
     inside = np.zeros(valid.shape, dtype=bool)
-    for centre_radius in spheres:
-        offset = points - centre_radius[:3]
-        inside |= np.einsum("hwi,hwi->hw", offset, offset) <= centre_radius[3] ** 2
+    height, width = valid.shape
+    K, T = np.asarray(frame.intrinsics, dtype=np.float64), np.asarray(frame.T_world_camera, dtype=np.float64)
+    in_camera = (spheres[:, :3] - T[:3, 3]) @ T[:3, :3]  # centres in the camera frame
+    for (x, y, z), (centre, radius) in zip(in_camera, zip(spheres[:, :3], spheres[:, 3], strict=True), strict=True):
+        if z + radius <= 0.0:
+            continue  # behind the camera
+        window = (slice(0, height), slice(0, width))
+        if z - radius > 1e-6:  # wholly in front: the pixels its bounding cube projects to
+            depths = (z - radius, z + radius)
+            us = [K[0, 2] + K[0, 0] * (x + dx) / d for dx in (-radius, radius) for d in depths]
+            vs = [K[1, 2] + K[1, 1] * (y + dy) / d for dy in (-radius, radius) for d in depths]
+            u0, u1 = max(int(np.floor(min(us))), 0), min(int(np.ceil(max(us))) + 1, width)
+            v0, v1 = max(int(np.floor(min(vs))), 0), min(int(np.ceil(max(vs))) + 1, height)
+            if u0 >= u1 or v0 >= v1:
+                continue
+            window = (slice(v0, v1), slice(u0, u1))
+        offset = points[window] - centre.astype(np.float32)
+        inside[window] |= np.einsum("hwi,hwi->hw", offset, offset) <= np.float32(radius) ** 2
     depth = np.where(valid & ~inside, frame.depth, np.float32(0.0)).astype(np.float32)
     return replace(frame, depth=depth)
 
