@@ -1,4 +1,5 @@
-"""Perception timings (medians, wall and CPU): TSDF + heightmap integration per frame, region extraction, heightmaps.
+"""Perception timings (medians, wall and CPU): TSDF + heightmap integration per frame, region extraction, heightmaps,
+the arm mask of each captured frame.
 
     .venv/bin/python benchmarks/bench_perception.py [--repeats 15] [--voxel 0.01] [--open3d] [--baseline-ref COMMIT]
 
@@ -169,6 +170,20 @@ def bench_open3d(width: int, height: int, voxel: float, repeats: int) -> None:
     print(f"  read voxel weights back     {Timing(read_back, repeats)}")
 
 
+def bench_self_filter(width: int, height: int, repeats: int) -> None:
+    """``SkillContext.capture``'s mask: the arm's 15 collision spheres (grown by the filter's margin) out of a frame."""
+    from rfgrasp_bt.kinematics import arm_spheres, sphere_centres
+    from rfgrasp_bt.motion.links import SELF_FILTER_MARGIN
+    from rfgrasp_bt.perception.heightmap import without_spheres
+
+    shot = frames(width, height)[0]
+    q = np.array([0.0, -1.8, 1.6, -1.4, -1.5708, 0.0])
+    spheres = arm_spheres()
+    centres = sphere_centres(q, WORKSPACE.base_pose(), spheres=spheres)
+    grown = np.column_stack([centres, [s.radius + SELF_FILTER_MARGIN for s in spheres]])
+    print(f"  {'arm mask (self-filter)':27s} {Timing(lambda: without_spheres(shot, grown), repeats)} per frame")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=15)
@@ -182,6 +197,7 @@ def main() -> None:
     with baseline.Comparison(__file__, args.baseline_ref) as comparison:
         for width, height in [(320, 240), (640, 480)]:
             bench_resolution(comparison, width, height, args.voxel, args.repeats)
+            bench_self_filter(width, height, args.repeats)
             if args.open3d:
                 bench_open3d(width, height, args.voxel, args.repeats)
 
