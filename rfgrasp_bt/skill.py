@@ -160,10 +160,9 @@ class SkillContext:
     def capture(self) -> CameraFrame:
         """A wrist-camera frame with the arm itself masked out (no return on its collision spheres): what skills
         fuse and search, so that no link or finger in view is taken for something in the scene."""
-        from rfgrasp_bt.motion.links import own_body
-        from rfgrasp_bt.perception.heightmap import without_spheres
+        from rfgrasp_bt.motion.links import without_arm
 
-        return without_spheres(self.camera.capture(), own_body(self.robot))
+        return without_arm(self.camera.capture(), self.robot)
 
     def resource(self, name: str, factory: Callable[[], Any]) -> Any:
         """A shared object (the workspace map, a loaded policy) created once per run on first use."""

@@ -11,13 +11,14 @@ leaf and its feedback, then the run's end status and contact count beside the re
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import py_trees
 import torch
 
-from rfgrasp_bt.eval.spec import TrialSpec
+from rfgrasp_bt.errors import EXIT_BAD_INPUT, InputError
+from rfgrasp_bt.eval.spec import TrialResult
+from rfgrasp_bt.eval.store import ResultStore
 from rfgrasp_bt.eval.suite import project_path
 from rfgrasp_bt.eval.trial import tree_parameters, trial_scenario
 from rfgrasp_bt.runtime import RunLimits, run_tree
@@ -25,13 +26,11 @@ from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.tree import load_tree
 
 
-def _recorded(path: str, scenario: str, seed: int, system: str | None) -> dict:
-    with open(path, encoding="utf-8") as results:
-        for line in results:
-            record = json.loads(line)
-            spec = record["spec"]
-            if spec["scenario_name"] == scenario and spec["seed"] == seed and system in (None, spec["system"]):
-                return record
+def _recorded(path: str, scenario: str, seed: int, system: str | None) -> TrialResult:
+    for result in ResultStore(path).results().values():
+        spec = result.spec
+        if spec["scenario_name"] == scenario and spec["seed"] == seed and system in (None, spec["system"]):
+            return result
     sys.exit(f"{path}: no trial of scenario {scenario!r}, seed {seed}" + (f", system {system!r}" if system else ""))
 
 
@@ -42,8 +41,14 @@ def main() -> None:
     parser.add_argument("seed", type=int)
     parser.add_argument("--system", help="the system's key in the suite (rfgrasp, baseline); default: the first")
     args = parser.parse_args()
-    record = _recorded(args.results, args.scenario, args.seed, args.system)
-    spec = TrialSpec(**{k: v for k, v in record["spec"].items() if k in TrialSpec.__dataclass_fields__})
+    try:
+        recorded = _recorded(args.results, args.scenario, args.seed, args.system)
+    except InputError as exc:
+        sys.stderr.write(f"{exc}\n")
+        sys.exit(EXIT_BAD_INPUT)
+    spec = recorded.trial_spec
+    if spec.tree is None:
+        sys.exit(f"{args.results}: {recorded.trial_id} is a synthetic trial: no tree to rerun")
     torch.set_num_threads(1)  # as in a bench trial: the same reductions, the same run
     document = load_tree(project_path(spec.tree))
     world = load_world(trial_scenario(spec), seed=spec.seed)
@@ -69,7 +74,7 @@ def main() -> None:
         )
     finally:
         world.close()
-    print(f"{run.status}, {len(log)} contacts (recorded: {record['status']}, {record['collisions']})")
+    print(f"{run.status}, {len(log)} contacts (recorded: {recorded.status}, {recorded.collisions})")
 
 
 if __name__ == "__main__":

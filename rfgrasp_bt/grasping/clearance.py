@@ -93,42 +93,33 @@ def palm_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, grippe
     return top < bottom - PALM_CLEARANCE
 
 
-def _finger_tops(
-    heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER
-) -> tuple[float, tuple[float, float]]:
-    """The top a grasp at ``position`` closes on (the highest cell within :data:`GRASPED_TOP_RADIUS`), and the
-    highest the map stands under each open finger's footprint (its thickness along the closing axis, its width
-    across, plus :data:`FINGER_CLEARANCE` all round)."""
-    center = np.asarray(position, dtype=float)[:2]
-    grasped_top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
-    closing = np.array([math.cos(yaw), math.sin(yaw)])
-    offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
-    margin = max(heightmaps.resolution, FINGER_CLEARANCE)
-    half_thickness = gripper.finger_size[0] / 2 + margin
-    tops = []
-    for side in (1.0, -1.0):
-        finger = center + side * offset * closing
-        tops.append(
-            heightmaps.highest_along(
-                finger - half_thickness * closing,
-                finger + half_thickness * closing,
-                gripper.finger_size[1] / 2 + margin,
-            )
-        )
-    return grasped_top, (tops[0], tops[1])
-
-
 def fingers_clear(heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> bool:
     """Whether both open fingers come down beside what the grasp closes on, not onto something taller.
 
     A grasp on an item against a box wall or a divider closes across it: one finger lands on the wall
-    (the palm, higher up, may still clear a low box). Under each finger's footprint (:func:`_finger_tops`) the
-    map may rise at most :data:`FINGER_TOLERANCE` above the top the grasp closes on. A finger on a top as high
-    as the grasped one passes (loose clutter slides aside): :func:`jaws_span` rejects the grasp whose "item" is
-    the top of a box reaching past the jaws.
+    (the palm, higher up, may still clear a low box). The top the grasp closes on is the highest cell
+    within 1 cm of ``position``; each finger's footprint (its thickness along the closing axis, its
+    width across, plus :data:`FINGER_CLEARANCE` all round) may rise at most :data:`FINGER_TOLERANCE`
+    above it. A finger on a top as high as the grasped one passes (loose clutter slides aside):
+    :func:`jaws_span` rejects the grasp whose "item" is the top of a box reaching past the jaws.
     """
-    grasped_top, fingers = _finger_tops(heightmaps, position, yaw, gripper)
-    return all(top <= grasped_top + FINGER_TOLERANCE for top in fingers)
+    center = np.asarray(position, dtype=float)[:2]
+    cell = heightmaps.resolution
+    grasped_top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
+    closing = np.array([math.cos(yaw), math.sin(yaw)])
+    offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
+    margin = max(cell, FINGER_CLEARANCE)
+    half_thickness = gripper.finger_size[0] / 2 + margin
+    for side in (1.0, -1.0):
+        finger = center + side * offset * closing
+        top = heightmaps.highest_along(
+            finger - half_thickness * closing,
+            finger + half_thickness * closing,
+            gripper.finger_size[1] / 2 + margin,
+        )
+        if top > grasped_top + FINGER_TOLERANCE:
+            return False
+    return True
 
 
 def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], float]:
@@ -156,21 +147,6 @@ def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], floa
     return extent
 
 
-def _grasped_top(heightmaps: HeightMaps, position: np.ndarray) -> tuple[int, int] | None:
-    """The cell of the top a grasp at ``position`` closes on (the highest within :data:`GRASPED_TOP_RADIUS`), or None
-    where the grasp is off the map or over bare table."""
-    center = heightmaps.world_to_pixel(np.asarray(position, dtype=float)[:2])
-    n = int(math.ceil(GRASPED_TOP_RADIUS / heightmaps.resolution))
-    low, high = np.maximum(center - n, 0), np.minimum(center + n + 1, heightmaps.shape)
-    if np.any(low >= high):
-        return None
-    window = heightmaps.height[low[0] : high[0], low[1] : high[1]]
-    top = low + np.array(np.unravel_index(int(np.argmax(window)), window.shape))
-    if heightmaps.height[top[0], top[1]] < TABLE_LEVEL:
-        return None  # bare table: nothing there to strike (and a miss there tells the RF estimate is off)
-    return int(top[0]), int(top[1])
-
-
 def jaws_span(
     heightmaps: HeightMaps,
     position: np.ndarray,
@@ -185,10 +161,17 @@ def jaws_span(
     and the box top reaches on for 12. ``extent``: :func:`top_patch_extent` of the map, to share its work
     over many checks.
     """
-    top = _grasped_top(heightmaps, position)
-    if top is None:
+    center = heightmaps.world_to_pixel(np.asarray(position, dtype=float)[:2])
+    n = int(math.ceil(GRASPED_TOP_RADIUS / heightmaps.resolution))
+    low, high = np.maximum(center - n, 0), np.minimum(center + n + 1, heightmaps.shape)
+    if np.any(low >= high):
         return True
-    return (extent or top_patch_extent(heightmaps))(*top, yaw) <= gripper.stroke
+    window = heightmaps.height[low[0] : high[0], low[1] : high[1]]
+    top = low + np.array(np.unravel_index(int(np.argmax(window)), window.shape))  # the top the grasp closes on
+    if heightmaps.height[top[0], top[1]] < TABLE_LEVEL:
+        return True  # bare table: nothing there to strike (and a miss there tells the RF estimate is off)
+    reach = (extent or top_patch_extent(heightmaps))(int(top[0]), int(top[1]), yaw)
+    return reach <= gripper.stroke
 
 
 def closes_on_item(heightmaps: HeightMaps, position: np.ndarray) -> bool:

@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 
 from ..config import GraspingConfig
-from ..interfaces import CameraFrame, TagEstimate
+from ..interfaces import TagEstimate
 from ..motion import GRIPPER_OPEN, GraspOutcome, GraspPrimitive, top_down_pose
-from ..motion.links import own_body
-from ..perception.heightmap import HeightMapFusion, HeightMaps, without_spheres
+from ..motion.links import without_arm
+from ..perception.heightmap import HeightMapFusion, HeightMaps
 from .clearance import feasibility, transit_height
 from .observation import AttentionCrop, color_attention, rf_attention
 from .policy import GraspDecision
@@ -159,15 +159,11 @@ class GraspEnvironment:
             if camera[2, 3] < 0.15 or q is None:
                 continue
             self._move_joints(q)
-            workspace_map.integrate(self._capture())
+            workspace_map.integrate(without_arm(self.world.camera.capture(), self.world.robot))
             views += 1
         if views == 0:  # no estimate, or nothing reachable looks at it
-            workspace_map.integrate(self._capture())
+            workspace_map.integrate(without_arm(self.world.camera.capture(), self.world.robot))
         return workspace_map.heightmaps(), workspace_map.cautious_heightmaps()
-
-    def _capture(self) -> CameraFrame:
-        """A wrist frame with the arm masked out, as :meth:`SkillContext.capture` gives skills."""
-        return without_spheres(self.world.camera.capture(), own_body(self.world.robot))
 
     # Acting ---------------------------------------------------------------------------------------
 

@@ -14,7 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from ..config import WORKSPACE
-from ..interfaces import Robot
+from ..interfaces import CameraFrame, Robot
 from ..kinematics import UR5E, ArmModel, arm_spheres, sphere_centres
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "SELF_FILTER_MARGIN",
     "link_clearances",
     "own_body",
+    "without_arm",
     "way_clear",
 ]
 
@@ -43,7 +44,7 @@ SELF_FILTER_MARGIN = 0.02
 
 def own_body(robot: Robot, arm: ArmModel = UR5E, margin: float = SELF_FILTER_MARGIN) -> np.ndarray:
     """The arm where it stands as spheres (S, 4: world centre, radius), to mask it out of a frame with
-    :func:`~rfgrasp_bt.perception.heightmap.without_spheres` (as :meth:`SkillContext.capture` does).
+    :func:`~rfgrasp_bt.perception.heightmap.without_spheres` (:func:`without_arm`).
 
     The wrist camera sees the arm's own forearm and fingers (from an elbow-low start, from a look-down); fused,
     they become obstacles that cast occluded regions, and a pinch search takes a link in view for the highest
@@ -53,6 +54,14 @@ def own_body(robot: Robot, arm: ArmModel = UR5E, margin: float = SELF_FILTER_MAR
     centres = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose(), arm, spheres)
     radii = np.array([s.radius + margin for s in spheres])
     return np.column_stack([centres, radii])
+
+
+def without_arm(frame: CameraFrame, robot: Robot) -> CameraFrame:
+    """``frame`` with no return on the arm where it stands (:func:`own_body`): what skills and the grasp training
+    fuse and search."""
+    from ..perception.heightmap import without_spheres
+
+    return without_spheres(frame, own_body(robot))
 
 
 def link_clearances(

@@ -109,7 +109,8 @@ def without_spheres(frame: CameraFrame, spheres: np.ndarray) -> CameraFrame:
     height, width = valid.shape
     K, T = np.asarray(frame.intrinsics, dtype=np.float64), np.asarray(frame.T_world_camera, dtype=np.float64)
     in_camera = (spheres[:, :3] - T[:3, 3]) @ T[:3, :3]  # centres in the camera frame
-    for (x, y, z), (centre, radius) in zip(in_camera, zip(spheres[:, :3], spheres[:, 3], strict=True), strict=True):
+    for (x, y, z), sphere in zip(in_camera, spheres, strict=True):
+        centre, radius = sphere[:3], float(sphere[3])
         if z + radius <= 0.0:
             continue  # behind the camera
         window = (slice(0, height), slice(0, width))
