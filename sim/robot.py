@@ -7,9 +7,11 @@ advances a set-point along that path within the joint velocity limits (scaled by
 control, UR5e torque limits) track the set-point, so the arm is a dynamic body that can push and be
 blocked, never teleported; while blocked (following error over :attr:`SimRobot.MAX_FOLLOWING_ERROR`)
 the set-point waits instead of running ahead. A new command replaces the motion in progress and starts from the
-current set-point. Motions carry no acceleration limit (set-point velocity steps; the motors smooth
-them): a simplification of the UR controller. The fingers are position-controlled with a force
-limit, so they stop on an object and keep squeezing it.
+current set-point. The set-point speeds up and slows down along its path in
+:attr:`SimRobot.ACCELERATION_TIME` (a trapezoidal profile, as the UR controller's ``moveL``/``moveJ``
+accelerations give): a step from rest to full speed within one physics step jolted items held by their
+slanted faces out of the jaws at the start of a carry's lift (stress sorting seed 251). The fingers are
+position-controlled with a force limit, so they stop on an object and keep squeezing it.
 """
 
 from __future__ import annotations
@@ -68,6 +70,9 @@ class SimRobot:
     #: torque limit but does not wind up a lead that would whip it forward once it comes free.
     #: Unobstructed tracking stays under 0.04 rad.
     MAX_FOLLOWING_ERROR = 0.08
+    #: Seconds from rest to full speed along a path, and from full speed to rest at its end: the linear speed
+    #: over the UR cell's default tool acceleration (0.15 m/s over 0.5 m/s^2); joint moves ramp alike.
+    ACCELERATION_TIME = 0.3
 
     def __init__(
         self,
@@ -110,6 +115,8 @@ class SimRobot:
             p.resetJointState(body_id, j, gripper.stroke / 2, physicsClientId=client)
         self._setpoint = q0.copy()
         self._setpoint_velocity = np.zeros(arm.dof)
+        #: How fast the set-point moves along its path, as a fraction of the speed its limits allow (0: at rest).
+        self._path_rate = 0.0
         #: Joint waypoints still to pass, each with its TCP position on Cartesian paths (else None).
         self._path: list[tuple[np.ndarray, np.ndarray | None]] = []
         self._gripper_target = gripper.stroke
@@ -154,6 +161,7 @@ class SimRobot:
             p.resetJointState(self.body_id, j, value, physicsClientId=self._client)
         self._setpoint = q.copy()
         self._setpoint_velocity = np.zeros(self.arm.dof)
+        self._path_rate = 0.0
         self._path = []
         self._apply_motors()
 
@@ -217,6 +225,7 @@ class SimRobot:
         self._path = []
         self._setpoint = self.joint_positions()
         self._setpoint_velocity = np.zeros(self.arm.dof)
+        self._path_rate = 0.0
         self._gripper_target = self.gripper_opening()
 
     # Simulation ------------------------------------------------------------------------------------
@@ -228,17 +237,16 @@ class SimRobot:
     def substep(self) -> None:
         """Advance the set-point by one physics step and send the motor commands."""
         previous = self._setpoint.copy()
-        budget = self._dt
-        if self._path and np.max(np.abs(self.joint_positions() - self._setpoint)) > self.MAX_FOLLOWING_ERROR:
-            budget = 0.0
         limits = self.arm.velocity_limits * self.joint_speed_scale
+        if not self._path or np.max(np.abs(self.joint_positions() - self._setpoint)) > self.MAX_FOLLOWING_ERROR:
+            self._path_rate = 0.0  # at rest, or blocked: the set-point waits for the arm
+        else:
+            self._path_rate = self._ramped_rate(limits)
+        budget = self._path_rate * self._dt
         while self._path and budget > 1e-12:
             goal, goal_tcp = self._path[0]
+            needed = self._time_to(self._setpoint, goal, goal_tcp, limits)
             delta = goal - self._setpoint
-            needed = float(np.max(np.abs(delta) / limits))
-            if goal_tcp is not None:
-                here = tool_pose(self._setpoint, self.base_pose, self.arm)[:3, 3]
-                needed = max(needed, float(np.linalg.norm(goal_tcp - here)) / self.linear_speed)
             if needed <= budget:
                 self._setpoint = goal.copy()
                 self._path.pop(0)
@@ -249,6 +257,29 @@ class SimRobot:
         self._setpoint_velocity = (self._setpoint - previous) / self._dt
         self._apply_motors()
         self._recent_openings.append(self.gripper_opening())
+
+    def _time_to(self, q: np.ndarray, goal: np.ndarray, goal_tcp: np.ndarray | None, limits: np.ndarray) -> float:
+        """Seconds from joints ``q`` to the waypoint ``goal`` at full speed (the joint limits; the tool's on lines)."""
+        needed = float(np.max(np.abs(goal - q) / limits))
+        if goal_tcp is not None:
+            here = tool_pose(q, self.base_pose, self.arm)[:3, 3]
+            needed = max(needed, float(np.linalg.norm(goal_tcp - here)) / self.linear_speed)
+        return needed
+
+    def _ramped_rate(self, limits: np.ndarray) -> float:
+        """The path rate of this physics step: up by ``dt / ACCELERATION_TIME`` from the last, at most 1, and low
+        enough to come to rest at the path's end within the acceleration (one step's ramp at least, so it gets
+        there). Only the waypoints within the stopping distance are looked at."""
+        ramp = self.ACCELERATION_TIME
+        stopping = self._path_rate**2 * ramp / 2 + self._dt
+        remaining, q = 0.0, self._setpoint
+        for goal, goal_tcp in self._path:
+            remaining += self._time_to(q, goal, goal_tcp, limits)
+            q = goal
+            if remaining > stopping:
+                break
+        step = self._dt / ramp
+        return max(step, min(1.0, self._path_rate + step, math.sqrt(2.0 * remaining / ramp)))
 
     def _apply_motors(self) -> None:
         p.setJointMotorControlArray(

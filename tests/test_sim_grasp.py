@@ -127,6 +127,9 @@ def test_soft_cover_is_picked_by_a_fold_and_set_aside():
         place = world.places()["set_aside"]
         assert robot.command_tool_pose(top_down_pose(place.center + [0, 0, 0.2], angle))
         world.run_until_motion_done(10.0)
+        # Lowered before the jaws open, as set_aside does: dropped from 20 cm a cloth lands where it swings to.
+        assert robot.command_tool_pose(top_down_pose(place.center + [0, 0, 0.14], angle), linear=True)
+        world.run_until_motion_done(8.0)
         robot.command_gripper(robot.gripper.stroke)
         for _ in range(40):
             world.step()
