@@ -188,3 +188,45 @@ def test_a_box_beside_the_arm_is_planned_around_when_many_boxes_crowd_the_region
     assert len(boxes) > config.max_boxes
     result = GBSPPlanner(config).plan(scene.q0, scene.regions, scene.tag, boxes)
     assert_constraints_hold(result, [wall], config)
+
+
+def test_handed_jacobian_is_casadis_own_to_the_bit() -> None:
+    """The solver's Jacobian, assembled from one per time step, equals casadi's AD of the whole problem exactly:
+    the solver's iterates amplify any rounding difference (3e-17 moved a plan by 0.6 rad)."""
+    scene = planner_scene(2, regions=3)
+    planner = GBSPPlanner()
+    setup = planner._setup(scene.q0, scene.regions, scene.tag, scene.tag, scene.boxes, 0)
+    problem = setup.problem
+    own = problem.nlp.factory("own", ["x", "p"], ["f", "grad:f:x", "g", "jac:g:x"])
+    assert problem.jac_fg.sparsity_out(3) == own.sparsity_out(3)
+    rng = np.random.default_rng(0)
+    for slope in planner.config.slopes:
+        v = rng.uniform(-1.0, 1.0, problem.nlp.size1_in(0))
+        p = setup.params.vector(slope)
+        expected = [np.asarray(e) for e in own(v, p)]
+        for got, want in zip(problem.jac_fg(v, p), expected, strict=True):
+            np.testing.assert_array_equal(np.asarray(got), want)
+        g, jacobian = problem.jac_g(v, p)
+        np.testing.assert_array_equal(np.asarray(g), expected[2])
+        np.testing.assert_array_equal(np.asarray(jacobian), expected[3])
+
+
+def test_plans_are_those_of_casadis_own_jacobian(monkeypatch: pytest.MonkeyPatch) -> None:
+    scene = planner_scene(0, regions=3)
+
+    def plans() -> list[PlanResult]:
+        planner = GBSPPlanner()
+        first = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+        q = first.joint_trajectory[3]
+        return [first, planner.plan(q, scene.regions, scene.tag, scene.boxes, elapsed_steps=3, executed_steps=3)]
+
+    handed = plans()
+    options = GBSPPlanner._solver_options
+
+    def without_jacobian(self: GBSPPlanner, problem: gbsp._Problem) -> dict:
+        return {k: v for k, v in options(self, problem).items() if k != "jac_fg"}
+
+    monkeypatch.setattr(GBSPPlanner, "_solver_options", without_jacobian)
+    for ours, casadis in zip(handed, plans(), strict=True):
+        np.testing.assert_array_equal(ours.joint_trajectory, casadis.joint_trajectory)
+        assert ours.cost == casadis.cost and ours.iterations == casadis.iterations

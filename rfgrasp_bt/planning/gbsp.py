@@ -10,7 +10,8 @@ arm's collision spheres above the table and outside every obstacle box.
 Solver: casadi ``sqpmethod`` (limited-memory BFGS, qpOASES QPs), the fastest here (see
 ``benchmarks/bench_planning.py``); ``ipopt`` (L-BFGS) is a config switch. The problem is built once per
 (regions, boxes) shape as an SX graph and cached per process (regions are padded to ``max_regions``,
-boxes to a few bucket sizes); each planner owns its solver instances. The solver starts from a
+boxes to a few bucket sizes); each planner owns its solver instances, handed the constraint Jacobian
+assembled from one Jacobian per time step (casadi's own, to the bit, at half the cost). The solver starts from a
 feasible guess (the seed clipped to the constraints, or the previous plan shifted by the executed
 steps), the sigmoid slope is raised in an outer loop (each stage warm-started) until the soft model
 is close to the 0/1 one (Kahn et al. 2015), and an unconverged but feasible iterate is accepted
@@ -127,6 +128,8 @@ class PlanResult:
 @dataclass
 class _Problem:
     nlp: ca.Function  # (x, p) -> (f, g), x in units of the step limit
+    jac_g: ca.Function  # (x, p) -> (g, dg/dx): casadi's own Jacobian of nlp to the bit, at half the cost
+    jac_fg: ca.Function  # (x, p) -> (f, df/dx, g, dg/dx), the same for sqpmethod
     evaluate: ca.Function | _Memoised  # (U, P) -> (control cost, uncertainty cost, traces (M x T+1), g)
     lbg: np.ndarray
     ubg: np.ndarray
@@ -276,13 +279,18 @@ class GBSPPlanner:
         return _PROBLEMS[key]
 
     def _step_function(self, M: int, B: int) -> ca.Function:
-        """One time step as an SX function: (q, Sigma eigenvalues, parameters) -> (next eigenvalues, g_t).
+        """One time step as an SX function: (q, Sigma eigenvalues, parameters) -> (next eigenvalues, g_t, J_t).
 
         Built once in Python and called T times on SX symbols (casadi inlines the calls in C++), so the
         Python-side construction costs one step instead of T while the problem stays one fast SX graph.
+        ``J_t`` is dg_t/dv at ``q + step_limit * v``, v = 0 (a joint step in units of the step limit, as
+        the solver sees it): differentiated so, it takes the very operations casadi's forward AD of the
+        whole problem takes, and gives its Jacobian to the bit (a plan's iterates amplify any rounding).
         """
         cfg, n = self.config, self.arm.dof
-        q = ca.SX.sym("q", n)
+        q_start = ca.SX.sym("q", n)
+        v = ca.SX.sym("v", n)
+        q = q_start + cfg.step_limit * v
         lam = ca.SX.sym("lam", 3, M)
         means = ca.SX.sym("means", 3, M)
         boxes = ca.SX.sym("boxes", BOX_ROWS, B)
@@ -303,7 +311,9 @@ class GBSPPlanner:
         g += [c[2] - r for c, r in zip(centres, radii, strict=True)]
         for b in range(B):
             g += [box_distance(c, boxes[:, b]) - r for c, r in zip(centres, radii, strict=True)]
-        return ca.Function("step", [q, lam, means, boxes, skip, slope], [ca.horzcat(*columns), ca.vertcat(*g)])
+        g_t = ca.vertcat(*g)
+        outputs = ca.substitute([ca.horzcat(*columns), g_t, ca.jacobian(g_t, v)], [v], [ca.SX.zeros(n)])
+        return ca.Function("step", [q_start, lam, means, boxes, skip, slope], outputs)
 
     def _build(self, M: int, B: int) -> _Problem:
         cfg, n, T = self.config, self.arm.dof, self.config.horizon
@@ -328,28 +338,38 @@ class GBSPPlanner:
         lam = lam0
         traces = [ca.sum1(lam0)]
         g = []
+        g_jacobians = []  # dg_t/dq_t per step limit
         q = q0
         for t in range(T):
             q = q + U[:, t]
-            lam, g_t = step(q, lam, means, boxes, skip, slope)
+            lam, g_t, jac_t = step(q, lam, means, boxes, skip, slope)
             trace = ca.sum1(lam)
             traces.append(trace)
             uncertainty = uncertainty + ca.dot(betas[:, t], trace.T)
             g.append(g_t)
+            g_jacobians.append(jac_t)
         g_all = ca.vertcat(*g)
+        # g_t depends on the steps only through q_t = q_0 + u_0 + .. + u_t, so dg_t/du_s = dg_t/dq_t for
+        # every s <= t: copies of one block. casadi's AD of g(u) propagates one direction per step and
+        # joint through the whole graph (the Jacobian took half the solve); this differentiates each step once.
+        zero = ca.SX(block, n)
+        jac_all = ca.blockcat([[g_jacobians[t] if s <= t else zero for s in range(T)] for t in range(T)])
         control = ca.sumsqr(U) * cfg.alpha
         x = ca.vec(U)
         evaluate = ca.Function("evaluate", [x, P], [control, uncertainty, ca.vertcat(*traces), g_all])
         # The solver works on joint steps in units of the step limit (each in [-1, 1]): better scaled.
         v = ca.SX.sym("v", x.shape[0])
-        scaled = ca.Function("scaled", [x, P], [control + uncertainty, g_all])(cfg.step_limit * v, P)
-        nlp = ca.Function("nlp", [v, P], [scaled[0], scaled[1]], ["x", "p"], ["f", "g"])
-        return _Problem(nlp, evaluate, np.tile(lbg_t, T), np.tile(ubg_t, T), block)
+        f_v, g_v, jac_v = ca.Function("scaled", [x, P], [control + uncertainty, g_all, jac_all])(cfg.step_limit * v, P)
+        nlp = ca.Function("nlp", [v, P], [f_v, g_v], ["x", "p"], ["f", "g"])
+        jac_g = ca.Function("nlp_jac_g", [v, P], [g_v, jac_v])
+        jac_fg = ca.Function("nlp_jac_fg", [v, P], [f_v, ca.gradient(f_v, v), g_v, jac_v])
+        return _Problem(nlp, jac_g, jac_fg, evaluate, np.tile(lbg_t, T), np.tile(ubg_t, T), block)
 
-    def _solver_options(self) -> dict[str, Any]:
+    def _solver_options(self, problem: _Problem) -> dict[str, Any]:
         cfg = self.config
         if cfg.solver == "ipopt":
             opts: dict[str, Any] = {
+                "jac_g": problem.jac_g,
                 "ipopt.print_level": 0,
                 "print_time": False,
                 "ipopt.sb": "yes",
@@ -360,6 +380,7 @@ class GBSPPlanner:
             }
         elif cfg.solver == "sqpmethod":
             opts = {
+                "jac_fg": problem.jac_fg,
                 "qpsol": "qpoases",
                 "qpsol_options": {"printLevel": "none", "error_on_fail": False},
                 "hessian_approximation": "limited-memory",
@@ -396,9 +417,10 @@ class GBSPPlanner:
     def _solver(self, n_regions: int, n_boxes: int) -> ca.Function:
         key = (n_regions, n_boxes)
         if key not in self._solvers:
-            nlp = self._problem(n_regions, n_boxes).nlp
+            problem = self._problem(n_regions, n_boxes)
+            opts = self._solver_options(problem)
             with _native_stdout_silenced():  # qpOASES prints its licence banner from C++ on creation
-                self._solvers[key] = ca.nlpsol("gbsp", self.config.solver, nlp, self._solver_options())
+                self._solvers[key] = ca.nlpsol("gbsp", self.config.solver, problem.nlp, opts)
         return self._solvers[key]
 
     def plan(
