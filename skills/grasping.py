@@ -11,7 +11,9 @@ wires them otherwise), reads the tag again and tests whether it moved with the t
 The network decides on an 11 cm crop; what it cannot see there is checked before a grasp is taken
 (:meth:`GraspPolicy.decide`'s ``feasible``, :func:`rfgrasp_bt.grasping.clearance.feasibility`): the palm
 and the open fingers must clear the fused map (they reach past the crop, into a tall box or onto a
-divider beside the target) and the arm must reach the grasp (IK at either half turn); the best grasp
+divider beside the target) and the arm must reach the grasp (IK at either half turn) with its links off
+the map, in the other wrist configuration where the nearest one hangs the wrist over a box's edge
+(:mod:`rfgrasp_bt.motion.wrist`; the grasp primitive then turns into it above the grasp); the best grasp
 that passes is taken. The check reads the cautious map (what no frame saw may stand there: a box never in
 view is no table); where nothing passes it, the arm looks straight down over the target (the gap beside a
 tall box, or the box's top, may have been seen only from the side, or not at all) and decides again on the
@@ -28,6 +30,7 @@ is chosen to keep the wrist camera clear of the fused map (see ``clearer_half_tu
 from __future__ import annotations
 
 from concurrent.futures import Future
+from functools import partial
 from typing import TYPE_CHECKING, TypeAlias
 
 import numpy as np
@@ -38,6 +41,7 @@ from rfgrasp_bt.grasping.clearance import arm_transit_height, feasibility, trans
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.motion import GraspPrimitive, MotionScript, look_down_steps
+from rfgrasp_bt.motion.wrist import wrist_turn
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
 
@@ -218,9 +222,14 @@ class AttemptGrasp(Skill):
             transit_height=arm_transit_height(
                 robot, self._map.obstacle_distance, decision.position, decision.yaw, transit
             ),
+            wrist_turn=partial(wrist_turn, robot, self._map.obstacle_distance),
         )
+        turned = ""
+        if self._primitive.turn is not None:
+            self.ctx.metrics.add("grasp_wrist_turns")
+            turned = f", the wrist turned over {self._primitive.turn.height:.2f} m above it"
         self.feedback_message = (
-            f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f})"
+            f"grasping at {np.round(self._decision.position, 3).tolist()} (Q {self._decision.q_value:.2f}){turned}"
         )
         return Status.RUNNING
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
+from voxel_cubes import voxel_cube
 
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.grasping.clearance import arm_transit_height, links_clear
@@ -27,14 +27,6 @@ def robot() -> Iterator[object]:
     world.close()
 
 
-def _cube(centre: np.ndarray, half: float = 0.03, step: float = 0.01) -> Callable[[np.ndarray], np.ndarray]:
-    """The map's obstacle distance with one solid cube of voxel centres round ``centre``."""
-    axis = np.arange(-half, half + 1e-9, step)
-    points = np.asarray(centre) + np.stack(np.meshgrid(axis, axis, axis), axis=-1).reshape(-1, 3)
-    tree = cKDTree(points)
-    return lambda query: tree.query(np.atleast_2d(query))[0]
-
-
 def _forearm(q: np.ndarray) -> np.ndarray:
     spheres = tuple(s for s in arm_spheres() if s.name.startswith("forearm"))
     return sphere_centres(q, WORKSPACE.base_pose(), spheres=spheres)
@@ -43,9 +35,9 @@ def _forearm(q: np.ndarray) -> np.ndarray:
 def test_a_grasp_whose_forearm_would_stand_in_a_mapped_wall_is_not_clear(robot: object) -> None:
     q = robot.solve_ik(top_down_pose(GRASP, YAW))  # type: ignore[attr-defined]
     assert q is not None
-    wall = _cube(_forearm(q)[2])
+    wall = voxel_cube(_forearm(q)[2])
     assert not links_clear(wall)(q)
-    assert links_clear(_cube(np.array([-0.3, -0.5, 0.05])))(q), "a box far from the arm does not count"
+    assert links_clear(voxel_cube(np.array([-0.3, -0.5, 0.05])))(q), "a box far from the arm does not count"
 
 
 def test_a_box_edge_under_the_wrist_counts_only_where_the_wrist_is_checked(robot: object) -> None:
@@ -54,10 +46,11 @@ def test_a_box_edge_under_the_wrist_counts_only_where_the_wrist_is_checked(robot
     assert q is not None
     wrist = tuple(s for s in arm_spheres() if s.name == "wrist1")
     centre = sphere_centres(q, WORKSPACE.base_pose(), spheres=wrist)[0]
-    box_top = _cube(centre - [0.0, 0.0, 0.08])  # its top 5 cm under the wrist's centre, inside the sphere
+    box_top = voxel_cube(centre - [0.0, 0.0, 0.08])  # its top 5 cm under the wrist's centre, inside the sphere
     assert links_clear(box_top)(q), "the upper arm and forearm clear it"
     assert not links_clear(box_top, wrist=True)(q)
-    assert links_clear(_cube(centre - [0.0, 0.0, 0.12]), wrist=True)(q), "a box 9 cm under the wrist does not count"
+    lower = voxel_cube(centre - [0.0, 0.0, 0.12])
+    assert links_clear(lower, wrist=True)(q), "a box 9 cm under the wrist does not count"
 
 
 def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: object) -> None:
@@ -66,7 +59,7 @@ def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: ob
     q_above = robot.solve_ik(above)  # type: ignore[attr-defined]
     assert q_above is not None
     wall_centre = _forearm(q_above)[1]  # where the forearm passes arriving over the grasp at the low height
-    wall = _cube(wall_centre)
+    wall = voxel_cube(wall_centre)
     start = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose())  # type: ignore[attr-defined]
     assert np.min(wall(start)) > 0.1, "the wall is nowhere near the arm where it stands"
 
@@ -76,7 +69,7 @@ def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: ob
     spheres = tuple(s for s in arm_spheres() if s.name.startswith("forearm"))
     radii = np.array([s.radius for s in spheres])
     assert np.all(wall(_forearm(q_high)) - radii >= ARM_CLEARANCE)
-    nothing = _cube(np.array([-0.3, -0.5, 0.05]))
+    nothing = voxel_cube(np.array([-0.3, -0.5, 0.05]))
     assert arm_transit_height(robot, nothing, GRASP, YAW, low) == low  # type: ignore[arg-type]
 
 
@@ -90,7 +83,7 @@ def test_a_route_whose_forearm_sweeps_through_a_wall_is_not_clear(robot: object)
     standing = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose())  # type: ignore[attr-defined]
     passing = _forearm(q_mid)
     away = passing[np.argmax([np.min(np.linalg.norm(standing - p, axis=1)) for p in passing])]
-    wall = _cube(away)  # where the forearm passes halfway along, away from where the arm stands
+    wall = voxel_cube(away)  # where the forearm passes halfway along, away from where the arm stands
     assert np.min(wall(standing)) > 0.1
     assert not way_clear(robot, wall, [corner])  # type: ignore[arg-type]
-    assert way_clear(robot, _cube(np.array([-0.3, -0.5, 0.05])), [corner])  # type: ignore[arg-type]
+    assert way_clear(robot, voxel_cube(np.array([-0.3, -0.5, 0.05])), [corner])  # type: ignore[arg-type]

@@ -16,9 +16,10 @@ import numpy as np
 
 from ..interfaces import Robot
 from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
-from ..motion.grasp import wrist_points
+from ..motion.grasp import APPROACH_HEIGHT, wrist_points
 from ..motion.links import link_clearances, way_clear
-from ..motion.poses import top_down_pose
+from ..motion.poses import tool_yaw, top_down_pose
+from ..motion.wrist import wrist_turn
 
 if TYPE_CHECKING:  # scipy is imported when a map is built, not when this module loads
     from ..perception.heightmap import HeightMaps
@@ -283,16 +284,27 @@ def arm_reaches(
     obstacle_distance: Callable[[np.ndarray], np.ndarray] | None = None,
     wrist: bool = False,
     seed: np.ndarray | None = None,
+    other_wrist: bool = False,
 ) -> Callable[[np.ndarray], bool]:
     """Whether the arm reaches a tool pose (IK from ``seed``, else from where it stands) with its upper arm and
     forearm (and, with ``wrist``, its wrist) out of ``obstacle_distance``'s obstacles (:func:`links_clear`).
+    With ``other_wrist``, also where the nearest configuration's links meet the map but the other wrist
+    configuration's clear it, turned into above the grasp (:func:`~rfgrasp_bt.motion.wrist.wrist_turn`, from
+    the grasp primitive's lowest approach): the primitive then grasps so.
 
     Pass ``seed`` to call it off the control thread: IK from an explicit seed reads no robot state."""
     arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance, wrist=wrist)
 
     def reaches(pose: np.ndarray) -> bool:
         q = robot.solve_ik(pose, seed)
-        return q is not None and (arm_clear is None or arm_clear(q))
+        if q is None:
+            return False
+        if arm_clear is None or arm_clear(q):
+            return True
+        if not other_wrist or obstacle_distance is None:
+            return False
+        turn = wrist_turn(robot, obstacle_distance, pose[:3, 3], tool_yaw(pose), APPROACH_HEIGHT, seed)
+        return turn is not None
 
     return reaches
 
@@ -306,13 +318,14 @@ def feasibility(
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
     close on fits between them and is no fixture's edge, and at one of the two half turns the wrist camera clears
     the map and the arm reaches (IK) with its upper arm and forearm (and, with ``wrist``, its wrist) out of
-    ``obstacle_distance``'s obstacles (:func:`arm_reaches`; the map's, where there is one).
+    ``obstacle_distance``'s obstacles, in the other wrist configuration where the nearest one's meet them
+    (:func:`arm_reaches`; the map's, where there is one).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
     """
 
     extent = top_patch_extent(heightmaps)
-    reaches = arm_reaches(robot, obstacle_distance, wrist=wrist)
+    reaches = arm_reaches(robot, obstacle_distance, wrist=wrist, other_wrist=True)
 
     def feasible(decision: GraspDecision) -> bool:
         if not palm_clears(heightmaps, decision.position, decision.yaw):

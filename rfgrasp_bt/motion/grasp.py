@@ -2,11 +2,11 @@
 
 open -> rise (straight up to the transit height, when the tool is lower) -> approach (straight line,
 level, to above the grasp point, jaws open; a joint move where the line would not end on the IK branch the
-descent can use) -> descend
-(straight line) -> close -> lift (straight line) -> done. The transit height clears what the map shows
-between the tool and the grasp, so the arm never sweeps through an occluder on the way in; an approach
-that still ends short of the grasp (stopped by something the map missed) ends the attempt there.
-Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
+descent can use) -> turn (only where the grasp needs the other wrist configuration, :mod:`.wrist`: a joint
+move into it above the grasp) -> descend (straight line) -> close -> lift (straight line) -> done. The
+transit height clears what the map shows between the tool and the grasp, so the arm never sweeps through an
+occluder on the way in; an approach that still ends short of the grasp (stopped by something the map missed)
+ends the attempt there. Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
 :meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
 settled and returns whether the primitive is still running. A phase that does not settle within its
 time budget (:data:`PHASE_TIMEOUTS`: a descent stalled on something, an arm tracking a load) is
@@ -34,10 +34,12 @@ from ..kinematics import UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
 from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
+from .wrist import WristTurn
 
 __all__ = [
     "GRASP_FAILURES",
     "APPROACH_BLOCKED",
+    "APPROACH_HEIGHT",
     "DESCENT_BLOCKED",
     "JAWS_FORCED",
     "MAX_DESCEND_JOINT_STEP",
@@ -48,6 +50,8 @@ __all__ = [
     "wrist_points",
 ]
 
+#: How high (m) above the grasp point the descent starts, at the least.
+APPROACH_HEIGHT = 0.12
 #: Largest joint rotation (rad) of a descend that cannot go in a straight line (see ``_descend``): a 12 cm
 #: descent turns the shoulder and wrist about 0.65 rad; a change of IK branch turns them 1.5 rad or more.
 MAX_DESCEND_JOINT_STEP = 1.0
@@ -63,7 +67,7 @@ APPROACH_BLOCKED = 0.02
 #: Jaws that end wider than fully open (m, beyond GRIPPER_OPEN) are forced apart by a wall between them.
 JAWS_FORCED = 0.002
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
-PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
+PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "turn": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
 #: Why a grasp held nothing (:attr:`GraspOutcome.failure`), in the order the primitive can meet them.
 GRASP_FAILURES = ("unreachable", "approach_blocked", "descent_blocked", "lift_stalled", "jaws_forced", "nothing_held")
 
@@ -89,7 +93,7 @@ class GraspOutcome:
 class GraspPrimitive:
     """One grasp attempt at a world point and jaw yaw."""
 
-    PHASES = ("open", "rise", "approach", "descend", "close", "lift", "done")
+    PHASES = ("open", "rise", "approach", "turn", "descend", "close", "lift", "done")
 
     def __init__(
         self,
@@ -97,17 +101,20 @@ class GraspPrimitive:
         position: np.ndarray,
         yaw: float,
         control_period: float,
-        approach_height: float = 0.12,
+        approach_height: float = APPROACH_HEIGHT,
         lift_height: float = 0.15,
         held_opening: float = HELD_AFTER_LIFT,
         clearance: Callable[[np.ndarray], np.ndarray] | None = None,
         transit_height: float | None = None,
         arm: ArmModel = UR5E,
         opening: float = GRIPPER_OPEN,
+        wrist_turn: Callable[[np.ndarray, float, float], WristTurn | None] | None = None,
     ) -> None:
         """``transit_height``: the world z the tool keeps while it moves across to the grasp (at least
         ``approach_height`` above the grasp point); None for just that. ``opening``: the jaw opening on the
-        way down (narrower than full to pass between the folds of a cover)."""
+        way down (narrower than full to pass between the folds of a cover). ``wrist_turn``: (position, yaw,
+        lowest height above it) -> the turn into the other wrist configuration the grasp needs, or None
+        (:func:`.wrist.wrist_turn` over the map); asked once the half turn and the approach height are set."""
         self.robot = robot
         self.position = np.asarray(position, dtype=float)
         self.yaw = yaw_near(float(yaw), robot.tool_pose())
@@ -116,6 +123,9 @@ class GraspPrimitive:
         self.approach_height = approach_height
         if transit_height is not None:
             self.approach_height = max(approach_height, transit_height - float(self.position[2]))
+        self.turn = None if wrist_turn is None else wrist_turn(self.position, self.yaw, self.approach_height)
+        if self.turn is not None:
+            self.approach_height = max(self.approach_height, self.turn.height)
         self.lift_height = lift_height
         self.held_opening = held_opening
         self.opening = opening
@@ -185,6 +195,12 @@ class GraspPrimitive:
             return True
         elif self.phase == "approach":
             return self._approach()
+        elif self.phase == "turn":
+            assert self.turn is not None  # the phase is skipped without one
+            q = self.robot.solve_ik(self._pose(self.approach_height), seed=self.turn.joints)
+            if q is None:
+                return False
+            self.robot.command_joints(q)
         elif self.phase == "descend":
             return self._descend()
         elif self.phase == "close":
@@ -225,7 +241,7 @@ class GraspPrimitive:
             return False
         if not self._commanded:
             if not self._command():
-                if self.phase in ("approach", "descend") and not self._flipped:
+                if self.phase in ("approach", "turn", "descend") and not self._flipped:
                     # The same grasp with the wrist turned half a turn may be reachable.
                     self._flipped = True
                     self.yaw += math.pi
@@ -241,7 +257,7 @@ class GraspPrimitive:
         settled = self.robot.motion_done()
         if not settled and self._phase_ticks < self.max_phase_ticks[self.phase] and not self._descent_stalled():
             return True
-        if not settled and self.phase in ("open", "rise", "approach", "descend"):
+        if not settled and self.phase in ("open", "rise", "approach", "turn", "descend"):
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
             # the fingers where they are, which would stop them squeezing what they hold.
             self.robot.stop()
@@ -262,6 +278,8 @@ class GraspPrimitive:
                 )
                 return False
         following = self.PHASES[self.PHASES.index(self.phase) + 1]
+        if following == "turn" and self.turn is None:
+            following = "descend"
         if following == "done":
             if self._lift_stalled():
                 self.robot.stop()
