@@ -1,11 +1,12 @@
 """Which leaf of the tree was running when each contact of a bench trial began.
 
-    .venv/bin/python scripts/trace_contacts.py RESULTS.jsonl SCENARIO SEED [--system rfgrasp]
+    .venv/bin/python scripts/trace_contacts.py RESULTS.jsonl SCENARIO SEED [--system rfgrasp] [--leaves]
 
 Reruns the trial from its spec in a bench's ``results.jsonl`` (a lock-step trial is a function of its spec,
 so the rerun meets the same contacts) and prints a line per contact the world counts (a robot link other
 than the fingers on an item touching something: ``SimWorld.ground_truth.collision_log``), with the running
-leaf and its feedback, then the run's end status and contact count beside the recorded one.
+leaf and its feedback, then the run's end status and contact count beside the recorded one. ``--leaves``
+also prints every leaf's SUCCESS or FAILURE as it ends, with its feedback: the trial's story, skill by skill.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ def main() -> None:
     parser.add_argument("scenario")
     parser.add_argument("seed", type=int)
     parser.add_argument("--system", help="the system's key in the suite (rfgrasp, baseline); default: the first")
+    parser.add_argument("--leaves", action="store_true", help="also print each leaf's result as it ends")
     args = parser.parse_args()
     try:
         recorded = _recorded(args.results, args.scenario, args.seed, args.system)
@@ -54,10 +56,17 @@ def main() -> None:
     world = load_world(trial_scenario(spec), seed=spec.seed)
     log = world.ground_truth.collision_log
     reported = 0
+    statuses: dict[int, py_trees.common.Status] = {}
+    ended = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
 
     def on_tick(root: py_trees.behaviour.Behaviour, tick: int) -> None:
         nonlocal reported
-        running = [b for b in root.iterate() if not b.children and b.status == py_trees.common.Status.RUNNING]
+        leaves = [b for b in root.iterate() if not b.children]
+        for leaf in leaves if args.leaves else ():
+            if statuses.get(id(leaf)) != leaf.status and leaf.status in ended:
+                print(f"tick {tick} {leaf.name} {leaf.status.value}: {leaf.feedback_message}")
+            statuses[id(leaf)] = leaf.status
+        running = [b for b in leaves if b.status == py_trees.common.Status.RUNNING]
         leaf = running[0] if running else None
         for time, link, body in log[reported:]:
             doing = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None else "(no leaf running)"

@@ -113,7 +113,7 @@ def test_the_contact_trace_reruns_a_recorded_trial_and_meets_its_contacts(tmp_pa
     (recorded,) = ResultStore(outcome.results_path).results().values()
     script = Path(__file__).resolve().parents[1] / "scripts" / "trace_contacts.py"
     done = subprocess.run(
-        [sys.executable, str(script), str(outcome.results_path), "M1N1", "0"],
+        [sys.executable, str(script), str(outcome.results_path), "M1N1", "0", "--leaves"],
         capture_output=True,
         text=True,
         timeout=600,
@@ -123,8 +123,11 @@ def test_the_contact_trace_reruns_a_recorded_trial_and_meets_its_contacts(tmp_pa
     end = re.fullmatch(r"(\w+), (\d+) contacts \(recorded: (\w+), (\d+)\)", lines[-1])
     assert end is not None, lines[-1]
     assert (end[1], int(end[2])) == (recorded.status, recorded.collisions), "the rerun is the recorded trial"
-    assert len(lines) - 1 == recorded.collisions, "one line per contact"
-    assert all(" on " in line and " during " in line for line in lines[:-1])
+    leaves = [line for line in lines[:-1] if re.match(r"tick \d+ \w+ (SUCCESS|FAILURE): ", line)]
+    contacts = [line for line in lines[:-1] if line not in leaves]
+    assert len(contacts) == recorded.collisions, "one line per contact"
+    assert all(" on " in line and " during " in line for line in contacts)
+    assert any(line.split()[2] == "attempt_grasp" for line in leaves), "the leaves' results, the grasp's among them"
     missing = subprocess.run(
         [sys.executable, str(script), str(outcome.results_path), "M1N1", "7"], capture_output=True, text=True
     )

@@ -7,7 +7,8 @@
 - :mod:`.carry`: carrying a held item (lift, level carry round the base axis, release).
 - :mod:`.spots`: where an item goes down (spread along a place, a free spot near the work).
 - :mod:`.links`: the arm's links against the fused map (:func:`way_clear`: a route of straight legs).
-- :mod:`.grasp`: :class:`GraspPrimitive`, the ticked top-down grasp (open, rise, approach, descend, close, lift).
+- :mod:`.grasp`: :class:`GraspPrimitive`, the ticked top-down grasp (open, rise, approach, turn, descend, close, lift).
+- :mod:`.wrist`: the other wrist configuration of a top-down grasp, for a wrist that would hang over a box's edge.
 
 Everything goes through :class:`rfgrasp_bt.interfaces.Robot`, never the simulator, and nothing here
 blocks: a skill advances a script or a primitive once per tick.
