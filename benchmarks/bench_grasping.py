@@ -4,7 +4,9 @@
     .venv/bin/python benchmarks/bench_grasping.py --evaluate   # + held-out grasp success of the shipped models
     .venv/bin/python benchmarks/bench_grasping.py --baseline-ref COMMIT --no-training  # decisions before/after
 
-One decision = the 16 rotations of one 11 x 11 cm crop through the network (no simulator). Training
+One decision = the 16 rotations of one 11 x 11 cm crop through the network (no simulator); its
+multiply-accumulates are counted over the convolutions, and the floor they set is printed at the speed this
+core reaches on a large float32 matrix product (the best a convolution lowered to one can do). Training
 iterations per minute are measured on the real loop (simulated grasp + two SGD steps + logging) over
 a few iterations in a temporary folder. Everything runs with one torch thread, as training does
 (``--threads`` changes it for the decision figures). ``--baseline-ref`` measures the networks on an
@@ -17,6 +19,7 @@ import argparse
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 
 import baseline
 import torch
@@ -37,6 +40,33 @@ def _observation() -> GraspObservation:
     return GraspObservation(color, height, kernel.astype(np.float32))
 
 
+def convolution_macs(network: torch.nn.Module, run: Callable[[], object]) -> int:
+    """Multiply-accumulates of the convolutions in one call of ``run`` (forward hooks count each output)."""
+    total = 0
+
+    def count(module: torch.nn.Module, inputs: object, output: torch.Tensor) -> None:
+        nonlocal total
+        assert isinstance(module, torch.nn.Conv2d)
+        kernel = module.kernel_size[0] * module.kernel_size[1]
+        total += output.numel() * kernel * module.in_channels // module.groups
+
+    hooks = [m.register_forward_hook(count) for m in network.modules() if isinstance(m, torch.nn.Conv2d)]
+    try:
+        run()
+    finally:
+        for hook in hooks:
+            hook.remove()
+    return total
+
+
+def matmul_gflops(threads: int, size: int = 1024, repeats: int = 5) -> float:
+    """float32 GFLOP/s of a ``size``-square matrix product with ``threads`` torch threads (median of ``repeats``)."""
+    torch.set_num_threads(threads)
+    a, b = torch.randn(size, size), torch.randn(size, size)
+    _, cpu = baseline.median_seconds(lambda: a @ b, repeats, warmup=1)
+    return 2 * size**3 / cpu / 1e9
+
+
 def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
     """One trunk: decision times (trainer and policy paths), SGD step time, and the Q maps themselves."""
     from types import SimpleNamespace
@@ -51,6 +81,7 @@ def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
     policy = GraspPolicy("rf", network)
     attention = SimpleNamespace(observation=obs)
     q = trainer.q_maps(obs)
+    macs = convolution_macs(network, lambda: trainer.q_maps(obs))
     decide_wall, decide_cpu = baseline.median_seconds(lambda: trainer.q_maps(obs), repeats, warmup=1)
     policy_wall, policy_cpu = baseline.median_seconds(lambda: policy.q_maps(attention), repeats, warmup=1)
     update_wall, update_cpu = baseline.median_seconds(
@@ -58,6 +89,7 @@ def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
     )
     return {
         "params": sum(p.numel() for p in network.parameters()) / 1e6,
+        "gmac": macs / 1e9,
         "decide_cpu": decide_cpu,
         "decide_wall": decide_wall,
         "policy_cpu": policy_cpu,
@@ -71,7 +103,9 @@ def networks(trunk: str, repeats: int, threads: int) -> dict[str, object]:
 def bench_networks(comparison: baseline.Comparison, threads: int) -> None:
     import numpy as np
 
+    peak = matmul_gflops(threads)
     print(f"one decision = 16 rotations of one crop; medians, ms; {threads} torch thread(s)")
+    print(f"this core, float32 1024^2 matrix product: {peak:.0f} GFLOP/s")
     for trunk, repeats in (("compact", 7), ("densenet121", 3)):
         runs = comparison.run("networks", trunk, repeats, threads)
         now, base = runs["now"], runs.get("base")
@@ -84,6 +118,11 @@ def bench_networks(comparison: baseline.Comparison, threads: int) -> None:
             f"{trunk:12s} {now['params']:6.2f} M params | decision cpu {figure('decide_cpu')} wall "
             f"{figure('decide_wall')} | policy.q_maps cpu {figure('policy_cpu')} | SGD step (1 rotation) cpu "
             f"{figure('update_cpu')} | median of {repeats}"
+        )
+        floor = 2 * now["gmac"] * 1e9 / (peak * 1e9) * 1000
+        print(
+            f"{'':12s} {now['gmac']:.2f} GMAC of convolutions per decision: {floor:.0f} ms at the matrix "
+            f"product's speed ({100 * floor / (now['decide_cpu'] * 1000):.0f} % of the decision's CPU time)"
         )
         if base is not None:
             q_now, q_base = np.asarray(now["q"], np.float32), np.asarray(base["q"], np.float32)
