@@ -114,3 +114,27 @@ def test_a_distractor_hidden_beside_a_target_at_the_reachs_edge_stays_on_the_tab
     assert np.linalg.norm(np.array(hidden["position"]) - target) == pytest.approx(0.07, abs=2e-3)
     with load_world(scene, seed=140) as world:
         assert "hidden_distractor" in world.bodies
+
+
+@pytest.mark.slow
+def test_a_soft_cover_never_lies_over_the_robots_pedestal() -> None:
+    """Stress soft_cover seed 277: a cover whose corner reached over the pedestal draped round the shoulder, which
+    touched it from the first tick on (15 of the run's 18 contacts)."""
+    from rfgrasp_bt.config import WORKSPACE
+    from rfgrasp_bt.sim.scenarios import generate_stress
+
+    for seed in (277, 31, 77):
+        scene = generate_stress("soft_cover", seed)
+        (cover,) = scene["covers"]
+        yaw = math.radians(cover["yaw_deg"])
+        offset = np.subtract(WORKSPACE.robot_base[:2], cover["position"])
+        local = [
+            math.cos(yaw) * offset[0] + math.sin(yaw) * offset[1],
+            -math.sin(yaw) * offset[0] + math.cos(yaw) * offset[1],
+        ]
+        gap = np.linalg.norm(np.maximum(np.abs(local) - 0.5 * np.array(cover["size"]), 0.0))
+        assert gap >= WORKSPACE.pedestal_radius + 0.05, f"seed {seed}: the cover reaches within {gap:.2f} m of the base"
+    with load_world(generate_stress("soft_cover", 277), seed=277) as world:
+        for _ in range(40):
+            world.step()
+        assert world.metrics()["collisions"] == 0, "nothing rests on the arm"

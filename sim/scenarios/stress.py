@@ -45,6 +45,9 @@ __all__ = ["STRESS_KINDS", "stress_scene"]
 STRESS_KINDS = ("single_target", "soft_cover", "multi_pile", "prioritized_sorting")
 _SET_ASIDE = (np.array([-0.30, 0.45]), 0.16)
 _BIN_SIZE = [0.24, 0.24, 0.10]
+#: A cover's flat footprint keeps this far (m) from the robot's pedestal: a cover that reached over it draped
+#: round the shoulder, which then touched it all run long (stress soft_cover seed 277: 15 of its 18 contacts).
+_COVER_BASE_CLEARANCE = 0.06
 
 
 def _rf(rng: np.random.Generator) -> dict[str, float]:
@@ -89,6 +92,14 @@ def _free_xy(rng: np.random.Generator, scene: dict[str, Any], radius: float, tri
     raise NoScene("no free spot")
 
 
+def _distance_to_rectangle(point: np.ndarray, centre: np.ndarray, size: list[float], yaw: float) -> float:
+    """Distance (m, in the table plane) from ``point`` to a rectangle of ``size`` at ``centre`` turned by ``yaw``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = point - centre
+    local = np.array([c * dx + s * dy, -s * dx + c * dy])
+    return float(np.linalg.norm(np.maximum(np.abs(local) - 0.5 * np.array(size), 0.0)))
+
+
 def _xy(v: np.ndarray) -> list[float]:
     return [round(float(v[0]), 3), round(float(v[1]), 3)]
 
@@ -103,9 +114,12 @@ def _soft_cover(rng: np.random.Generator) -> dict[str, Any]:
     scene["piles"] = [pile for pile in scene["piles"] if pile.get("around") != "target"]
     centre = np.array(target["position"]) + rng.normal(0.0, 0.03, 2)
     size = [round(float(rng.uniform(0.26, 0.34)), 3), round(float(rng.uniform(0.22, 0.36)), 3)]
-    scene["covers"] = [
-        {"name": "cover", "size": size, "position": _xy(centre), "yaw_deg": round(float(rng.uniform(-90, 90)), 1)}
-    ]
+    yaw_deg = round(float(rng.uniform(-90, 90)), 1)
+    if _distance_to_rectangle(np.array(WORKSPACE.robot_base[:2]), centre, size, math.radians(yaw_deg)) < (
+        WORKSPACE.pedestal_radius + _COVER_BASE_CLEARANCE
+    ):
+        raise NoScene("the cover would lie over the robot's pedestal")
+    scene["covers"] = [{"name": "cover", "size": size, "position": _xy(centre), "yaw_deg": yaw_deg}]
     reach = 0.5 * min(size)
     for obj in scene["objects"][1:]:  # what lies under the cover's edge would prop it up: move it away
         if np.linalg.norm(np.array(obj["position"]) - centre) < reach + 0.08:
