@@ -261,7 +261,7 @@ class GraspPrimitive:
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
             # the fingers where they are, which would stop them squeezing what they hold.
             self.robot.stop()
-        if self.phase == "approach":
+        if self.phase in ("approach", "turn"):  # a turn stopped half way leaves the tool off the pose above too
             short = float(np.linalg.norm(self.robot.tool_pose()[:3, 3] - self._pose(self.approach_height)[:3, 3]))
             if short > APPROACH_BLOCKED:
                 self._finish(
