@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as p
@@ -55,6 +56,22 @@ def pose_interpolation(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
     T[:3, :3] = _slerp_matrix(T0[:3, :3], T1[:3, :3], s)
     T[:3, 3] = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
     return T
+
+
+@dataclass
+class _Waypoint:
+    """A joint waypoint of the set-point's path, with the tool position a Cartesian path puts there (else None).
+
+    ``tool`` (forward kinematics of ``joints``) and ``time_from_previous`` (the segment's time at full speed from
+    the waypoint before) are fixed once the path is, so each is worked out once: the acceleration ramp looks several
+    waypoints ahead every physics step, and working them out again each time cost most of a linear motion's
+    simulation.
+    """
+
+    joints: np.ndarray
+    tcp: np.ndarray | None
+    tool: np.ndarray | None = field(default=None, repr=False)
+    time_from_previous: float | None = field(default=None, repr=False)
 
 
 class SimRobot:
@@ -117,8 +134,8 @@ class SimRobot:
         self._setpoint_velocity = np.zeros(arm.dof)
         #: How fast the set-point moves along its path, as a fraction of the speed its limits allow (0: at rest).
         self._path_rate = 0.0
-        #: Joint waypoints still to pass, each with its TCP position on Cartesian paths (else None).
-        self._path: list[tuple[np.ndarray, np.ndarray | None]] = []
+        #: Joint waypoints still to pass, each with its TCP position on Cartesian paths.
+        self._path: list[_Waypoint] = []
         self._gripper_target = gripper.stroke
         #: Jaw openings of the last 12 physics steps: the fingers have stalled when they barely change.
         self._recent_openings: deque[float] = deque(maxlen=12)
@@ -167,7 +184,7 @@ class SimRobot:
 
     def command_joints(self, q_target: np.ndarray) -> None:
         q = np.clip(np.asarray(q_target, dtype=float), self.arm.lower_limits, self.arm.upper_limits)
-        self._path = [(q, None)]
+        self._path = [_Waypoint(q, None)]
 
     def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
         pose = np.asarray(pose, dtype=float)
@@ -183,7 +200,7 @@ class SimRobot:
         dR = start[:3, :3].T @ pose[:3, :3]
         angle = math.acos(float(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
         n = max(1, math.ceil(max(distance / self.LINEAR_STEP, angle / 0.02)))
-        path: list[tuple[np.ndarray, np.ndarray | None]] = []
+        path: list[_Waypoint] = []
         q = start_q
         for k in range(1, n + 1):
             waypoint = pose_interpolation(start, pose, k / n)
@@ -191,7 +208,7 @@ class SimRobot:
             # A jump means the IK switched branch mid-line: that would not be a straight line.
             if q_next is None or np.max(np.abs(q_next - q)) > 0.3:
                 return False
-            path.append((q_next, waypoint[:3, 3].copy()))
+            path.append(_Waypoint(q_next, waypoint[:3, 3].copy()))
             q = q_next
         self._path = path
         return True
@@ -238,19 +255,21 @@ class SimRobot:
         """Advance the set-point by one physics step and send the motor commands."""
         previous = self._setpoint.copy()
         limits = self.arm.velocity_limits * self.joint_speed_scale
+        here = _Waypoint(self._setpoint, None)
         if not self._path or np.max(np.abs(self.joint_positions() - self._setpoint)) > self.MAX_FOLLOWING_ERROR:
             self._path_rate = 0.0  # at rest, or blocked: the set-point waits for the arm
         else:
-            self._path_rate = self._ramped_rate(limits)
+            self._path_rate = self._ramped_rate(here, limits)
         budget = self._path_rate * self._dt
         while self._path and budget > 1e-12:
-            goal, goal_tcp = self._path[0]
-            needed = self._time_to(self._setpoint, goal, goal_tcp, limits)
-            delta = goal - self._setpoint
+            goal = self._path[0]
+            needed = self._time_to(here, goal, limits)
+            delta = goal.joints - self._setpoint
             if needed <= budget:
-                self._setpoint = goal.copy()
+                self._setpoint = goal.joints.copy()
                 self._path.pop(0)
                 budget -= needed
+                here = goal  # the set-point at the waypoint: its forward kinematics are the waypoint's
             else:
                 self._setpoint = self._setpoint + delta * (budget / needed)
                 budget = 0.0
@@ -258,26 +277,29 @@ class SimRobot:
         self._apply_motors()
         self._recent_openings.append(self.gripper_opening())
 
-    def _time_to(self, q: np.ndarray, goal: np.ndarray, goal_tcp: np.ndarray | None, limits: np.ndarray) -> float:
-        """Seconds from joints ``q`` to the waypoint ``goal`` at full speed (the joint limits; the tool's on lines)."""
-        needed = float(np.max(np.abs(goal - q) / limits))
-        if goal_tcp is not None:
-            here = tool_pose(q, self.base_pose, self.arm)[:3, 3]
-            needed = max(needed, float(np.linalg.norm(goal_tcp - here)) / self.linear_speed)
+    def _time_to(self, start: _Waypoint, goal: _Waypoint, limits: np.ndarray) -> float:
+        """Seconds from ``start`` to the waypoint ``goal`` at full speed (the joint limits; the tool's on lines)."""
+        needed = float(np.max(np.abs(goal.joints - start.joints) / limits))
+        if goal.tcp is not None:
+            if start.tool is None:
+                start.tool = tool_pose(start.joints, self.base_pose, self.arm)[:3, 3]
+            needed = max(needed, float(np.linalg.norm(goal.tcp - start.tool)) / self.linear_speed)
         return needed
 
-    def _ramped_rate(self, limits: np.ndarray) -> float:
+    def _ramped_rate(self, here: _Waypoint, limits: np.ndarray) -> float:
         """The path rate of this physics step: up by ``dt / ACCELERATION_TIME`` from the last, at most 1, and low
         enough to come to rest at the path's end within the acceleration (one step's ramp at least, so it gets
-        there). Only the waypoints within the stopping distance are looked at."""
+        there). Only the waypoints within the stopping distance from ``here`` (the set-point) are looked at."""
         ramp = self.ACCELERATION_TIME
         stopping = self._path_rate**2 * ramp / 2 + self._dt
-        remaining, q = 0.0, self._setpoint
-        for goal, goal_tcp in self._path:
-            remaining += self._time_to(q, goal, goal_tcp, limits)
-            q = goal
+        remaining = self._time_to(here, self._path[0], limits)
+        for k in range(1, len(self._path)):
             if remaining > stopping:
                 break
+            goal = self._path[k]
+            if goal.time_from_previous is None:
+                goal.time_from_previous = self._time_to(self._path[k - 1], goal, limits)
+            remaining += goal.time_from_previous
         step = self._dt / ramp
         return max(step, min(1.0, self._path_rate + step, math.sqrt(2.0 * remaining / ramp)))
 
