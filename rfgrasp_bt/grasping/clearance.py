@@ -303,7 +303,7 @@ def arm_reaches(
             return True
         if not other_wrist or obstacle_distance is None:
             return False
-        turn = wrist_turn(robot, obstacle_distance, pose[:3, 3], tool_yaw(pose), APPROACH_HEIGHT, seed)
+        turn = wrist_turn(robot, obstacle_distance, pose[:3, 3], tool_yaw(pose), APPROACH_HEIGHT, seed, near=q)
         return turn is not None
 
     return reaches

@@ -19,14 +19,11 @@ import numpy as np
 
 from ..interfaces import Robot
 from ..kinematics import UR5E, ArmModel
-from .links import ALL_SPHERES, ARM_CLEARANCE, link_clearances
+from .links import ALL_SPHERES, ARM_CLEARANCE, LINKS, link_clearances
 from .poses import top_down_pose
 
-__all__ = ["GRASP_ARM_LINKS", "WRIST_TURN_CEILING", "WristTurn", "other_wrist_seed", "wrist_turn"]
+__all__ = ["WRIST_TURN_CEILING", "WristTurn", "other_wrist_seed", "wrist_turn"]
 
-#: The collision spheres (names' prefixes) a grasp's arm keeps off the map at the grasp pose: the upper arm, the
-#: forearm and the first two wrist links.
-GRASP_ARM_LINKS = ("upper_arm", "forearm", "wrist1", "wrist2")
 #: Heights (m above the grasp point) the turn is tried at: from the caller's lowest up in WRIST_TURN_STEP steps.
 WRIST_TURN_STEP = 0.05
 WRIST_TURN_CEILING = 0.45
@@ -66,15 +63,18 @@ def wrist_turn(
     lowest: float,
     seed: np.ndarray | None = None,
     arm: ArmModel = UR5E,
+    near: np.ndarray | None = None,
 ) -> WristTurn | None:
     """The turn into the other wrist configuration for a top-down grasp at ``position``, ``yaw``, where the nearest
-    configuration (IK from ``seed``, else from where the arm stands) puts :data:`GRASP_ARM_LINKS` on the map and the
-    other keeps them off it; None otherwise, or where no height from ``lowest`` (m above the grasp) up to
+    configuration (IK from ``seed``, else from where the arm stands; ``near``, where the caller solved it already)
+    puts the links above the tool end (:data:`~rfgrasp_bt.motion.links.LINKS`) on the map and the other keeps them
+    off it; None otherwise, or where no height from ``lowest`` (m above the grasp) up to
     :data:`WRIST_TURN_CEILING` lets the arm turn clear."""
-    links = link_clearances(obstacle_distance, GRASP_ARM_LINKS, arm)
+    links = link_clearances(obstacle_distance, LINKS, arm)
     position = np.asarray(position, dtype=float)
     grasp = top_down_pose(position, yaw)
-    near = robot.solve_ik(grasp, seed)
+    if near is None:
+        near = robot.solve_ik(grasp, seed)
     if near is None or np.all(links(near) >= 0.0):
         return None
     other = robot.solve_ik(grasp, other_wrist_seed(near))
