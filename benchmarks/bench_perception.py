@@ -172,15 +172,14 @@ def bench_open3d(width: int, height: int, voxel: float, repeats: int) -> None:
 
 def bench_self_filter(width: int, height: int, repeats: int) -> None:
     """``SkillContext.capture``'s mask: the arm's 15 collision spheres (grown by the filter's margin) out of a frame."""
-    from rfgrasp_bt.kinematics import arm_spheres, sphere_centres
-    from rfgrasp_bt.motion.links import SELF_FILTER_MARGIN
+    from types import SimpleNamespace
+
+    from rfgrasp_bt.motion.links import own_body
     from rfgrasp_bt.perception.heightmap import without_spheres
 
     shot = frames(width, height)[0]
-    q = np.array([0.0, -1.8, 1.6, -1.4, -1.5708, 0.0])
-    spheres = arm_spheres()
-    centres = sphere_centres(q, WORKSPACE.base_pose(), spheres=spheres)
-    grown = np.column_stack([centres, [s.radius + SELF_FILTER_MARGIN for s in spheres]])
+    arm_at = SimpleNamespace(joint_positions=lambda: np.array([0.0, -1.8, 1.6, -1.4, -1.5708, 0.0]))
+    grown = own_body(arm_at)  # type: ignore[arg-type]
     print(f"  {'arm mask (self-filter)':27s} {Timing(lambda: without_spheres(shot, grown), repeats)} per frame")
 
 
