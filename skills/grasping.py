@@ -346,13 +346,19 @@ class AttemptGrasp(Skill):
 @register_skill
 class VerifyRFIDMoved(Skill):
     """SUCCESS when the tag's RF estimate moved with the end-effector during the reported grasp's lift
-    (a Mahalanobis test on RF reads, no ground truth); FAILURE otherwise, e.g. a neighbour was lifted."""
+    (a Mahalanobis test on RF reads, no ground truth); FAILURE otherwise, e.g. a neighbour was lifted.
+
+    The test takes the reads after the lift that agree with each other (:func:`agreeing_reads`), reading on
+    while fewer than ``agreeing`` do: under multipath most reads can be biased, each its own way.
+    """
 
     NAME = "verify_rfid_moved"
     CONDITION = True
     PORTS = {
         "tag": InputPort(str, "", doc="EPC to check; empty = the tag the report's grasp attended to"),
-        "reads": InputPort(int, 4, doc="RF reads after the lift (one per tick)"),
+        "reads": InputPort(int, 4, doc="RF reads after the lift (one per tick), at least"),
+        "agreeing": InputPort(int, 3, doc="of those, the fewest that must agree with each other (multipath)"),
+        "max_reads": InputPort(int, 16, doc="reads after the lift at most, while too few agree"),
         "confidence": InputPort(float, 0.99, doc="chi-square confidence of the test"),
         "report": InputPort(GraspReport, doc="the grasp attempt to verify (attempt_grasp's report)", key=GRASP_REPORT),
     }
@@ -385,13 +391,25 @@ class VerifyRFIDMoved(Skill):
         if len(self._reads) < int(self.get("reads")):
             self.feedback_message = f"reading {epc} ({len(self._reads)}/{self.get('reads')})"
             return Status.RUNNING
-        from rfgrasp_bt.grasping.verification import fuse_with_scatter, moved_with_tool, with_prior
+        from rfgrasp_bt.grasping.verification import agreeing_reads, fuse_with_scatter, moved_with_tool, with_prior
 
+        agreeing = agreeing_reads(self._reads)
+        if len(agreeing) < int(self.get("agreeing")):
+            if len(self._reads) < int(self.get("max_reads")):
+                self.feedback_message = f"reading {epc}: {len(agreeing)} of {len(self._reads)} reads agree"
+                return Status.RUNNING
+            self.feedback_message = (
+                f"no verdict on {epc}: at most {len(agreeing)} of {len(self._reads)} RF reads after the lift agree "
+                f"with each other (need {self.get('agreeing')}; multipath)"
+            )
+            return Status.FAILURE
         test = moved_with_tool(
             with_prior(fuse_with_scatter(report.reads_before_lift), report.estimate_before),
-            fuse_with_scatter(self._reads),
+            fuse_with_scatter(agreeing),
             report.tool_lift_end - report.tool_lift_start,
             float(self.get("confidence")),
         )
-        self.feedback_message = test.describe()
+        left_out = len(agreeing) < len(self._reads)
+        agreement = f" ({len(agreeing)} of {len(self._reads)} reads after the lift agree)" if left_out else ""
+        self.feedback_message = test.describe() + agreement
         return Status.SUCCESS if test.moved_with_tool else Status.FAILURE

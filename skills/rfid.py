@@ -84,16 +84,20 @@ class LocateRFID(Skill):
 class SelectTargets(Skill):
     """Select every tag whose attributes match a query (e.g. ``{category: bottle}`` or ``{size: [.05, .05, .1]}``).
 
-    Unions ``rounds`` inventory rounds (one per tick, since a round can miss tags), then writes the
-    matching EPCs, sorted, to a blackboard list. Numbers and dimension lists match within
-    ``tolerance``. FAILURE when fewer than ``min_count`` tags match, listing what the inventory saw.
+    Unions inventory rounds (one per tick, since a round can miss tags) until ``quiet_rounds`` rounds in a row
+    have found no tag the earlier ones had not (``max_rounds`` at most), then writes the matching EPCs,
+    sorted, to a blackboard list. A fixed count of rounds under-counts when the reader misses often (stress
+    suite, prioritized_sorting seed 303: three rounds at a 19 % miss rate never saw one of four items, which
+    stayed on the table). Numbers and dimension lists match within ``tolerance``. FAILURE when fewer than
+    ``min_count`` tags match, listing what the inventory saw.
     """
 
     NAME = "select_targets"
     PORTS = {
         "query": InputPort(dict[str, Any], doc="attribute name -> wanted value; every entry must match"),
         "targets": OutputPort(list[str], doc="EPCs of the matching tags, sorted"),
-        "rounds": InputPort(int, 3, doc="inventory rounds to union"),
+        "quiet_rounds": InputPort(int, 3, doc="rounds in a row that find no new tag before the list counts as whole"),
+        "max_rounds": InputPort(int, 30, doc="inventory rounds at most"),
         "tolerance": InputPort(float, 0.005, doc="allowed difference for numeric attributes (m for dimensions)"),
         "min_count": InputPort(int, 1, doc="fewest matches that count as success"),
     }
@@ -101,12 +105,14 @@ class SelectTargets(Skill):
     def initialise(self) -> None:
         self._tags: dict[str, TagInfo] = {}
         self._rounds = 0
+        self._quiet = 0
 
     def update(self) -> Status:
-        for info in self.ctx.rfid.inventory():
-            self._tags[info.epc] = info
+        new = [info for info in self.ctx.rfid.inventory() if info.epc not in self._tags]
+        self._tags.update((info.epc, info) for info in new)
         self._rounds += 1
-        if self._rounds < int(self.get("rounds")):
+        self._quiet = 0 if new else self._quiet + 1
+        if self._quiet < int(self.get("quiet_rounds")) and self._rounds < int(self.get("max_rounds")):
             self.feedback_message = f"inventory round {self._rounds}: {len(self._tags)} tags"
             return Status.RUNNING
         query = dict(self.get("query"))

@@ -102,3 +102,41 @@ def test_a_grasp_at_empty_table_fails_and_is_counted(world: object) -> None:
 def test_verify_without_a_grasp_says_so(world: object) -> None:
     status, message = _verify(world, SkillContext(world))  # type: ignore[arg-type]
     assert status == Status.FAILURE and message == "no grasp attempt to verify"
+
+
+def _scripted_reads(world: object, monkeypatch: pytest.MonkeyPatch, offsets: list[tuple[float, float, float]]) -> None:
+    """From now on the reader returns the target at its true position plus each offset in turn, cycling:
+    multipath that biases most reads, each its own way, with a covariance as tight as an honest read's."""
+    truth = world.ground_truth.tag_position(TARGET)  # type: ignore[attr-defined]
+    reads = iter(offsets * 10)
+
+    def locate(epc: str) -> TagEstimate:
+        return TagEstimate(epc, truth + np.array(next(reads)), np.diag(np.square([0.007, 0.008, 0.009])))
+
+    monkeypatch.setattr(world.rfid, "locate", locate)  # type: ignore[attr-defined]
+
+
+BIASED = [(0.04, 0.07, 0.25), (0.09, 0.12, 0.37), (-0.08, -0.08, 0.31), (-0.19, 0.0, 0.23)]
+
+
+def test_reads_on_while_the_reads_after_a_lift_disagree(world: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    neighbour = world.ground_truth.object_pose("neighbour")[:3, 3]  # type: ignore[attr-defined]
+    assert _grasp(world, ctx, _estimate_at(world, neighbour)) == Status.SUCCESS
+    _scripted_reads(world, monkeypatch, [*BIASED, (0.003, -0.002, 0.01), (-0.004, 0.003, -0.008), (0.0, 0.004, 0.0)])
+    status, message = _verify(world, ctx)
+    assert status == Status.FAILURE
+    assert "did not move with the gripper" in message and "(3 of 7 reads after the lift agree)" in message
+
+
+def test_no_verdict_when_no_reads_after_the_lift_agree(world: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    assert _grasp(world, ctx, world.rfid.locate(TARGET)) == Status.SUCCESS  # type: ignore[attr-defined]
+    ring = [np.pi / 8 * k for k in range(16)]  # 12 cm and more apart: no two agree
+    offsets = [(0.3 * np.cos(a), 0.3 * np.sin(a), 0.25 + 0.1 * (k % 2)) for k, a in enumerate(ring)]
+    _scripted_reads(world, monkeypatch, offsets)
+    status, message = _verify(world, ctx)
+    assert status == Status.FAILURE
+    assert message == (
+        f"no verdict on {TARGET}: at most 1 of 16 RF reads after the lift agree with each other (need 3; multipath)"
+    )

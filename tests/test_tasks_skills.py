@@ -104,6 +104,31 @@ def test_select_targets_lists_matching_tags_sorted() -> None:
     assert blackboard().get("targets") == ["b-1", "b-2"]
 
 
+def test_select_targets_reads_on_until_rounds_in_a_row_find_no_new_tag() -> None:
+    """The reader misses ``b-1`` in its first three rounds (a 19 % miss rate does that now and then)."""
+    boxes = [
+        _block("a", (0.0, 0.1), epc="b-2", attributes={"category": "bottle"}),
+        _block("c", (0.2, 0.1), epc="b-1", attributes={"category": "bottle"}),
+    ]
+    world = BoxWorld(boxes)
+    world.rfid.silent.add("b-1")
+    rounds = 0
+    heard = world.rfid.inventory
+
+    def inventory() -> list:
+        nonlocal rounds
+        rounds += 1
+        if rounds == 4:
+            world.rfid.silent.discard("b-1")
+        return heard()
+
+    world.rfid.inventory = inventory  # type: ignore[method-assign]
+    skill = SelectTargets("select", {"query": {"category": "bottle"}, "targets": BlackboardRef("/targets")})
+    assert run_skill(skill, world) == Status.SUCCESS
+    assert blackboard().get("targets") == ["b-1", "b-2"]
+    assert rounds == 7, "three quiet rounds after the last new tag"
+
+
 def test_select_targets_fails_when_nothing_matches() -> None:
     boxes = [_block("b", (0.1, 0.1), epc="c-1", attributes={"category": "can"})]
     skill = SelectTargets("select", {"query": {"category": "bottle"}, "targets": BlackboardRef("/targets")})

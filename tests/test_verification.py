@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rfgrasp_bt.grasping.verification import fuse_with_scatter, moved_with_tool, with_prior
+from rfgrasp_bt.grasping.verification import agreeing_reads, fuse_with_scatter, moved_with_tool, with_prior
 from rfgrasp_bt.interfaces import TagEstimate
 
 EPC = "E200-TEST-VERIFY"
@@ -53,3 +53,50 @@ def test_an_estimate_the_grasp_moved_away_from_is_left_out() -> None:
     pushed = TagEstimate(EPC, REST + np.array([0.10, 0.0, 0.0]), np.diag(np.square([0.005, 0.005, 0.012])))
     assert with_prior(before, pushed) is before
     assert with_prior(before, None) is before
+
+
+def _read(position: Triple, std: Triple) -> TagEstimate:
+    return TagEstimate(EPC, np.array(position), np.diag(np.square(std)))
+
+
+#: Stress suite, multi_pile seed 314, a neighbour lifted 15 cm: the target's reads (simulated reader, 17.5 %
+#: multipath per antenna) while the jaws closed, the estimate the grasp aimed at, and the four reads after the lift.
+CLOSING_314 = [
+    _read((-0.251, -0.289, 0.038), (0.006, 0.006, 0.012)),
+    _read((-0.171, -0.403, 0.230), (0.007, 0.009, 0.008)),
+    _read((-0.259, -0.285, 0.037), (0.006, 0.005, 0.012)),
+    _read((-0.243, -0.288, 0.053), (0.006, 0.005, 0.011)),
+]
+AIMED_AT_314 = _read((-0.250, -0.294, 0.025), (0.005, 0.004, 0.010))
+AFTER_314 = [
+    _read((-0.210, -0.228, 0.279), (0.008, 0.010, 0.012)),
+    _read((-0.163, -0.179, 0.398), (0.007, 0.008, 0.008)),
+    _read((-0.329, -0.377, 0.338), (0.009, 0.008, 0.007)),
+    _read((-0.247, -0.298, 0.053), (0.009, 0.006, 0.028)),
+]
+LIFT_314 = np.array([0.0, 0.0, 0.15])
+
+
+def _same(reads: list[TagEstimate], expected: list[TagEstimate]) -> bool:
+    return [id(r) for r in reads] == [id(r) for r in expected]
+
+
+def test_reads_after_the_lift_that_multipath_biased_each_its_own_way_do_not_pass_for_a_lift() -> None:
+    before = with_prior(fuse_with_scatter(CLOSING_314), AIMED_AT_314)
+    fooled = moved_with_tool(before, fuse_with_scatter(AFTER_314), LIFT_314)
+    assert fooled.moved_with_tool, "all four reads fused: the tag at rest reads as lifted with the tool"
+    assert len(agreeing_reads(AFTER_314)) == 1, "no two of the four agree: read on"
+    more = [
+        *AFTER_314,
+        _read((-0.252, -0.291, 0.036), (0.007, 0.005, 0.011)),
+        _read((-0.246, -0.297, 0.031), (0.006, 0.006, 0.012)),
+    ]
+    agreeing = agreeing_reads(more)
+    assert _same(agreeing, more[3:])
+    test = moved_with_tool(before, fuse_with_scatter(agreeing), LIFT_314)
+    assert not test.moved_with_tool and test.static_distance <= test.threshold, test.describe()
+
+
+def test_honest_reads_all_agree() -> None:
+    assert len(agreeing_reads(_after_reads(REST))) == 4
+    assert len(agreeing_reads(_close_reads())) == 4, "z scattered over 17 cm, 3 cm std: the slack keeps them"

@@ -20,7 +20,11 @@ from scipy.stats import chi2
 from ..interfaces import TagEstimate
 from ..perception.rf_reads import OUTLIER_GATE, fuse_reads
 
-__all__ = ["FusedEstimate", "fuse_with_scatter", "with_prior", "MoveTest", "moved_with_tool"]
+__all__ = ["FusedEstimate", "agreeing_reads", "fuse_with_scatter", "with_prior", "MoveTest", "moved_with_tool"]
+
+#: Isotropic std (m) added to each read's covariance when two reads are compared: a reader's covariance
+#: leaves out model error (antenna calibration, the tag's orientation), and honest reads must still agree.
+AGREEMENT_SLACK = 0.02
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,39 @@ def fuse_with_scatter(estimates: list[TagEstimate]) -> FusedEstimate:
         scatter = np.cov(np.stack([e.position for e in estimates]).T) / len(estimates)
         covariance = covariance + scatter
     return FusedEstimate(np.asarray(gated.position, float), covariance, len(estimates))
+
+
+def agreeing_reads(estimates: list[TagEstimate], slack: float = AGREEMENT_SLACK) -> list[TagEstimate]:
+    """The largest set of reads that agree pairwise (squared Mahalanobis distance of their difference within
+    :data:`~rfgrasp_bt.perception.rf_reads.OUTLIER_GATE`, each covariance widened by ``slack``), in read order.
+
+    Multipath biases whole reads, each its own way, and the reader's covariance of a biased read is as tight as
+    any: three of four reads after a lift lay 25-37 cm above a tag at rest, and their fusion read as a 17.5 cm
+    lift with the tool (stress suite, multi_pile seed 314), where :func:`fuse_with_scatter`'s gate cannot tell
+    which reads are biased when most are. Reads of a tag where it is agree with each other; biased ones scatter.
+    Greedy from each read in turn (add the nearest reads that agree with every member): exact for the handful
+    of reads a verification takes, where clusters are far apart.
+    """
+    n = len(estimates)
+    widen = 2 * slack**2 * np.eye(3)
+    agree = np.eye(n, dtype=bool)
+    distance = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = estimates[i].position - estimates[j].position
+            distance[i, j] = distance[j, i] = float(
+                d @ np.linalg.solve(estimates[i].covariance + estimates[j].covariance + widen, d)
+            )
+            agree[i, j] = agree[j, i] = distance[i, j] <= OUTLIER_GATE
+    best: list[int] = []
+    for seed in range(n):
+        members = [seed]
+        for j in np.argsort(distance[seed], kind="stable"):
+            if j != seed and all(agree[j, m] for m in members):
+                members.append(int(j))
+        if len(members) > len(best):
+            best = members
+    return [estimates[i] for i in sorted(best)]
 
 
 def with_prior(fused: FusedEstimate, prior: TagEstimate | None) -> FusedEstimate:
