@@ -292,6 +292,7 @@ class RemoveCover(Skill):
         self._grasp: GraspPrimitive | None = None
         self._job: Future[TopSurfaceGrasp | None] | None = None
         self._map: WorkspaceMap | None = None
+        self._by_a_fold = False  # the pinch holds the cover by a fold the jaw opening cannot tell from nothing
 
     def update(self) -> Status:
         if self._phase == "find":
@@ -320,7 +321,8 @@ class RemoveCover(Skill):
             self._phase = "find"
             return self._plan_grasp()
         else:
-            self.feedback_message = "cover removed and set aside"
+            fold = " (held by a fold: the jaws read empty, the camera saw it hang)" if self._by_a_fold else ""
+            self.feedback_message = f"cover removed and set aside{fold}"
             self.ctx.metrics.add("covers_removed")
         return status
 
@@ -411,15 +413,26 @@ class RemoveCover(Skill):
             self.feedback_message = f"grasp: {outcome.reason}"
             return Status.FAILURE
         self.ctx.metrics.add("grasp_attempts")
-        if not outcome.holding:
+        self._by_a_fold = not outcome.holding and outcome.failure == "nothing_held" and self._hangs_from_the_jaws()
+        if not outcome.holding and not self._by_a_fold:
             self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
             self._remember_miss()
             self.feedback_message = f"the jaws closed on nothing ({outcome.reason}): the top surface was missed"
             return Status.FAILURE
+        if self._by_a_fold:
+            self.ctx.metrics.add("covers_held_by_a_fold")
         self.ctx.metrics.add("grasp_successes")
         self._phase = "check"
         self._readings = TagReadings(self._target.epc, 5, 15)
         return Status.RUNNING
+
+    def _hangs_from_the_jaws(self) -> bool:
+        """Whether the wrist camera sees something hanging below the jaws that read empty (a thin fold)."""
+        from rfgrasp_bt.perception.hanging import something_hangs
+
+        assert self._map is not None
+        frame = self.ctx.capture()  # not fused: what hangs from the jaws is no obstacle where it hangs
+        return something_hangs(frame, self.ctx.robot.tool_pose()[:3, 3], self._map.cautious_heightmaps())
 
     def _missed(self) -> list[np.ndarray]:
         """Where this target's earlier cover grasps held nothing (the ``tried`` port, read back)."""
@@ -450,7 +463,9 @@ class RemoveCover(Skill):
         spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position, count)
         settle = settle_ticks(self.ctx.world.control_period)
         steps = release_steps(robot, spot, float(spot[2]) + 0.12, settle)
-        self._script = MotionScript(robot, steps, holding_until="release")
+        self._script = MotionScript(
+            robot, steps, holding_until="release", held_opening=0.0 if self._by_a_fold else STILL_HOLDING
+        )
         self._phase = "set aside"
         self.ctx.metrics.add("items_set_aside")
         self.set("items_set_aside", count + 1)

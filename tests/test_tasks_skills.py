@@ -258,6 +258,41 @@ def test_in_real_time_remove_cover_looks_for_what_to_pinch_in_the_worker() -> No
     assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05
 
 
+def _fold_pinch(monkeypatch: pytest.MonkeyPatch, hangs: bool) -> tuple[RemoveCover, Box]:
+    """A cover pinched by a thin fold: the jaws read 0.7 mm apart, empty to the opening; the camera sees it hang
+    (``hangs``) or not."""
+    target = _block("target", (0.1, 0.0), epc="t")
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
+    opening = world.robot.gripper_opening
+    monkeypatch.setattr(world.robot, "gripper_opening", lambda: 0.0007 if world.robot.held is cover else opening())
+    if hangs:
+        seen = world.robot
+        monkeypatch.setattr("rfgrasp_bt.perception.hanging.something_hangs", lambda *_: seen.held is cover)
+    blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
+    skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
+    run_skill(skill, world)
+    return skill, cover
+
+
+def test_a_cover_held_by_a_fold_the_jaws_read_as_empty_is_seen_hanging_and_set_aside(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    skill, cover = _fold_pinch(monkeypatch, hangs=True)
+    assert skill.status == Status.SUCCESS, skill.feedback_message
+    assert (
+        skill.feedback_message
+        == "cover removed and set aside (held by a fold: the jaws read empty, the camera saw it hang)"
+    )
+    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05, "carried there with no slip check"
+
+
+def test_jaws_that_read_empty_with_nothing_seen_hanging_missed_the_cover(monkeypatch: pytest.MonkeyPatch) -> None:
+    skill, _ = _fold_pinch(monkeypatch, hangs=False)  # the fake camera sees the held box's top, above the jaws
+    assert skill.status == Status.FAILURE
+    assert skill.feedback_message.endswith("the top surface was missed")
+
+
 def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
     world = BoxWorld([target], {"set_aside": SET_ASIDE})

@@ -64,10 +64,14 @@ class MotionScript:
     """Runs motion steps one after another without blocking: call :meth:`advance` once per tick.
 
     With ``holding_until`` (a step's label), the script carries an item up to that step: it fails as
-    soon as the jaws close on nothing, rather than finishing the motion with empty hands.
+    soon as the jaws close on nothing (an opening under ``held_opening``), rather than finishing the motion
+    with empty hands. ``held_opening`` 0: no such check (a cover held by a thin fold closes the jaws to
+    within a millimetre, which the opening cannot tell from empty jaws).
     """
 
-    def __init__(self, robot: Robot, steps: list[Step], holding_until: str | None = None) -> None:
+    def __init__(
+        self, robot: Robot, steps: list[Step], holding_until: str | None = None, held_opening: float = STILL_HOLDING
+    ) -> None:
         self.robot = robot
         self.steps = list(steps)
         self.index = 0
@@ -76,6 +80,7 @@ class MotionScript:
         self.slipped_during: str | None = None
         self._started = False
         self._ticks = 0
+        self._held_opening = held_opening
         labels = [step.label for step in self.steps]
         self._holding_steps = labels.index(holding_until) if holding_until in labels else 0
 
@@ -87,7 +92,7 @@ class MotionScript:
         """RUNNING while steps remain, SUCCESS when all are done, FAILURE (with :attr:`error`) when one fails."""
         while self.index < len(self.steps):
             step = self.steps[self.index]
-            if self.index < self._holding_steps and self.robot.gripper_opening() < STILL_HOLDING:
+            if self.index < self._holding_steps and self.robot.gripper_opening() < self._held_opening:
                 self.slipped_during = step.label
                 self.error = f"the held item slipped out of the jaws during '{step.label}'"
                 return Status.FAILURE
