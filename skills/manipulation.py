@@ -42,7 +42,7 @@ from rfgrasp_bt.skills.rfid import ON_TABLE
 if TYPE_CHECKING:
     from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 
-__all__ = ["MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
+__all__ = ["LOOK_BACK_HEIGHT", "MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
 
 
 def _set_aside_count_port() -> Port:
@@ -57,6 +57,25 @@ def _set_aside_count_port() -> Port:
 def _count(skill: Skill, port: str) -> int:
     """An in-and-out counter port's value so far (0 before anything wrote it)."""
     return int(skill.get(port)) if skill.has(port) else 0
+
+
+#: Tool height (m) of the look back over the target's region once what lay there is set aside.
+LOOK_BACK_HEIGHT = 0.42
+
+
+def _look_back(skill: Skill, xy: np.ndarray) -> MotionScript:
+    """To above ``xy`` (the target's region), looking down: what was taken from there still stands in the map
+    until a frame sees the place again, and the frames taken at the set-aside place do not look there (stress
+    soft_cover seed 325: a removed cover kept the map 5-9 cm high around the target, and two grasps closed over
+    its top). Fused by :func:`_fuse_look`."""
+    return MotionScript(skill.ctx.robot, look_down_steps(skill.ctx.robot, xy, LOOK_BACK_HEIGHT))
+
+
+def _fuse_look(skill: Skill) -> None:
+    """Fuse a frame from the look back into the map the servo and the grasp read."""
+    from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
+    skill.ctx.resource("workspace_map", WorkspaceMap).integrate(skill.ctx.capture())
 
 
 @register_skill
@@ -89,8 +108,9 @@ class SetAside(Skill):
     For a wrongly grasped item (a cover, a distractor). ``nearby`` picks a spot seen empty, at least
     16 cm from the target, closest to the tool (less travel); without one, or without a set-aside
     place, the item goes to the table margin farthest from the target. Items set aside are spread out.
-    SUCCESS once released and the arm is back at carry height; FAILURE when nothing is held, or when
-    the item slips out of the jaws before the release.
+    With ``away_from``, the arm then looks down over the target's region and fuses the frame (where the
+    item came from: :func:`_look_back`). SUCCESS once released and looked back (a look back out of reach
+    is skipped); FAILURE when nothing is held, or when the item slips out of the jaws before the release.
     """
 
     NAME = "set_aside"
@@ -104,9 +124,11 @@ class SetAside(Skill):
     def initialise(self) -> None:
         robot = self.ctx.robot
         self._script: MotionScript | None = None
+        self._away: TagEstimate | None = None
+        self._looking = False
         if robot.gripper_opening() < STILL_HOLDING:
             return
-        away = self.get("away_from") if self.has("away_from") else None
+        away = self._away = self.get("away_from") if self.has("away_from") else None
         spot = choose_set_aside_spot(
             self.ctx,
             str(self.get("place")),
@@ -125,10 +147,21 @@ class SetAside(Skill):
             self.feedback_message = "nothing is held (the jaws are closed)"
             return Status.FAILURE
         status = self._script.advance()
+        if self._looking:
+            if status == Status.RUNNING:
+                self.feedback_message = f"set aside; looking back at the target: {self._script.current}"
+                return status
+            if status == Status.SUCCESS:
+                _fuse_look(self)
+            self.feedback_message = "set aside" + ("" if status == Status.SUCCESS else f" ({self._script.error})")
+            return Status.SUCCESS
         self.feedback_message = self._script.error or f"setting aside: {self._script.current}"
         if status == Status.SUCCESS:
             self.ctx.metrics.add("items_set_aside")
             self.set("items_set_aside", _count(self, "items_set_aside") + 1)
+            if self._away is not None:
+                self._script, self._looking = _look_back(self, self._away.position[:2]), True
+                return Status.RUNNING
         return status
 
 
@@ -245,7 +278,9 @@ class RemoveCover(Skill):
     what lies within 3 cm of where earlier cover grasps of this target held nothing (``tried``); lifts, and asks the RF
     reader whether the target came up too. If the target tag follows the gripper, what was grasped is the target
     itself, not a cover: FAILURE, still holding it, so a tree can fall back to ``tag_in_gripper``. Otherwise the
-    item goes to the set-aside place and the skill succeeds. FAILURE too when the jaws close on nothing or a
+    item goes to the set-aside place, the arm looks back down at the target's region (:func:`_look_back`) and
+    the skill succeeds. Jaws that read empty after the lift ask the wrist camera whether the cover hangs from them
+    (a thin fold: :mod:`rfgrasp_bt.perception.hanging`). FAILURE too when the jaws close on nothing or a
     motion fails. Counts a grasp attempt. Only the first failure sets ``lifted_target``: a tree checks it before
     asking whether the target is held, so a failed motion never leads to a "held" verdict read off a stray RF
     estimate.
@@ -293,6 +328,7 @@ class RemoveCover(Skill):
         self._job: Future[TopSurfaceGrasp | None] | None = None
         self._map: WorkspaceMap | None = None
         self._by_a_fold = False  # the pinch holds the cover by a fold the jaw opening cannot tell from nothing
+        self._removed = ""  # how the cover came off, once it has
 
     def update(self) -> Status:
         if self._phase == "find":
@@ -302,10 +338,16 @@ class RemoveCover(Skill):
         if self._phase == "check":
             return self._check_target()
         status = self._script.advance()
-        if status == Status.FAILURE and self._phase == "set aside" and (away := self._dropped_away()):
-            self.feedback_message = f"cover removed: it slipped out of the jaws {away}"
-            self.ctx.metrics.add("covers_removed")
+        if self._phase == "look back":
+            if status == Status.RUNNING:
+                self.feedback_message = f"{self._removed}; looking back at the target: {self._script.current}"
+                return status
+            if status == Status.SUCCESS:
+                _fuse_look(self)
+            self.feedback_message = self._removed + ("" if status == Status.SUCCESS else f" ({self._script.error})")
             return Status.SUCCESS
+        if status == Status.FAILURE and self._phase == "set aside" and (away := self._dropped_away()):
+            return self._removed_look_back(f"cover removed: it slipped out of the jaws {away}")
         if status == Status.FAILURE:
             self.feedback_message = f"{self._phase}: {self._script.error}"
         elif status == Status.RUNNING:
@@ -322,9 +364,16 @@ class RemoveCover(Skill):
             return self._plan_grasp()
         else:
             fold = " (held by a fold: the jaws read empty, the camera saw it hang)" if self._by_a_fold else ""
-            self.feedback_message = f"cover removed and set aside{fold}"
-            self.ctx.metrics.add("covers_removed")
+            return self._removed_look_back(f"cover removed and set aside{fold}")
         return status
+
+    def _removed_look_back(self, removed: str) -> Status:
+        """The cover is off: count it, then look back at the target's region (:func:`_look_back`)."""
+        self.ctx.metrics.add("covers_removed")
+        self._removed, self._phase = removed, "look back"
+        self._script = _look_back(self, self._target.position[:2])
+        self.feedback_message = removed
+        return Status.RUNNING
 
     def _dropped_away(self) -> str:
         """Where the cover fell, when it slipped out of the jaws as it was lowered at the set-aside place

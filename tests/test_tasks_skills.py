@@ -27,7 +27,7 @@ from rfgrasp_bt.motion import (
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads, tag_follows_tool
 from rfgrasp_bt.skill import OFFLOAD, BlackboardRef, SkillContext, Status
-from rfgrasp_bt.skills.manipulation import MoveHome, PlaceInBin, RemoveCover, SetAside
+from rfgrasp_bt.skills.manipulation import LOOK_BACK_HEIGHT, MoveHome, PlaceInBin, RemoveCover, SetAside
 from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagsInPlace
 
 
@@ -204,6 +204,27 @@ def test_set_aside_puts_the_item_in_the_set_aside_place() -> None:
     assert item.center[2] == pytest.approx(item.half[2])
 
 
+def test_set_aside_looks_back_at_the_target_and_the_map_forgets_what_lay_on_it() -> None:
+    from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
+    target = _block("target", (0.1, 0.0), epc="t")
+    item = _block("item", (0.1, 0.0), half=0.02, z0=0.05)  # lying on the target
+    world = BoxWorld([target, item], {"set_aside": SET_ASIDE})
+    ctx = SkillContext(world)
+    world.robot.pose[:3, 3] = (0.1, 0.0, 0.42)
+    workspace_map = ctx.resource("workspace_map", WorkspaceMap)
+    workspace_map.integrate(ctx.capture())
+    xy = target.center[:2]
+    assert workspace_map.heightmaps().highest_along(xy, xy, 0.005) == pytest.approx(item.top, abs=0.005)
+    _holding(world, item)
+    skill = SetAside("aside", {"away_from": TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4)})
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS, skill.feedback_message
+    assert np.linalg.norm(item.center[:2] - SET_ASIDE.center[:2]) < 0.05
+    np.testing.assert_allclose(world.robot.pose[:3, 3], (0.1, 0.0, LOOK_BACK_HEIGHT), atol=1e-6)
+    assert workspace_map.heightmaps().highest_along(xy, xy, 0.005) == pytest.approx(target.top, abs=0.005)
+
+
 def test_set_aside_without_a_place_goes_far_from_the_target() -> None:
     spot = set_aside_spot({}, "set_aside", np.array([0.1, 0.3, 0.0]), 0)
     assert spot[1] < -0.4
@@ -232,6 +253,7 @@ def test_remove_cover_sets_the_cover_aside_and_leaves_the_target() -> None:
     assert run_skill(skill, world) == Status.SUCCESS, skill.feedback_message
     assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05
     assert np.allclose(target.center, (0.1, 0.0, 0.025))
+    np.testing.assert_allclose(world.robot.pose[:3, 3], (0.1, 0.0, LOOK_BACK_HEIGHT), atol=1e-6), "looked back"
 
 
 def test_in_real_time_remove_cover_looks_for_what_to_pinch_in_the_worker() -> None:
