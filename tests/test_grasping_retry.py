@@ -653,31 +653,6 @@ def test_a_descent_stopped_above_the_grasp_does_not_close_there() -> None:
     assert ticks < PHASE_TIMEOUTS["descend"] / 0.05 / 2, "it stopped pressing once the tool stopped going down"
 
 
-class _PushedAside(_RecordingRobot):
-    """A finger lands on an item's edge half way down: the descent goes on, but 2 cm off its line."""
-
-    stopped = False
-
-    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
-        accepted = super().command_tool_pose(pose, linear)
-        if float(pose[2, 3]) < 0.25:  # the descent
-            self._pose[:3, 3] += (0.02, 0.0, 0.05)
-        return accepted
-
-    def motion_done(self) -> bool:
-        return float(self._pose[2, 3]) >= 0.25 or self.stopped
-
-    def stop(self) -> None:
-        self.stopped = True
-
-
-def test_a_descent_pushed_off_its_line_stops_there_and_does_not_close() -> None:
-    robot = _PushedAside(np.array([0.2, 0.0, 0.35]))
-    reason, _ = _failed_grasp(robot)
-    assert reason == "the descent was pushed 2 cm off its line: a finger struck something"
-    assert robot.stopped and 0.0 not in robot.gripper_commands, "held where it was pushed to, jaws open"
-
-
 class _ForcedApart(_RecordingRobot):
     """Fingers that straddle a divider: after the close the jaws read wider than fully open."""
 

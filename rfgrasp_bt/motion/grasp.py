@@ -32,7 +32,7 @@ import numpy as np
 from ..interfaces import Robot
 from ..kinematics import UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
-from .moves import move_joint_within
+from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
 from .wrist import WristTurn
 
@@ -41,7 +41,6 @@ __all__ = [
     "APPROACH_BLOCKED",
     "APPROACH_HEIGHT",
     "DESCENT_BLOCKED",
-    "DESCENT_DEFLECTED",
     "JAWS_FORCED",
     "MAX_DESCEND_JOINT_STEP",
     "PHASE_TIMEOUTS",
@@ -59,10 +58,6 @@ MAX_DESCEND_JOINT_STEP = 1.0
 #: A descent that ends this far (m) above the grasp point was stopped by something in the way (a box top,
 #: a divider under a finger): closing there grasps nothing and pressing on strikes it again.
 DESCENT_BLOCKED = 0.03
-#: A descent pushed this far (m) off its line has a finger on the edge of something: a force-limited arm
-#: stops there. Pressing on, the finger slid off the edge and the arm sprang back, and the item it pressed
-#: into the table flew 70 cm off it (stress suite, single_target seed 300, at a 3 cm push).
-DESCENT_DEFLECTED = 0.01
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
@@ -137,8 +132,6 @@ class GraspPrimitive:
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
         self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
         self._heights: list[float] = []  # tool heights of the current descent, one per tick
-        self._descent_from = np.zeros(3)  # where the tool was when the descent was commanded
-        self._descent_straight = False  # whether it was commanded as a straight line (a joint move bows out)
         self.phase = "open"
         self._phase_ticks = 0
         self._commanded = False
@@ -168,13 +161,6 @@ class GraspPrimitive:
         self._heights.append(float(self.robot.tool_pose()[2, 3]))
         window = self._stall_ticks
         return len(self._heights) > window and self._heights[-1 - window] - self._heights[-1] < STALL_DROP
-
-    def _descent_deflection(self) -> float:
-        """How far (m) the tool is from the descent's line, from where it started down to the grasp."""
-        start, tool = self._descent_from, self.robot.tool_pose()[:3, 3]
-        line = self.position - start
-        along = float(np.clip((tool - start) @ line / max(float(line @ line), 1e-12), 0.0, 1.0))
-        return float(np.linalg.norm(tool - (start + along * line)))
 
     def _finish(self, reason: str, failure: str = "", reached: bool = True) -> None:
         """End the attempt; ``failure`` (one of :data:`GRASP_FAILURES`) for a grasp that ended before its lift."""
@@ -247,9 +233,7 @@ class GraspPrimitive:
     def _descend(self) -> bool:
         """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
         joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
-        self._descent_from = self.robot.tool_pose()[:3, 3].copy()
-        self._descent_straight = self.robot.command_tool_pose(self._pose(0.0), linear=True)
-        return self._descent_straight or move_joint_within(self.robot, self._pose(0.0), MAX_DESCEND_JOINT_STEP)
+        return move_straight_or_joint(self.robot, self._pose(0.0), max_joint_step=MAX_DESCEND_JOINT_STEP)
 
     def tick(self) -> bool:
         """Advance by one control period's worth of decisions; True while still running."""
@@ -271,14 +255,6 @@ class GraspPrimitive:
             return True
         self._phase_ticks += 1
         settled = self.robot.motion_done()
-        deflection = self._descent_deflection() if self.phase == "descend" and self._descent_straight else 0.0
-        if deflection > DESCENT_DEFLECTED:
-            self.robot.stop()
-            self._finish(
-                f"the descent was pushed {100 * deflection:.0f} cm off its line: a finger struck something",
-                "descent_blocked",
-            )
-            return False
         if not settled and self._phase_ticks < self.max_phase_ticks[self.phase] and not self._descent_stalled():
             return True
         if not settled and self.phase in ("open", "rise", "approach", "turn", "descend"):
