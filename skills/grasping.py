@@ -349,7 +349,10 @@ class VerifyRFIDMoved(Skill):
     (a Mahalanobis test on RF reads, no ground truth); FAILURE otherwise, e.g. a neighbour was lifted.
 
     The test takes the reads after the lift that agree with each other (:func:`agreeing_reads`), reading on
-    while fewer than ``agreeing`` do: under multipath most reads can be biased, each its own way.
+    while fewer than ``agreeing`` do: under multipath most reads can be biased, each its own way. It reads on
+    too while the reads fit both a lift with the tool and a tag at rest (up to ``max_reads``): more reads
+    narrow the fused estimate (stress soft_cover seed 331: the target lifted 15 cm read 10 cm up from four
+    reads, as likely at rest, and was set aside).
     """
 
     NAME = "verify_rfid_moved"
@@ -358,7 +361,7 @@ class VerifyRFIDMoved(Skill):
         "tag": InputPort(str, "", doc="EPC to check; empty = the tag the report's grasp attended to"),
         "reads": InputPort(int, 4, doc="RF reads after the lift (one per tick), at least"),
         "agreeing": InputPort(int, 3, doc="of those, the fewest that must agree with each other (multipath)"),
-        "max_reads": InputPort(int, 16, doc="reads after the lift at most, while too few agree"),
+        "max_reads": InputPort(int, 16, doc="reads after the lift at most, while too few agree or both verdicts fit"),
         "confidence": InputPort(float, 0.99, doc="chi-square confidence of the test"),
         "report": InputPort(GraspReport, doc="the grasp attempt to verify (attempt_grasp's report)", key=GRASP_REPORT),
     }
@@ -412,4 +415,8 @@ class VerifyRFIDMoved(Skill):
         left_out = len(agreeing) < len(self._reads)
         agreement = f" ({len(agreeing)} of {len(self._reads)} reads after the lift agree)" if left_out else ""
         self.feedback_message = test.describe() + agreement
+        undecided = not test.moved_with_tool and test.follow_distance <= test.threshold
+        if undecided and len(self._reads) < int(self.get("max_reads")):
+            self.feedback_message = f"reading {epc}: a lift and rest both fit {len(self._reads)} reads"
+            return Status.RUNNING
         return Status.SUCCESS if test.moved_with_tool else Status.FAILURE

@@ -140,3 +140,21 @@ def test_no_verdict_when_no_reads_after_the_lift_agree(world: object, monkeypatc
     assert message == (
         f"no verdict on {TARGET}: at most 1 of 16 RF reads after the lift agree with each other (need 3; multipath)"
     )
+
+
+def test_reads_on_while_a_lift_and_rest_both_fit_the_reads(world: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Reads after the lift that each claim 10 cm of error: four cannot tell a 15 cm lift from rest, more can."""
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    assert _grasp(world, ctx, world.rfid.locate(TARGET)) == Status.SUCCESS  # type: ignore[attr-defined]
+    truth = world.ground_truth.tag_position(TARGET)  # type: ignore[attr-defined]
+    reads: list[TagEstimate] = []
+
+    def locate(epc: str) -> TagEstimate:
+        offset = 0.005 * np.array([(-1) ** len(reads), (-1) ** (len(reads) // 2), 0.0])
+        reads.append(TagEstimate(epc, truth + offset, np.eye(3) * 0.1**2))
+        return reads[-1]
+
+    monkeypatch.setattr(world.rfid, "locate", locate)  # type: ignore[attr-defined]
+    status, message = _verify(world, ctx)
+    assert status == Status.SUCCESS and "moved with the gripper" in message, message
+    assert 4 < len(reads) < 16, len(reads)
