@@ -653,36 +653,6 @@ def test_a_descent_stopped_above_the_grasp_does_not_close_there() -> None:
     assert ticks < PHASE_TIMEOUTS["descend"] / 0.05 / 2, "it stopped pressing once the tool stopped going down"
 
 
-class _PushedAside(_RecordingRobot):
-    """A finger lands on an item's edge half way down: the first descent is pushed 3 cm aside and stays there."""
-
-    pushed = False
-
-    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
-        accepted = super().command_tool_pose(pose, linear)
-        if float(pose[2, 3]) < 0.25 and not self.pushed:  # the first descent
-            self.pushed = True
-            self._pose[:3, 3] += (0.03, 0.0, 0.05)
-            self.stuck = True
-        else:
-            self.stuck = False
-        return accepted
-
-    def motion_done(self) -> bool:
-        return not getattr(self, "stuck", False)
-
-
-def test_a_descent_pushed_aside_goes_on_straight_down_from_where_it_was_pushed_to() -> None:
-    robot = _PushedAside(np.array([0.2, 0.0, 0.35]))
-    primitive = GraspPrimitive(robot, np.array([0.2, 0.0, 0.19]), 0.0, 0.05)  # type: ignore[arg-type]
-    _run_to_the_end(primitive)
-    descents = [position for position, linear in robot.commands if linear and position[2] < 0.25]
-    np.testing.assert_allclose(descents[0], [0.2, 0.0, 0.19], atol=1e-9)
-    np.testing.assert_allclose(descents[1], [0.23, 0.0, 0.19], atol=1e-9), "down from where it was pushed to"
-    assert 0.0 in robot.gripper_commands and primitive.outcome is not None
-    np.testing.assert_allclose(primitive.outcome.grasp_position, [0.23, 0.0, 0.19], atol=1e-9)
-
-
 class _ForcedApart(_RecordingRobot):
     """Fingers that straddle a divider: after the close the jaws read wider than fully open."""
 

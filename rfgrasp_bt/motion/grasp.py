@@ -32,7 +32,7 @@ import numpy as np
 from ..interfaces import Robot
 from ..kinematics import UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
-from .moves import move_joint_within
+from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
 from .wrist import WristTurn
 
@@ -41,7 +41,6 @@ __all__ = [
     "APPROACH_BLOCKED",
     "APPROACH_HEIGHT",
     "DESCENT_BLOCKED",
-    "DESCENT_COMPLIANCE",
     "JAWS_FORCED",
     "MAX_DESCEND_JOINT_STEP",
     "PHASE_TIMEOUTS",
@@ -59,13 +58,6 @@ MAX_DESCEND_JOINT_STEP = 1.0
 #: A descent that ends this far (m) above the grasp point was stopped by something in the way (a box top,
 #: a divider under a finger): closing there grasps nothing and pressing on strikes it again.
 DESCENT_BLOCKED = 0.03
-#: A straight descent pushed this far (m) sideways has a finger on an item's edge: it goes on straight down from
-#: where the tool is (at most MAX_DESCENT_COMPLIANCES times), so that the arm, pushed aside, does not spring back to
-#: its line once the finger slides off the edge (stress single_target seed 300: a 3 cm spring-back flung the target
-#: 70 cm off the table). Stopping there instead cost the shipped model 7/20 -> 4/20 grasps on its held-out search
-#: scenes, where a finger pushed aside often slides down beside the item into a good grasp; 1 cm compliance too.
-DESCENT_COMPLIANCE = 0.02
-MAX_DESCENT_COMPLIANCES = 3
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
@@ -140,8 +132,6 @@ class GraspPrimitive:
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
         self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
         self._heights: list[float] = []  # tool heights of the current descent, one per tick
-        self._descent_xy: np.ndarray | None = None  # where a straight descent heads down from (None: a joint move)
-        self._compliances = 0
         self.phase = "open"
         self._phase_ticks = 0
         self._commanded = False
@@ -243,22 +233,7 @@ class GraspPrimitive:
     def _descend(self) -> bool:
         """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
         joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
-        start, self._descent_xy = self.robot.tool_pose()[:2, 3].copy(), None
-        if self.robot.command_tool_pose(self._pose(0.0), linear=True):
-            self._descent_xy = start
-            return True
-        return move_joint_within(self.robot, self._pose(0.0), MAX_DESCEND_JOINT_STEP)
-
-    def _comply(self) -> None:
-        """A straight descent pushed :data:`DESCENT_COMPLIANCE` aside goes on straight down from where the tool is."""
-        if self.phase != "descend" or self._descent_xy is None or self._compliances >= MAX_DESCENT_COMPLIANCES:
-            return
-        xy = self.robot.tool_pose()[:2, 3].copy()
-        if float(np.linalg.norm(xy - self._descent_xy)) <= DESCENT_COMPLIANCE:
-            return
-        self.position = np.array([xy[0], xy[1], self.position[2]])
-        self._compliances += 1
-        self._descent_xy = xy if self.robot.command_tool_pose(self._pose(0.0), linear=True) else None
+        return move_straight_or_joint(self.robot, self._pose(0.0), max_joint_step=MAX_DESCEND_JOINT_STEP)
 
     def tick(self) -> bool:
         """Advance by one control period's worth of decisions; True while still running."""
@@ -279,7 +254,6 @@ class GraspPrimitive:
             self._heights.clear()
             return True
         self._phase_ticks += 1
-        self._comply()
         settled = self.robot.motion_done()
         if not settled and self._phase_ticks < self.max_phase_ticks[self.phase] and not self._descent_stalled():
             return True

@@ -7,7 +7,7 @@ import numpy as np
 from ..interfaces import Robot
 from .poses import joint_step
 
-__all__ = ["move_joint_within", "move_straight_or_joint"]
+__all__ = ["move_straight_or_joint"]
 
 
 def move_straight_or_joint(robot: Robot, pose: np.ndarray, max_joint_step: float | None = None) -> bool:
@@ -22,12 +22,6 @@ def move_straight_or_joint(robot: Robot, pose: np.ndarray, max_joint_step: float
         return True
     if max_joint_step is None:
         return robot.command_tool_pose(pose, linear=False)
-    return move_joint_within(robot, pose, max_joint_step)
-
-
-def move_joint_within(robot: Robot, pose: np.ndarray, max_joint_step: float) -> bool:
-    """Command a joint move to ``pose`` solved from the current joints; False (nothing commanded) when there
-    is no solution or a joint would turn more than ``max_joint_step`` (rad), i.e. off the arm's IK branch."""
     q = robot.solve_ik(pose)
     if q is None or joint_step(q, robot.joint_positions()) > max_joint_step:
         return False
