@@ -67,15 +67,23 @@ def _look_back(skill: Skill, xy: np.ndarray) -> MotionScript:
     """To above ``xy`` (the target's region), looking down: what was taken from there still stands in the map
     until a frame sees the place again, and the frames taken at the set-aside place do not look there (stress
     soft_cover seed 325: a removed cover kept the map 5-9 cm high around the target, and two grasps closed over
-    its top). Fused by :func:`_fuse_look`."""
+    its top). Advanced by :func:`_advance_look_back`."""
     return MotionScript(skill.ctx.robot, look_down_steps(skill.ctx.robot, xy, LOOK_BACK_HEIGHT))
 
 
-def _fuse_look(skill: Skill) -> None:
-    """Fuse a frame from the look back into the map the servo and the grasp read."""
-    from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+def _advance_look_back(skill: Skill, script: MotionScript, done: str) -> Status:
+    """RUNNING while the look back moves; then its frame fused into the map the servo and the grasp read, and
+    SUCCESS: the item is off either way (``done`` says how), a look back out of reach is only skipped."""
+    status = script.advance()
+    if status == Status.RUNNING:
+        skill.feedback_message = f"{done}; looking back at the target: {script.current}"
+        return status
+    if status == Status.SUCCESS:
+        from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 
-    skill.ctx.resource("workspace_map", WorkspaceMap).integrate(skill.ctx.capture())
+        skill.ctx.resource("workspace_map", WorkspaceMap).integrate(skill.ctx.capture())
+    skill.feedback_message = done + ("" if status == Status.SUCCESS else f" ({script.error})")
+    return Status.SUCCESS
 
 
 @register_skill
@@ -146,15 +154,9 @@ class SetAside(Skill):
         if self._script is None:
             self.feedback_message = "nothing is held (the jaws are closed)"
             return Status.FAILURE
-        status = self._script.advance()
         if self._looking:
-            if status == Status.RUNNING:
-                self.feedback_message = f"set aside; looking back at the target: {self._script.current}"
-                return status
-            if status == Status.SUCCESS:
-                _fuse_look(self)
-            self.feedback_message = "set aside" + ("" if status == Status.SUCCESS else f" ({self._script.error})")
-            return Status.SUCCESS
+            return _advance_look_back(self, self._script, "set aside")
+        status = self._script.advance()
         self.feedback_message = self._script.error or f"setting aside: {self._script.current}"
         if status == Status.SUCCESS:
             self.ctx.metrics.add("items_set_aside")
@@ -337,15 +339,9 @@ class RemoveCover(Skill):
             return self._advance_grasp()
         if self._phase == "check":
             return self._check_target()
-        status = self._script.advance()
         if self._phase == "look back":
-            if status == Status.RUNNING:
-                self.feedback_message = f"{self._removed}; looking back at the target: {self._script.current}"
-                return status
-            if status == Status.SUCCESS:
-                _fuse_look(self)
-            self.feedback_message = self._removed + ("" if status == Status.SUCCESS else f" ({self._script.error})")
-            return Status.SUCCESS
+            return _advance_look_back(self, self._script, self._removed)
+        status = self._script.advance()
         if status == Status.FAILURE and self._phase == "set aside" and (away := self._dropped_away()):
             return self._removed_look_back(f"cover removed: it slipped out of the jaws {away}")
         if status == Status.FAILURE:
