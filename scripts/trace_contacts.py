@@ -4,8 +4,9 @@
 
 Reruns the trial from its spec in a bench's ``results.jsonl`` (a lock-step trial is a function of its spec,
 so the rerun meets the same contacts) and prints a line per contact the world counts (a robot link other
-than the fingers on an item touching something: ``SimWorld.ground_truth.collision_log``), with the running
-leaf and its feedback, then the run's end status and contact count beside the recorded one. ``--leaves``
+than the fingers on an item touching something but a soft cover: ``SimWorld.ground_truth.collision_log``), with
+the running leaf and its feedback, then the run's end status and contact count beside the recorded one. ``--covers``
+also prints each cover touch (``cover_touch_log``: a link other than the fingers on a soft cover). ``--leaves``
 also prints every leaf's SUCCESS or FAILURE as it ends, with its feedback: the trial's story, skill by skill.
 """
 
@@ -42,6 +43,7 @@ def main() -> None:
     parser.add_argument("seed", type=int)
     parser.add_argument("--system", help="the system's key in the suite (rfgrasp, baseline); default: the first")
     parser.add_argument("--leaves", action="store_true", help="also print each leaf's result as it ends")
+    parser.add_argument("--covers", action="store_true", help="also print each touch of a soft cover")
     args = parser.parse_args()
     try:
         recorded = _recorded(args.results, args.scenario, args.seed, args.system)
@@ -55,12 +57,13 @@ def main() -> None:
     document = load_tree(project_path(spec.tree))
     world = load_world(trial_scenario(spec), seed=spec.seed)
     log = world.ground_truth.collision_log
-    reported = 0
+    touches = world.ground_truth.cover_touch_log
+    reported = reported_touches = 0
     statuses: dict[int, py_trees.common.Status] = {}
     ended = (py_trees.common.Status.SUCCESS, py_trees.common.Status.FAILURE)
 
     def on_tick(root: py_trees.behaviour.Behaviour, tick: int) -> None:
-        nonlocal reported
+        nonlocal reported, reported_touches
         leaves = [b for b in root.iterate() if not b.children]
         for leaf in leaves if args.leaves else ():
             if statuses.get(id(leaf)) != leaf.status and leaf.status in ended:
@@ -68,10 +71,12 @@ def main() -> None:
             statuses[id(leaf)] = leaf.status
         running = [b for b in leaves if b.status == py_trees.common.Status.RUNNING]
         leaf = running[0] if running else None
+        doing = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None else "(no leaf running)"
         for time, link, body in log[reported:]:
-            doing = f"{leaf.name}: {leaf.feedback_message}" if leaf is not None else "(no leaf running)"
             print(f"tick {tick} t={time:.2f} s  {link} on {body}  during {doing}")
-        reported = len(log)
+        for time, link, body in touches[reported_touches:] if args.covers else ():
+            print(f"tick {tick} t={time:.2f} s  {link} touches {body} (a cover)  during {doing}")
+        reported, reported_touches = len(log), len(touches)
 
     try:
         run = run_tree(
@@ -83,7 +88,10 @@ def main() -> None:
         )
     finally:
         world.close()
-    print(f"{run.status}, {len(log)} contacts (recorded: {recorded.status}, {recorded.collisions})")
+    print(
+        f"{run.status}, {len(log)} contacts, {len(touches)} cover touches "
+        f"(recorded: {recorded.status}, {recorded.collisions} contacts, {recorded.cover_touches} cover touches)"
+    )
 
 
 if __name__ == "__main__":

@@ -94,6 +94,8 @@ class GroundTruth:
         self._w = world
         #: (time, robot link, other body) for every collision that began.
         self.collision_log: list[tuple[float, str, str]] = []
+        #: (time, robot link, cover) for every touch of a soft cover by a link other than the fingers.
+        self.cover_touch_log: list[tuple[float, str, str]] = []
 
     def object_pose(self, name: str) -> np.ndarray:
         body = self._w.bodies[name]
@@ -261,6 +263,7 @@ class SimWorld:
         self._last_tcp = self.robot.tool_pose()[:3, 3]
         self._contacts: set[tuple[int, int, int]] = set()
         self._collisions = 0
+        self._cover_touches = 0
         self._scene_log.log_static()
         self._scene_log.log_dynamic()
 
@@ -392,6 +395,7 @@ class SimWorld:
         return {
             "travelled_distance": self._travelled,
             "collisions": float(self._collisions),
+            "cover_touches": float(self._cover_touches),
             "sim_time": self._time,
             "gripper_closures": float(self.robot.gripper_closures),
         }
@@ -467,7 +471,9 @@ class SimWorld:
         """Count contacts that began between a robot link and anything but what the jaws hold.
 
         Fingers on objects and covers are grasp contacts; so is any link touching the item both fingers hold
-        (a carried cover's loose plates swing against the forearm: that is the load, not an obstacle).
+        (a carried cover's loose plates swing against the forearm: that is the load, not an obstacle). A soft
+        cover touched by any other link is a cover touch, counted apart: a cloth yields where a box, a divider,
+        an item or the table would stop a real arm.
         """
         r = self.robot
         contacts = p.getContactPoints(bodyA=r.body_id, physicsClientId=self.client)
@@ -485,9 +491,14 @@ class SimWorld:
                 continue  # grasp contact
             current.add((link, other, c[4]))
         for key in current - self._contacts:
-            self._collisions += 1
             link_name = next(n for n, i in r.link_index.items() if i == key[0])
-            self.ground_truth.collision_log.append((self._time, link_name, self.body_names.get(key[1], "floor")))
+            entry = (self._time, link_name, self.body_names.get(key[1], "floor"))
+            if kind(key[1]) == "cover":
+                self._cover_touches += 1
+                self.ground_truth.cover_touch_log.append(entry)
+            else:
+                self._collisions += 1
+                self.ground_truth.collision_log.append(entry)
         self._contacts = current
 
     def _on_capture(self, frame: CameraFrame) -> None:

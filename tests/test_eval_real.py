@@ -120,9 +120,14 @@ def test_the_contact_trace_reruns_a_recorded_trial_and_meets_its_contacts(tmp_pa
     )
     assert done.returncode == 0, done.stderr
     lines = done.stdout.strip().splitlines()
-    end = re.fullmatch(r"(\w+), (\d+) contacts \(recorded: (\w+), (\d+)\)", lines[-1])
+    end = re.fullmatch(
+        r"(\w+), (\d+) contacts, (\d+) cover touches \(recorded: (\w+), (\d+) contacts, (\d+) cover touches\)",
+        lines[-1],
+    )
     assert end is not None, lines[-1]
-    assert (end[1], int(end[2])) == (recorded.status, recorded.collisions), "the rerun is the recorded trial"
+    rerun = (end[1], int(end[2]), int(end[3]))
+    assert rerun == (recorded.status, recorded.collisions, recorded.cover_touches), "the rerun is the recorded trial"
+    assert (end[4], int(end[5]), int(end[6])) == rerun
     leaves = [line for line in lines[:-1] if re.match(r"tick \d+ \w+ (SUCCESS|FAILURE): ", line)]
     contacts = [line for line in lines[:-1] if line not in leaves]
     assert len(contacts) == recorded.collisions, "one line per contact"

@@ -56,7 +56,17 @@ def test_table_i_layout_with_paper_figures_and_paper_metrics(tmp_path: Path) -> 
             failure="exploration travelled 5.50 m, over the 5 m budget",
         ),
         make("rfgrasp", 3, 10, 0, travelled_distance=1.0),
-        make("rfgrasp", 3, 10, 1, travelled_distance=2.0, grasp_attempts=2, grasp_successes=1),
+        make(
+            "rfgrasp",
+            3,
+            10,
+            1,
+            travelled_distance=2.0,
+            grasp_attempts=2,
+            grasp_successes=1,
+            collisions=1,
+            cover_touches=3,
+        ),
         make("rfgrasp", 0, 5, 0, travelled_distance=0.5),
     ]
     specs = [s for s, _ in pairs]
@@ -77,7 +87,9 @@ def test_table_i_layout_with_paper_figures_and_paper_metrics(tmp_path: Path) -> 
     assert "| Baseline | 50% (1/2) | 1 | 68% |" in md
     assert "| RF-Grasp | 75% (3/4) | 3 | 78% |" in md
     assert "| Baseline | M3N10 | 1 | FAILURE | 0 | exploration travelled 5.50 m, over the 5 m budget |" in md
-    assert "| Baseline | 2 | 0 | 0.00 | 0 | 0 | 0 |" in md, "collisions and errors per system"
+    # Collisions, cover touches (a link on a soft cover: counted apart) and errors per system.
+    assert "| Baseline | 2 | 0 | 0.00 | 0 | 0 | 0 | 0 |" in md
+    assert "| RF-Grasp | 3 | 1 | 0.33 | 1 | 3 | 0 | 0 |" in md
 
     png = plot_distance(specs, results, tmp_path / "fig" / "distance.png", "t")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

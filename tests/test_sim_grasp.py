@@ -104,6 +104,42 @@ def test_a_link_touching_the_item_in_the_jaws_is_no_collision():
         assert world.metrics()["collisions"] == 0
 
 
+def test_a_link_touching_a_soft_cover_is_a_cover_touch_not_a_collision():
+    """Stress soft_cover 375's start, the item under the cover left out: the cover drapes over a 22.5 cm divider
+    and the palm rests against its edge. A cloth yields where a box would stop the arm: counted apart."""
+    scene = {
+        "name": "cover_on_a_divider",
+        "objects": [
+            {
+                "name": "item",
+                "shape": "prism",
+                "size": [0.059, 0.059, 0.031],
+                "position": [0.294, -0.045],
+                "yaw_deg": -60.7,
+                "color": "red",
+            }
+        ],
+        "occluders": [
+            {
+                "kind": "divider",
+                "name": "divider",
+                "position": [0.259, -0.004],
+                "size": [0.02, 0.14, 0.225],
+                "yaw_deg": -60.7,
+            }
+        ],
+        "covers": [{"name": "cover", "position": [0.254, -0.059], "size": [0.317, 0.249], "yaw_deg": 39.1}],
+        "robot": {"start_joints": [-0.845156, -1.507838, 2.374212, -2.408579, -1.86553, -0.912731]},
+    }
+    with load_world(scene, seed=0) as world:
+        for _ in range(3):
+            world.step()
+        metrics, truth = world.metrics(), world.ground_truth
+        assert metrics["cover_touches"] >= 1
+        assert {(link, other) for _, link, other in truth.cover_touch_log} == {("gripper_palm", "cover")}
+        assert metrics["collisions"] == 0 and truth.collision_log == []
+
+
 def test_soft_cover_is_picked_by_a_fold_and_set_aside():
     with load_world("soft_cover", seed=0) as world:
         robot = world.robot

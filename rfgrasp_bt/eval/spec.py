@@ -87,7 +87,8 @@ class TrialResult:
     ``max_grasp_attempts`` grasp attempts and ``exploration_budget`` metres of exploration travel.
     ``travelled_distance``: the gripper tip's path length until the run ended (the trees end once the
     target is grasped). ``collisions``: contacts that began between a robot link and anything but
-    the fingers on objects and the item the jaws hold (a real arm would protective-stop).
+    the fingers on objects and the item the jaws hold (a real arm would protective-stop); a soft cover
+    touched so is a ``cover_touches`` instead.
     ``exploration_succeeded``: exploration ended with the target located within the budget; grasp
     efficiency is computed over those trials only.
     """
@@ -108,8 +109,10 @@ class TrialResult:
     planning_time: float
     failure: str | None = None
     recording: str | None = None
-    #: Contacts that began between a robot link and anything but grasp contacts and the item in the jaws.
+    #: Contacts that began between a robot link and anything but grasp contacts, the item in the jaws and covers.
     collisions: int = 0
+    #: Contacts that began between a soft cover and a robot link other than the fingers (a cloth yields).
+    cover_touches: int = 0
     #: Grasps that held nothing, by why (``GraspOutcome.failure``), and ``refused``: decisions where no grasp
     #: cleared the map (no attempt).
     grasp_failures: dict[str, int] = field(default_factory=dict)

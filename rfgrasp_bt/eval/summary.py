@@ -188,7 +188,8 @@ def _grasp_failure_lines(results: dict[str, TrialResult], systems: list[str], la
 
 
 def _safety_lines(results: dict[str, TrialResult], systems: list[str], labels: dict[str, str]) -> list[str]:
-    """Collisions (robot links touching anything but grasp contacts and the item in the jaws) and errors, per system."""
+    """Collisions (robot links touching anything but grasp contacts, the item in the jaws and covers), cover touches
+    and errors, per system."""
     rows = []
     for system in systems:
         mine = [r for r in results.values() if r.spec["system"] == system]
@@ -202,11 +203,21 @@ def _safety_lines(results: dict[str, TrialResult], systems: list[str], labels: d
                 str(collisions),
                 f"{collisions / len(mine):.2f}",
                 str(sum(r.collisions > 0 for r in mine)),
+                str(sum(r.cover_touches for r in mine)),
                 str(sum(r.skill_exceptions > 0 for r in mine)),
                 str(sum(r.status == "ERROR" for r in mine)),
             ]
         )
-    header = ["System", "trials", "collisions", "per trial", "trials with any", "trials with a skill error", "ERROR"]
+    header = [
+        "System",
+        "trials",
+        "collisions",
+        "per trial",
+        "trials with any",
+        "cover touches",
+        "trials with a skill error",
+        "ERROR",
+    ]
     return ["## Collisions and errors", "", *_table(header, rows), ""]
 
 

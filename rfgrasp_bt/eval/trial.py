@@ -213,6 +213,7 @@ def _tree_trial(spec: TrialSpec, start: float, record_path: str | None, recordin
         failure=reason,
         recording=recording,
         collisions=int(metrics.get("collisions", 0)),
+        cover_touches=int(metrics.get("cover_touches", 0)),
         grasp_failures={
             key.partition("/")[2]: int(value) for key, value in metrics.items() if key.startswith(f"{GRASP_FAILURES}/")
         },
