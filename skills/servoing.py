@@ -38,6 +38,7 @@ seed, and the green-pixel test to stop.
 
 from __future__ import annotations
 
+import functools
 from concurrent.futures import Future
 from typing import TYPE_CHECKING
 
@@ -335,7 +336,9 @@ class RFVisualServo(Skill):
                 pose = goal.copy()
                 pose[:3, 3] = corner
                 route.append(pose @ camera_to_tool)
-            if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES):
+            start = robot.joint_positions().copy()
+            elbow_up = functools.partial(planner.keeps_elbow_up, q_start=start)
+            if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES, joints_allowed=elbow_up):
                 continue  # the route clears the boxes with the camera, not with the forearm (paper M5N15/23)
             self._reseed_view, self._route = goal[:3, 3].copy(), route
             where = np.round(goal[:3, 3], 2).tolist()

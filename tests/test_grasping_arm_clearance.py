@@ -87,3 +87,20 @@ def test_a_route_whose_forearm_sweeps_through_a_wall_is_not_clear(robot: object)
     assert np.min(wall(standing)) > 0.1
     assert not way_clear(robot, wall, [corner])  # type: ignore[arg-type]
     assert way_clear(robot, voxel_cube(np.array([-0.3, -0.5, 0.05])), [corner])  # type: ignore[arg-type]
+
+
+def test_a_route_whose_joints_leave_what_is_allowed_is_not_clear(robot: object) -> None:
+    """The reseed route also keeps the elbow up: ``joints_allowed`` sees each leg's IK solutions."""
+    corner = top_down_pose(np.array([0.28, -0.45, 0.25]), YAW)
+    nothing = voxel_cube(np.array([-0.3, -0.5, 0.05]))
+    seen: list[np.ndarray] = []
+
+    def elbow_up(q: np.ndarray) -> bool:
+        seen.append(q)
+        return bool(-np.pi < q[1] < 0.0)
+
+    assert way_clear(robot, nothing, [corner], joints_allowed=elbow_up)  # type: ignore[arg-type]
+    assert len(seen) >= 2, "each sample of the leg is asked"
+    lowest = min(float(q[1]) for q in seen)
+    # A range the route's lowest shoulder lift leaves: not clear, though no link comes near anything.
+    assert not way_clear(robot, nothing, [corner], joints_allowed=lambda q: q[1] > lowest + 1e-3)  # type: ignore[arg-type]

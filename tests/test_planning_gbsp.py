@@ -230,3 +230,36 @@ def test_plans_are_those_of_casadis_own_jacobian(monkeypatch: pytest.MonkeyPatch
     for ours, casadis in zip(handed, plans(), strict=True):
         np.testing.assert_array_equal(ours.joint_trajectory, casadis.joint_trajectory)
         assert ours.cost == casadis.cost and ours.iterations == casadis.iterations
+
+
+def test_a_plan_that_lowers_the_elbow_is_solved_again_with_it_kept_up() -> None:
+    """The elbow check, with a shoulder-lift range narrowed around HOME's so that the free plan leaves it: the plan
+    returned keeps to the range; a plan that keeps to it is the free plan itself, bit for bit."""
+    scene = planner_scene(0, regions=3)
+    free = GBSPPlanner(PlannerConfig(shoulder_lift_range=None)).plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    lift = free.joint_trajectory[:, 1]
+    assert np.ptp(lift) > 0.1, "the free plan moves the shoulder lift"
+    narrow = PlannerConfig(shoulder_lift_range=(HOME[1] - 0.1, HOME[1] + 0.1))  # kept to HOME +- 0.05 with the margin
+    kept = GBSPPlanner(narrow).plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    assert "solved again with the elbow kept up" in kept.message
+    assert np.all(np.abs(kept.joint_trajectory[:, 1] - HOME[1]) <= 0.05 + 1e-4)
+    assert not kept.used_fallback and kept.cost < kept.seed_cost
+    assert_constraints_hold(kept, scene.boxes, narrow)
+
+    wide = PlannerConfig(shoulder_lift_range=(lift.min() - 0.1, lift.max() + 0.1))
+    same = GBSPPlanner(wide).plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    assert "elbow" not in same.message
+    np.testing.assert_array_equal(same.joint_trajectory, free.joint_trajectory)
+
+
+def test_a_start_with_the_elbow_down_may_raise_it_but_not_lower_it() -> None:
+    """Started outside the range (the shoulder lift below -pi), the plan gets no further from it than the start."""
+    scene = planner_scene(0, regions=3)
+    q0 = scene.q0.copy()
+    q0[1] = -np.pi - 0.2
+    free = GBSPPlanner(PlannerConfig(shoulder_lift_range=None)).plan(q0, scene.regions, scene.tag, scene.boxes)
+    assert free.joint_trajectory[:, 1].min() < q0[1] - 0.1, "free, this plan lowers the elbow further"
+    result = GBSPPlanner().plan(q0, scene.regions, scene.tag, scene.boxes)
+    assert "solved again with the elbow kept up" in result.message
+    assert np.all(result.joint_trajectory[:, 1] >= q0[1] - 2e-4)
+    assert result.joint_trajectory[:, 1].max() > q0[1] + 0.1  # it does raise it

@@ -81,10 +81,12 @@ def way_clear(
     corners: Sequence[np.ndarray],
     arm: ArmModel = UR5E,
     prefixes: tuple[str, ...] = LINKS,
+    joints_allowed: Callable[[np.ndarray], bool] | None = None,
 ) -> bool:
     """Whether straight tool legs from where the tool is through the poses ``corners`` keep the collision spheres
     named with one of ``prefixes`` (the links above the tool end; ``ALL_SPHERES`` for the whole arm)
-    :data:`ARM_CLEARANCE` from the map (IK at :data:`WAY_SAMPLES` poses per leg, each seeded from the last).
+    :data:`ARM_CLEARANCE` from the map (IK at :data:`WAY_SAMPLES` poses per leg, each seeded from the last), and
+    each IK solution passes ``joints_allowed`` where given.
 
     A link already closer than that where the arm stands may come at most 5 mm closer: it is leaving, or the
     way could never start. Poses without an IK solution are skipped (the motion there is a joint move).
@@ -103,7 +105,7 @@ def way_clear(
             if solved is None:
                 continue
             q = solved
-            if np.any(clearances(q) < needed):
+            if np.any(clearances(q) < needed) or (joints_allowed is not None and not joints_allowed(q)):
                 return False
         leg_start = np.asarray(leg_end, dtype=float)
     return True

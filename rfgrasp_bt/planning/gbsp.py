@@ -28,6 +28,7 @@ their own (casadi's line-search SQP).
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 import time
@@ -77,6 +78,12 @@ class PlannerConfig:
     step_limit: float = 0.12
     #: Kept inside the arm's joint limits by this much (rad).
     joint_limit_margin: float = 0.05
+    #: Range (rad) of joint 1, the UR's shoulder lift, that keeps the elbow above the shoulder ("elbow up"): a
+    #: plan that leaves it is solved again with it as a bound (a start outside it may only move back toward it).
+    #: An elbow below the shoulder sweeps the table beside and behind the base, where the wrist camera never
+    #: looks (stress multi_pile 344: plans lowered the elbow onto a divider no frame had seen). Checked after the
+    #: solve, not imposed on every one: plans that keep the elbow up stay as they were. None: no such check.
+    shoulder_lift_range: tuple[float, float] | None = (-math.pi, 0.0)
     #: Clearance of every collision sphere from the table top and from obstacle boxes (m).
     table_margin: float = 0.02
     obstacle_margin: float = 0.02
@@ -446,8 +453,15 @@ class GBSPPlanner:
         if rf_bias and tag_estimate is None:
             raise ValueError("rf_bias=True needs a tag estimate")
         setup = self._setup(q0, regions, tag_estimate if rf_bias else None, tag_estimate, obstacles, elapsed_steps)
-        stage = self._solve(setup, self._initial_guess(setup, executed_steps))
-        return self._result(setup, self._choose(setup, stage), q0, started)
+        previous = self._previous
+        choice = self._choose(setup, self._solve(setup, self._initial_guess(setup, executed_steps)))
+        elbow_up = self._elbow_up(setup, q0)
+        if elbow_up is not None and self._breaks_bounds(choice.x, q0, elbow_up.bounds):
+            self._previous = previous  # the warm start of this call, not the plan just rejected
+            choice = self._choose(elbow_up, self._solve(elbow_up, self._initial_guess(elbow_up, executed_steps)))
+            choice = replace(choice, message=f"{choice.message}; solved again with the elbow kept up")
+            setup = elbow_up
+        return self._result(setup, choice, q0, started)
 
     def _setup(
         self,
@@ -505,6 +519,39 @@ class GBSPPlanner:
             n_regions=len(regions),
             target_index=target_index,
         )
+
+    def keeps_elbow_up(self, q: np.ndarray, q_start: np.ndarray) -> bool:
+        """Whether joints ``q`` keep the shoulder lift in ``shoulder_lift_range`` (its margin inside), or no further
+        out than at ``q_start``: the test a plan's waypoints meet, for motions planned outside the optimiser."""
+        cfg = self.config
+        if cfg.shoulder_lift_range is None:
+            return True
+        low, high = cfg.shoulder_lift_range
+        lift, start, margin = float(q[1]), float(q_start[1]), cfg.joint_limit_margin
+        return min(low + margin, start) - 1e-6 <= lift <= max(high - margin, start) + 1e-6
+
+    def _elbow_up(self, setup: _Setup, q0: np.ndarray) -> _Setup | None:
+        """``setup`` with the shoulder lift bounded to ``shoulder_lift_range`` (no further out than ``q0`` where
+        it starts outside), its fallback clipped anew; None without a range."""
+        cfg = self.config
+        if cfg.shoulder_lift_range is None:
+            return None
+        low, high = cfg.shoulder_lift_range
+        rows = np.arange(cfg.horizon) * setup.problem.block + 1  # g_t starts with q_t: joint 1's row of each step
+        lower, upper = setup.bounds[0].copy(), setup.bounds[1].copy()
+        lower[rows] = np.maximum(lower[rows], min(low + cfg.joint_limit_margin, q0[1] - 1e-4))
+        upper[rows] = np.minimum(upper[rows], max(high - cfg.joint_limit_margin, q0[1] + 1e-4))
+        bounds = (lower, upper)
+        p = setup.params.vector(cfg.slopes[-1])
+        return replace(setup, bounds=bounds, fallback_x=self._clip_to_constraints(setup.problem, setup.seed, p, bounds))
+
+    def _breaks_bounds(self, x: np.ndarray, q0: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> bool:
+        """Whether the joint positions of steps ``x`` leave the joint rows of ``bounds``."""
+        n, T = self.arm.dof, self.config.horizon
+        q = q0 + np.cumsum(x.reshape(T, n), axis=0)
+        block = len(bounds[0]) // T
+        lower, upper = bounds[0].reshape(T, block)[:, :n], bounds[1].reshape(T, block)[:, :n]
+        return bool(np.any(q < lower - 1e-6) or np.any(q > upper + 1e-6))
 
     def _initial_guess(self, setup: _Setup, executed_steps: int | None) -> _Start:
         """Where the solver starts: a feasible guess.
