@@ -29,6 +29,7 @@ is chosen to keep the wrist camera clear of the fused map (see ``clearer_half_tu
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from concurrent.futures import Future
 from functools import partial
 from typing import TYPE_CHECKING, TypeAlias
@@ -99,6 +100,12 @@ class AttemptGrasp(Skill):
         "policy": InputPort(str, "rf", doc="rf (RF attention DQN) | color (green-mask baseline DQN) | heuristic"),
         "model": InputPort(str, "", doc="checkpoint path; empty = the model shipped for the policy"),
         "reads": InputPort(int, 4, doc="RF reads of the target taken while the jaws close (for verify_rfid_moved)"),
+        "max_rise": InputPort(
+            float,
+            0.15,
+            doc="highest (m) a grasp may close above the target's estimate: on the tagged item or on what lies on "
+            "it, not on the top of a tall box beside it or of a cover taut over one; 0: no limit",
+        ),
         "look_height": InputPort(
             float,
             0.42,
@@ -210,6 +217,8 @@ class AttemptGrasp(Skill):
                 "no grasp among the network's best clears the map: the palm, the open fingers or the wrist "
                 "camera would come down on something beside the target, or where no frame has seen"
             )
+            if self._target is not None and float(self.get("max_rise")) > 0.0:
+                self.feedback_message += f", or it closes over {float(self.get('max_rise')):g} m above the target"
             return Status.FAILURE
         robot, decision = self.ctx.robot, self._decision
         transit = transit_height(cautious, robot.tool_pose()[:2, 3], decision.position)
@@ -244,10 +253,16 @@ class AttemptGrasp(Skill):
         assert self._map is not None
         robot, obstacle_distance, tried = self.ctx.robot, self._map.obstacle_distance, self._tried()
         self._wrist_over_edge = False
+        low_enough = self._low_enough()
+        arm_clear = feasibility(heightmaps, robot, obstacle_distance)
         best = policy.decide(
-            attention, tried=tried, feasible=feasibility(heightmaps, robot, obstacle_distance), q_maps=q_maps
+            attention, tried=tried, feasible=lambda grasp: low_enough(grasp) and arm_clear(grasp), q_maps=q_maps
         )
-        wrist_clear = feasibility(heightmaps, robot, obstacle_distance, wrist=True)
+        wrist_only = feasibility(heightmaps, robot, obstacle_distance, wrist=True)
+
+        def wrist_clear(decision: GraspDecision) -> bool:
+            return low_enough(decision) and wrist_only(decision)
+
         if not best.feasible or wrist_clear(best):
             return best
         grazed_before = any(grasp.wrist_over_edge for grasp in tried)
@@ -263,6 +278,14 @@ class AttemptGrasp(Skill):
         self.ctx.metrics.add("grasp_wrist_over_edge")
         self._wrist_over_edge = True
         return best
+
+    def _low_enough(self) -> Callable[[GraspDecision], bool]:
+        """Whether a grasp closes at most ``max_rise`` above the target's estimate (no target or 0: any)."""
+        rise = float(self.get("max_rise"))
+        if self._target is None or rise <= 0.0:
+            return lambda decision: True
+        highest = float(self._target.position[2]) + rise
+        return lambda decision: float(decision.position[2]) <= highest
 
     def _look_down(self) -> Status:
         """Lift and look straight down over the target before refusing: the gap between a target and the box

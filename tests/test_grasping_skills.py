@@ -99,6 +99,32 @@ def test_a_grasp_at_empty_table_fails_and_is_counted(world: object) -> None:
     assert not Blackboard.get(f"/{GRASP_REPORT}").holding
 
 
+def test_no_grasp_closes_on_the_top_of_a_tall_box_far_above_the_tag() -> None:
+    """Stress single_target 399: the network's best grasp was the top of a 23 cm box beside the target, whose jaws
+    slid down its faces (12 contacts) and held nothing. Here the estimate points at such a box: within ``max_rise``
+    of the tag no grasp is left, and the skill refuses; with no limit it grasps the box's top and holds nothing."""
+    from rfgrasp_bt.sim.world import load_world
+
+    box = {"kind": "box", "name": "box", "position": [0.2, 0.11], "size": [0.06, 0.15, 0.22], "yaw_deg": 90.0}
+    outcomes = {}
+    for rise in (0.15, 0.0):
+        with load_world({**SCENE, "objects": SCENE["objects"][:1], "occluders": [box]}, seed=7) as world:
+            ctx = SkillContext(world)  # type: ignore[arg-type]
+            skill = AttemptGrasp(
+                "grasp", {"target": _estimate_at(world, np.array([0.2, 0.11, 0.02])), "max_rise": rise}
+            )
+            skill.setup(context=ctx)
+            status = tick_until_done(skill, world)
+            outcomes[rise] = (status, skill.feedback_message, ctx.metrics.as_dict(), world.metrics()["collisions"])
+    status, message, metrics, collisions = outcomes[0.15]
+    assert status == Status.FAILURE and "it closes over 0.15 m above the target" in message
+    assert "grasp_attempts" not in metrics and metrics["grasp_failures/refused"] == 1
+    assert collisions == 0
+    status, message, metrics, collisions = outcomes[0.0]
+    assert status == Status.FAILURE and metrics == {"grasp_attempts": 1.0, "grasp_failures/nothing_held": 1.0}
+    assert collisions > 0, "the fingers on the box"
+
+
 def test_verify_without_a_grasp_says_so(world: object) -> None:
     status, message = _verify(world, SkillContext(world))  # type: ignore[arg-type]
     assert status == Status.FAILURE and message == "no grasp attempt to verify"
