@@ -455,9 +455,8 @@ class GBSPPlanner:
         setup = self._setup(q0, regions, tag_estimate if rf_bias else None, tag_estimate, obstacles, elapsed_steps)
         previous = self._previous
         choice = self._choose(setup, self._solve(setup, self._initial_guess(setup, executed_steps)))
-        waypoints = q0 + np.cumsum(choice.x.reshape(self.config.horizon, self.arm.dof), axis=0)
-        if not all(self.keeps_elbow_up(q, q0) for q in waypoints):
-            elbow_up = self._elbow_up(setup, q0)
+        elbow_up = self._elbow_up(setup, q0)
+        if elbow_up is not None and self._breaks_bounds(choice.x, q0, elbow_up.bounds):
             self._previous = previous  # the warm start of this call, not the plan just rejected
             choice = self._choose(elbow_up, self._solve(elbow_up, self._initial_guess(elbow_up, executed_steps)))
             choice = replace(choice, message=f"{choice.message}; solved again with the elbow kept up")
@@ -531,11 +530,12 @@ class GBSPPlanner:
         lift, start, margin = float(q[1]), float(q_start[1]), cfg.joint_limit_margin
         return min(low + margin, start) - 1e-6 <= lift <= max(high - margin, start) + 1e-6
 
-    def _elbow_up(self, setup: _Setup, q0: np.ndarray) -> _Setup:
+    def _elbow_up(self, setup: _Setup, q0: np.ndarray) -> _Setup | None:
         """``setup`` with the shoulder lift bounded to ``shoulder_lift_range`` (no further out than ``q0`` where
-        it starts outside), its fallback clipped anew."""
+        it starts outside), its fallback clipped anew; None without a range."""
         cfg = self.config
-        assert cfg.shoulder_lift_range is not None  # keeps_elbow_up holds everywhere without one
+        if cfg.shoulder_lift_range is None:
+            return None
         low, high = cfg.shoulder_lift_range
         rows = np.arange(cfg.horizon) * setup.problem.block + 1  # g_t starts with q_t: joint 1's row of each step
         lower, upper = setup.bounds[0].copy(), setup.bounds[1].copy()
@@ -544,6 +544,14 @@ class GBSPPlanner:
         bounds = (lower, upper)
         p = setup.params.vector(cfg.slopes[-1])
         return replace(setup, bounds=bounds, fallback_x=self._clip_to_constraints(setup.problem, setup.seed, p, bounds))
+
+    def _breaks_bounds(self, x: np.ndarray, q0: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> bool:
+        """Whether the joint positions of steps ``x`` leave the joint rows of ``bounds``."""
+        n, T = self.arm.dof, self.config.horizon
+        q = q0 + np.cumsum(x.reshape(T, n), axis=0)
+        block = len(bounds[0]) // T
+        lower, upper = bounds[0].reshape(T, block)[:, :n], bounds[1].reshape(T, block)[:, :n]
+        return bool(np.any(q < lower - 1e-6) or np.any(q > upper + 1e-6))
 
     def _initial_guess(self, setup: _Setup, executed_steps: int | None) -> _Start:
         """Where the solver starts: a feasible guess.
