@@ -15,7 +15,9 @@ assembled from one Jacobian per time step (casadi's own, to the bit, at half the
 feasible guess (the seed clipped to the constraints, or the previous plan shifted by the executed
 steps), the sigmoid slope is raised in an outer loop (each stage warm-started) until the soft model
 is close to the 0/1 one (Kahn et al. 2015), and an unconverged but feasible iterate is accepted
-(anytime, receding horizon). Bounds the start itself breaks are relaxed to "no worse than now".
+(anytime, receding horizon). Bounds the start itself breaks are relaxed to "no worse than now". A plan that
+takes the elbow below the shoulder (``PlannerConfig.shoulder_lift_range``) is solved once more with that range
+as a bound.
 When the solver raises or returns an infeasible trajectory, or its result costs more than the seed,
 the planner returns the seed clipped to the constraints and says so (``PlanResult.used_fallback``,
 ``message``).
