@@ -217,8 +217,8 @@ class AttemptGrasp(Skill):
                 "no grasp among the network's best clears the map: the palm, the open fingers or the wrist "
                 "camera would come down on something beside the target, or where no frame has seen"
             )
-            if self._target is not None and float(self.get("max_rise")) > 0.0:
-                self.feedback_message += f", or it closes over {float(self.get('max_rise')):g} m above the target"
+            if (rise := self._max_rise()) is not None:
+                self.feedback_message += f", or it closes over {rise:g} m above the target"
             return Status.FAILURE
         robot, decision = self.ctx.robot, self._decision
         transit = transit_height(cautious, robot.tool_pose()[:2, 3], decision.position)
@@ -279,10 +279,15 @@ class AttemptGrasp(Skill):
         self._wrist_over_edge = True
         return best
 
-    def _low_enough(self) -> Callable[[GraspDecision], bool]:
-        """Whether a grasp closes at most ``max_rise`` above the target's estimate (no target or 0: any)."""
+    def _max_rise(self) -> float | None:
+        """The ``max_rise`` limit in force: None without a target estimate or with the port at 0."""
         rise = float(self.get("max_rise"))
-        if self._target is None or rise <= 0.0:
+        return rise if self._target is not None and rise > 0.0 else None
+
+    def _low_enough(self) -> Callable[[GraspDecision], bool]:
+        """Whether a grasp closes at most ``max_rise`` above the target's estimate (no limit: any)."""
+        rise = self._max_rise()
+        if rise is None or self._target is None:
             return lambda decision: True
         highest = float(self._target.position[2]) + rise
         return lambda decision: float(decision.position[2]) <= highest

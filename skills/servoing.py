@@ -323,6 +323,7 @@ class RFVisualServo(Skill):
         self._recent_cameras, self._queue, self._executed, self._bridge = [], [], None, None
         self._retreats_in_row = 0
         self.ctx.metrics.add("servo_reseeds")
+        elbow_up = functools.partial(planner.keeps_elbow_up, q_start=robot.joint_positions().copy())
         for goal in ranked_viewpoints(self._tag.position, camera, boxes, base=planner.base)[:_RESEED_CANDIDATES]:
             tool_goal = goal @ camera_to_tool
             if tool_goal[2, 3] < _RESEED_MIN_TOOL_HEIGHT or robot.solve_ik(tool_goal) is None:
@@ -336,8 +337,6 @@ class RFVisualServo(Skill):
                 pose = goal.copy()
                 pose[:3, 3] = corner
                 route.append(pose @ camera_to_tool)
-            start = robot.joint_positions().copy()
-            elbow_up = functools.partial(planner.keeps_elbow_up, q_start=start)
             if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES, joints_allowed=elbow_up):
                 continue  # the route clears the boxes with the camera, not with the forearm (paper M5N15/23)
             self._reseed_view, self._route = goal[:3, 3].copy(), route

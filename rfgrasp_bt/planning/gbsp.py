@@ -457,8 +457,11 @@ class GBSPPlanner:
         setup = self._setup(q0, regions, tag_estimate if rf_bias else None, tag_estimate, obstacles, elapsed_steps)
         previous = self._previous
         choice = self._choose(setup, self._solve(setup, self._initial_guess(setup, executed_steps)))
-        elbow_up = self._elbow_up(setup, q0)
-        if elbow_up is not None and self._breaks_bounds(choice.x, q0, elbow_up.bounds):
+        bounds = self._elbow_up_bounds(setup, q0)
+        if bounds is not None and self._breaks_bounds(choice.x, q0, bounds):
+            p = setup.params.vector(self.config.slopes[-1])
+            fallback = self._clip_to_constraints(setup.problem, setup.seed, p, bounds)
+            elbow_up = replace(setup, bounds=bounds, fallback_x=fallback)
             self._previous = previous  # the warm start of this call, not the plan just rejected
             choice = self._choose(elbow_up, self._solve(elbow_up, self._initial_guess(elbow_up, executed_steps)))
             choice = replace(choice, message=f"{choice.message}; solved again with the elbow kept up")
@@ -522,30 +525,33 @@ class GBSPPlanner:
             target_index=target_index,
         )
 
-    def keeps_elbow_up(self, q: np.ndarray, q_start: np.ndarray) -> bool:
-        """Whether joints ``q`` keep the shoulder lift in ``shoulder_lift_range`` (its margin inside), or no further
-        out than at ``q_start``: the test a plan's waypoints meet, for motions planned outside the optimiser."""
-        cfg = self.config
-        if cfg.shoulder_lift_range is None:
-            return True
-        low, high = cfg.shoulder_lift_range
-        lift, start, margin = float(q[1]), float(q_start[1]), cfg.joint_limit_margin
-        return min(low + margin, start) - 1e-6 <= lift <= max(high - margin, start) + 1e-6
-
-    def _elbow_up(self, setup: _Setup, q0: np.ndarray) -> _Setup | None:
-        """``setup`` with the shoulder lift bounded to ``shoulder_lift_range`` (no further out than ``q0`` where
-        it starts outside), its fallback clipped anew; None without a range."""
+    def _lift_limits(self, q_start: np.ndarray, slack: float) -> tuple[float, float] | None:
+        """The shoulder lift's allowed interval: ``shoulder_lift_range`` with its margin inside, widened to reach
+        ``q_start`` (plus ``slack``) where the arm starts outside it; None without a range."""
         cfg = self.config
         if cfg.shoulder_lift_range is None:
             return None
         low, high = cfg.shoulder_lift_range
-        rows = np.arange(cfg.horizon) * setup.problem.block + 1  # g_t starts with q_t: joint 1's row of each step
+        start, margin = float(q_start[1]), cfg.joint_limit_margin
+        return min(low + margin, start - slack), max(high - margin, start + slack)
+
+    def keeps_elbow_up(self, q: np.ndarray, q_start: np.ndarray) -> bool:
+        """Whether joints ``q`` keep the shoulder lift in ``shoulder_lift_range`` (its margin inside), or no further
+        out than at ``q_start``: the test a plan's waypoints meet, for motions planned outside the optimiser."""
+        limits = self._lift_limits(q_start, 0.0)
+        return limits is None or limits[0] - 1e-6 <= float(q[1]) <= limits[1] + 1e-6
+
+    def _elbow_up_bounds(self, setup: _Setup, q0: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """``setup``'s bounds with the shoulder lift of every step kept to :meth:`_lift_limits` (the start kept
+        feasible by 1e-4, as a relaxed bound); None without a range."""
+        limits = self._lift_limits(q0, 1e-4)
+        if limits is None:
+            return None
+        rows = np.arange(self.config.horizon) * setup.problem.block + 1  # g_t starts with q_t: joint 1's rows
         lower, upper = setup.bounds[0].copy(), setup.bounds[1].copy()
-        lower[rows] = np.maximum(lower[rows], min(low + cfg.joint_limit_margin, q0[1] - 1e-4))
-        upper[rows] = np.minimum(upper[rows], max(high - cfg.joint_limit_margin, q0[1] + 1e-4))
-        bounds = (lower, upper)
-        p = setup.params.vector(cfg.slopes[-1])
-        return replace(setup, bounds=bounds, fallback_x=self._clip_to_constraints(setup.problem, setup.seed, p, bounds))
+        lower[rows] = np.maximum(lower[rows], limits[0])
+        upper[rows] = np.minimum(upper[rows], limits[1])
+        return lower, upper
 
     def _breaks_bounds(self, x: np.ndarray, q0: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> bool:
         """Whether the joint positions of steps ``x`` leave the joint rows of ``bounds``."""
