@@ -21,6 +21,7 @@ from rfgrasp_bt.sim.scenarios.search import (
     OCCLUDER_GAP,
     SEEN_GREEN_PIXELS,
     best_view_green_pixels,
+    robot_clear,
 )
 
 #: Every cell of the grid on two seeds each, the seeds chosen away from those used while writing the generator.
@@ -43,7 +44,7 @@ def test_the_start_frame_hides_the_target_that_some_reachable_view_shows(m: int,
     for a, b in itertools.combinations(scene["occluders"], 2):
         assert _footprint_gap(a, b) >= OCCLUDER_GAP - 1e-3, "each occluder hides its own region"
     with load_world(scene, seed=seed) as world:
-        assert world.metrics()["collisions"] == 0
+        assert robot_clear(world), "the start pose keeps clear of everything"
         frame = world.camera.capture()
         green = count_green_pixels(frame)
         assert green < HIDDEN_GREEN_PIXELS
@@ -80,7 +81,7 @@ def test_stress_scenes_load_settled_with_their_targets_and_rf_faults(kind: str) 
         assert scene == generate_stress(kind, seed)
         assert scene["generated"]["stress_kind"] == kind
         with load_world(scene, seed=seed) as world:
-            assert world.metrics()["collisions"] == 0, "the start pose touches nothing"
+            assert robot_clear(world), "the start pose keeps clear of everything, in the trial's own world"
             assert world.rfid.model.outlier_rate == scene["rf"]["outlier_rate"]
             for epc in scene["targets"]:
                 assert world.ground_truth.tag_position(epc)[2] < 0.15, "targets rest on the table or in a box"
@@ -88,6 +89,28 @@ def test_stress_scenes_load_settled_with_their_targets_and_rf_faults(kind: str) 
                 assert scene["covers"], "the target lies under a cover"
             if kind == "prioritized_sorting":
                 assert "bin" in world.places() and len(scene["targets"]) >= 2
+
+
+@pytest.mark.slow
+def test_no_stress_start_touches_anything_in_the_world_the_trial_builds() -> None:
+    """Stress sorting seed 411 started with a finger on the pedestal (the check skipped it), soft_cover 375 with its
+    cover dropped on the palm (the pose was checked where the cover had settled with the arm elsewhere)."""
+    from rfgrasp_bt.sim.scenarios import generate_stress
+
+    for kind, seed in (("prioritized_sorting", 411), ("soft_cover", 375), ("soft_cover", 365)):
+        scene = generate_stress(kind, seed)
+        with load_world(scene, seed=seed) as world:
+            assert robot_clear(world), f"{kind} {seed}"
+            for _ in range(5):
+                world.step()
+            assert (world.metrics()["collisions"], world.metrics()["cover_touches"]) == (0, 0), f"{kind} {seed}"
+    # 411's start before the check took the pedestal in: the right finger on it.
+    touching = generate_stress("prioritized_sorting", 411)
+    touching["robot"]["start_joints"] = [-2.397738, -1.591808, 2.833699, -2.210634, -2.358628, 0.052979]
+    with load_world(touching, seed=411) as world:
+        assert not robot_clear(world)
+        world.step()
+        assert world.ground_truth.collision_log[0][1:] == ("right_finger", "pedestal")
 
 
 def test_the_stress_suite_has_200_trials_over_the_four_trees() -> None:

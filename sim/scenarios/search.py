@@ -41,6 +41,7 @@ __all__ = [
     "SceneProfile",
     "hidden_target_scene",
     "NoScene",
+    "robot_clear",
 ]
 
 #: The start frame must show fewer green pixels than this (the baseline grasps above 100).
@@ -286,11 +287,16 @@ def best_view_green_pixels(world: Any, target_center: np.ndarray, enough: int = 
     return best
 
 
-def _robot_clear(world: Any) -> bool:
+def robot_clear(world: Any) -> bool:
+    """Whether every robot link above the shoulder keeps ``START_CLEARANCE`` from every body, the pedestal too.
+
+    The shoulder stands 6 cm off the pedestal and the upper arm at least 5.5 cm in any pose, so the pedestal needs
+    no exception (stress sorting seed 411 started with a finger on it). Check it in the world a trial builds, with
+    the arm at its start pose while the scene settles: a cover that settled clear of the arm elsewhere drops onto a
+    palm held low over it (stress soft_cover seed 375: the palm under the cover from the first tick on).
+    """
     robot_id = world.robot.body_id
     for body in world.bodies.values():
-        if body.kind == "pedestal":
-            continue
         for c in p.getClosestPoints(robot_id, body.body_id, START_CLEARANCE, physicsClientId=world.client):
             if c[3] >= 1:  # any link above the base
                 return False
@@ -337,7 +343,7 @@ def start_pose(
         if q is None:
             continue
         world.robot.reset_joints(q)
-        if not _robot_clear(world):
+        if not robot_clear(world):
             continue
         green = count_green_pixels(world.camera.capture())
         seen = world.camera.last_segmentation
@@ -384,9 +390,10 @@ def hidden_target_scene(
             top = world.ground_truth.object_pose("target")[:3, 3]
             top = top + np.array([0.0, 0.0, _height(scene["objects"][0]) / 2])
             camera = world.robot.camera_pose()[:3, 3]
+            clear = robot_clear(world)
         finally:
             world.close()
-        if green >= HIDDEN_GREEN_PIXELS:
+        if green >= HIDDEN_GREEN_PIXELS or not clear:
             continue
         scene["generated"] = {
             "start_green_pixels": int(green),

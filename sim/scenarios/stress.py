@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from rfgrasp_bt.config import WORKSPACE
+from rfgrasp_bt.perception import count_green_pixels
 
 from ..scenario import DISTRACTOR_COLORS, SHAPES
 from .search import (
@@ -37,6 +38,7 @@ from .search import (
     block_extents,
     layout,
     random_block,
+    robot_clear,
     start_pose,
 )
 
@@ -230,14 +232,22 @@ def stress_scene(kind: str, seed: int, build: Callable[[dict, int], Any], layout
             occluders = {b.body_id for b in world.bodies.values() if b.kind == "occluder"}
             objects = {b.body_id for b in world.bodies.values() if b.kind in ("object", "cover", "bin")}
             found = start_pose(world, rng, occluders, objects, accept=lambda green: True)
-            target_names = [world.tag_objects[epc] for epc in scene["targets"]]
-            thrown = any(world.ground_truth.object_pose(n)[2, 3] > 0.15 for n in target_names)
         finally:
             world.close()
-        if found is None or thrown:
+        if found is None:
             continue
-        q, green = found
+        q, _ = found
         scene["robot"]["start_joints"] = [round(float(v), 6) for v in q]
+        world = build(scene, seed)  # the trial's own world: the scene settles with the arm at its start
+        try:
+            target_names = [world.tag_objects[epc] for epc in scene["targets"]]
+            thrown = any(world.ground_truth.object_pose(n)[2, 3] > 0.15 for n in target_names)
+            clear = robot_clear(world)
+            green = count_green_pixels(world.camera.capture())
+        finally:
+            world.close()
+        if thrown or not clear:
+            continue
         scene["generated"] = {"stress_kind": kind, "start_green_pixels": int(green), "rf": dict(scene["rf"])}
         return {"name": f"stress_{kind}_s{seed}", "description": f"Generated stress scene ({kind}).", **scene}
     raise NoScene(f"no {kind} stress scene in {layouts} layouts (seed {seed})")
