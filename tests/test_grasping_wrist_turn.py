@@ -13,8 +13,8 @@ from voxel_cubes import voxel_cube
 from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.grasping.clearance import arm_reaches, links_clear
 from rfgrasp_bt.kinematics import arm_spheres, sphere_centres, tool_pose
-from rfgrasp_bt.motion import GraspPrimitive, top_down_pose
-from rfgrasp_bt.motion.links import ALL_SPHERES, ARM_CLEARANCE, link_clearances
+from rfgrasp_bt.motion import GraspPrimitive, joint_step, top_down_pose
+from rfgrasp_bt.motion.links import ALL_SPHERES, ARM_CLEARANCE, joint_move_clear, link_clearances
 from rfgrasp_bt.motion.wrist import wrist_turn
 
 GRASP = np.array([0.28, 0.40, 0.03])
@@ -93,3 +93,38 @@ def test_the_primitive_turns_the_wrist_above_the_grasp_and_descends_in_the_other
     assert math.sin(joints_at_close[4]) * math.sin(near[4]) < 0, "grasped in the other wrist configuration"
     np.testing.assert_allclose(tool_pose(joints_at_close, robot.base_pose)[:3, 3], GRASP, atol=0.01)
     assert primitive.outcome is not None and primitive.outcome.failure == "nothing_held"  # an empty table
+
+
+def test_the_grasp_descends_on_the_branch_its_check_solved_whatever_the_arm_did_since(world: object) -> None:
+    """Stress single_target seed 417: the decision's check cleared one IK branch, the primitive's own IK (from where
+    the arm stood after its rise) landed on another, base turned 2.3 rad and elbow over, whose wrist hit a box."""
+    robot = world.robot  # type: ignore[attr-defined]
+    grasp = np.array([0.069, -0.269, 0.023])
+    primitive = GraspPrimitive(robot, grasp, YAW, world.control_period)  # type: ignore[attr-defined]
+    pose = top_down_pose(grasp, primitive.yaw)
+    checked = robot.solve_ik(pose)  # as arm_reaches solves it: from where the arm stands at the decision
+    elsewhere = robot.solve_ik(pose, seed=np.array([-3.72, -2.27, -2.15, -3.44, -1.57, -1.95]))
+    assert checked is not None and elsewhere is not None
+    robot.reset_joints(elsewhere)  # the arm moved on: IK from here keeps to the other branch
+    assert joint_step(robot.solve_ik(pose), checked) > 2.0
+    joints_at_close = None
+    while primitive.tick():
+        if primitive.phase == "close" and joints_at_close is None:
+            joints_at_close = robot.joint_positions()
+        world.step()  # type: ignore[attr-defined]
+    assert joints_at_close is not None
+    assert joint_step(joints_at_close, checked) < 0.01, "closed on the branch the check cleared"
+
+
+def test_a_joint_move_is_clear_only_where_no_link_sweeps_through_the_map(world: object) -> None:
+    """A joint move's links sweep where no straight tool leg goes: checked along the joint line itself."""
+    robot = world.robot  # type: ignore[attr-defined]
+    start = robot.joint_positions()
+    goal = start + np.array([1.2, 0.0, 0.0, 0.0, 0.0, 0.0])  # the base turns: the arm swings round
+    halfway = start + 0.5 * (goal - start)
+    forearm = sphere_centres(
+        halfway, WORKSPACE.base_pose(), spheres=tuple(s for s in arm_spheres() if s.name.startswith("forearm"))
+    )
+    assert not joint_move_clear(robot, voxel_cube(forearm[len(forearm) // 2]), goal)
+    assert joint_move_clear(robot, voxel_cube(np.array([0.3, 0.5, -0.2])), goal)
+    assert joint_move_clear(robot, voxel_cube(forearm[len(forearm) // 2]), start - (goal - start)), "swinging away"

@@ -116,6 +116,7 @@ class GraspPrimitive:
         lowest height above it) -> the turn into the other wrist configuration the grasp needs, or None
         (:func:`.wrist.wrist_turn` over the map); asked once the half turn and the approach height are set."""
         self.robot = robot
+        self._decided_at = robot.joint_positions()  # where a grasp check solved the grasp's IK from (see _approach)
         self.position = np.asarray(position, dtype=float)
         self.yaw = yaw_near(float(yaw), robot.tool_pose())
         if clearance is not None:
@@ -216,10 +217,13 @@ class GraspPrimitive:
         The branch comes from the grasp pose itself (solved first, then the pose above it seeded from
         that): a straight line keeps the branch the arm is on, which may reach the pose above but not the
         one below (an arm folded back over its base), and every retry would then end the same way. The
-        line is taken when it ends on that branch, a joint move to it otherwise.
+        line is taken when it ends on that branch, a joint move to it otherwise. The grasp pose's IK starts
+        from where the arm stood when the primitive was made, as a grasp check's does (``arm_reaches``): the
+        rise may take the arm where IK lands on another branch (stress single_target seed 417: the base
+        turned 2.3 rad and the elbow over, and the wrist came down on the box the checked branch cleared).
         """
         above = self._pose(self.approach_height)
-        q_grasp = self.robot.solve_ik(self._pose(0.0))
+        q_grasp = self.robot.solve_ik(self._pose(0.0), seed=self._decided_at)
         q_above = None if q_grasp is None else self.robot.solve_ik(above, seed=q_grasp)
         if q_above is None:
             return False
