@@ -41,7 +41,16 @@ from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.grasping.clearance import arm_transit_height, feasibility, transit_height
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.motion import GraspPrimitive, MotionScript, look_down_steps
+from rfgrasp_bt.motion import (
+    GraspPrimitive,
+    MotionScript,
+    Step,
+    ToolMove,
+    joint_move_clear,
+    look_down_steps,
+    top_down_pose,
+    way_clear,
+)
 from rfgrasp_bt.motion.wrist import wrist_turn
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Skill, Status
@@ -204,7 +213,11 @@ class AttemptGrasp(Skill):
         cautious = self._map.cautious_heightmaps()
         self._decision = self._decide(policy, attention, q_maps, cautious)
         if not self._decision.feasible and not self._looked and float(self.get("look_height")) > 0:
-            return self._look_down()
+            look = self._look_down_steps()
+            if look is not None:
+                return self._look_down(look)
+            self._looked = True
+            self.ctx.metrics.add("grasp_look_downs_blocked")
         if not self._decision.feasible:
             # What the cautious map still raises after the look down lies in the shadows of what the camera saw
             # from above: now the grasps that clear what it saw (stress soft_cover seed 127: a cover sloping up
@@ -292,12 +305,30 @@ class AttemptGrasp(Skill):
         highest = float(self._target.position[2]) + rise
         return lambda decision: float(decision.position[2]) <= highest
 
-    def _look_down(self) -> Status:
+    def _look_down_steps(self) -> list[Step] | None:
+        """The lift and the move to a view straight down over the target; None where the map puts something in
+        their way: on the lift's straight line (:func:`way_clear`) or on the joint move to the view
+        (:func:`joint_move_clear`; stress multi_pile seed 411: the forearm swept through a divider)."""
+        assert self._decision is not None and self._map is not None
+        robot, distance = self.ctx.robot, self._map.obstacle_distance
+        over = (self._target or self._decision).position[:2]
+        steps = look_down_steps(robot, over, float(self.get("look_height")))
+        poses = [top_down_pose(step.position, step.yaw) for step in steps if isinstance(step, ToolMove)]
+        if not way_clear(robot, distance, poses[:-1]):
+            return None
+        start: np.ndarray | None = None
+        q: np.ndarray | None = robot.joint_positions()
+        for pose in poses:
+            start, q = q, robot.solve_ik(pose, seed=q)
+            if q is None:
+                return steps  # out of reach: the script stops there and the grasp is decided from where it is
+        assert start is not None and q is not None
+        return steps if joint_move_clear(robot, distance, q, q_from=start) else None
+
+    def _look_down(self, steps: list[Step]) -> Status:
         """Lift and look straight down over the target before refusing: the gap between a target and the box
         beside it, or a box's top, may only have been seen from the side (the look down is not an attempt)."""
-        assert self._decision is not None
-        over = (self._target or self._decision).position[:2]
-        self._look = MotionScript(self.ctx.robot, look_down_steps(self.ctx.robot, over, float(self.get("look_height"))))
+        self._look = MotionScript(self.ctx.robot, steps)
         self.ctx.metrics.add("grasp_look_downs")
         self.feedback_message = "no grasp clears the map as seen so far: looking down over the target"
         return Status.RUNNING

@@ -176,6 +176,23 @@ def test_a_look_down_out_of_reach_still_ends_in_a_decision(world: object, monkey
     assert metrics["grasp_look_downs_failed"] == 1 and metrics["grasp_attempts"] == 1
 
 
+def test_a_look_down_whose_move_the_map_blocks_is_not_taken(world: object, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Stress multi_pile seed 411: the joint move to the look-down view swept the forearm through a divider the map
+    showed. Where the map blocks the move, the arm stays and the grasp is decided on what the camera saw."""
+    import rfgrasp_bt.skills.grasping as grasping_skills
+
+    cameras = _nothing_clears(monkeypatch, world, until_call=2)
+    monkeypatch.setattr(grasping_skills, "joint_move_clear", lambda *args, **kwargs: False)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS
+    assert len(cameras) == 2, "the cautious map, then what the camera saw, from where the arm stood"
+    np.testing.assert_allclose(cameras[1], cameras[0], atol=1e-6)
+    metrics = ctx.metrics.as_dict()
+    assert metrics["grasp_look_downs_blocked"] == 1 and "grasp_look_downs" not in metrics
+
+
 def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_grasping(
     world: object, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -304,13 +321,16 @@ def test_without_a_look_down_the_skill_refuses_at_once_and_the_arm_stays(
 
 
 class _ToolAt:
-    """Just enough of a robot for the primitive's constructor: the tool's current pose."""
+    """Just enough of a robot for the primitive's constructor: the tool's current pose, the joints it stands at."""
 
     def __init__(self, yaw: float) -> None:
         self._pose = top_down_pose(np.array([0.3, 0.0, 0.3]), yaw)
 
     def tool_pose(self) -> np.ndarray:
         return self._pose
+
+    def joint_positions(self) -> np.ndarray:
+        return np.zeros(UR5E.dof)
 
 
 def _wall_distance(side: float) -> object:

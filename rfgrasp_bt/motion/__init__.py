@@ -6,7 +6,8 @@
 - :mod:`.script`: :class:`MotionScript`, non-blocking sequences of tool moves, gripper moves and pauses.
 - :mod:`.carry`: carrying a held item (lift, level carry round the base axis, release).
 - :mod:`.spots`: where an item goes down (spread along a place, a free spot near the work).
-- :mod:`.links`: the arm's links against the fused map (:func:`way_clear`: a route of straight legs).
+- :mod:`.links`: the arm's links against the fused map (:func:`way_clear`: a route of straight legs;
+  :func:`joint_move_clear`: a joint move).
 - :mod:`.grasp`: :class:`GraspPrimitive`, the ticked top-down grasp (open, rise, approach, turn, descend, close, lift).
 - :mod:`.wrist`: the other wrist configuration of a top-down grasp, for a wrist that would hang over a box's edge.
 
@@ -17,7 +18,7 @@ blocks: a skill advances a script or a primitive once per tick.
 from .carry import CARRY_HEIGHT, MIN_CARRY_RADIUS, carry_waypoints, lift_steps, look_down_steps, release_steps
 from .grasp import GRASP_FAILURES, GraspOutcome, GraspPrimitive, clearer_half_turn
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT, STILL_HOLDING
-from .links import ALL_SPHERES, ARM_CLEARANCE, way_clear
+from .links import ALL_SPHERES, ARM_CLEARANCE, joint_move_clear, way_clear
 from .moves import move_straight_or_joint
 from .poses import joint_step, tool_yaw, top_down_pose, yaw_near
 from .script import GripperMove, MotionScript, Pause, Step, ToolMove, settle_ticks
@@ -54,5 +55,6 @@ __all__ = [
     "tool_yaw",
     "top_down_pose",
     "way_clear",
+    "joint_move_clear",
     "yaw_near",
 ]

@@ -27,12 +27,15 @@ __all__ = [
     "own_body",
     "without_arm",
     "way_clear",
+    "joint_move_clear",
 ]
 
 #: On a way across, the arm's links keep this far (m) from what the map shows.
 ARM_CLEARANCE = 0.02
 #: Tool poses checked along each straight leg of a way.
 WAY_SAMPLES = 8
+#: A joint move is checked at least every this much (rad) of its largest joint turn.
+JOINT_MOVE_STEP = 0.05
 #: The collision spheres (names' prefixes) a way across checks: the links above the tool end.
 LINKS = ("upper_arm", "forearm", "wrist")
 #: Every collision sphere of the arm: the links, the flange, the gripper, its fingertips and the camera.
@@ -109,3 +112,23 @@ def way_clear(
                 return False
         leg_start = np.asarray(leg_end, dtype=float)
     return True
+
+
+def joint_move_clear(
+    robot: Robot,
+    obstacle_distance: Callable[[np.ndarray], np.ndarray],
+    q_to: np.ndarray,
+    q_from: np.ndarray | None = None,
+    arm: ArmModel = UR5E,
+    prefixes: tuple[str, ...] = ALL_SPHERES,
+) -> bool:
+    """Whether a joint-space move from ``q_from`` (where the arm stands) to ``q_to`` keeps the collision spheres
+    :data:`ARM_CLEARANCE` from the map, checked every :data:`JOINT_MOVE_STEP` of the largest joint turn: a joint
+    move's links sweep where no straight tool leg goes (stress multi_pile seed 411: a look down's forearm through
+    a divider). A sphere closer than that at the start may come at most 5 mm closer, as in :func:`way_clear`."""
+    clearances = link_clearances(obstacle_distance, prefixes, arm)
+    start = robot.joint_positions() if q_from is None else np.asarray(q_from, dtype=float)
+    goal = np.asarray(q_to, dtype=float)
+    needed = np.minimum(ARM_CLEARANCE, clearances(start) - 0.005)
+    samples = max(WAY_SAMPLES, int(np.ceil(np.max(np.abs(goal - start)) / JOINT_MOVE_STEP)))
+    return all(np.all(clearances(start + f * (goal - start)) >= needed) for f in np.linspace(0.0, 1.0, samples + 1)[1:])
