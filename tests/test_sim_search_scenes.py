@@ -113,6 +113,20 @@ def test_no_stress_start_touches_anything_in_the_world_the_trial_builds() -> Non
         assert world.ground_truth.collision_log[0][1:] == ("right_finger", "pedestal")
 
 
+def test_a_cover_over_a_target_at_the_reachs_edge_stays_on_the_table() -> None:
+    """Stress soft_cover seed 423: the cover's centre, drawn round a target at x = 0.36, fell at x = 0.43, off the
+    table: the scene did not load and the trial was an ERROR."""
+    from rfgrasp_bt.config import WORKSPACE
+    from rfgrasp_bt.sim.scenarios import generate_stress
+
+    scene = generate_stress("soft_cover", 423)
+    (cover,) = scene["covers"]
+    assert WORKSPACE.x_range[0] <= cover["position"][0] <= WORKSPACE.x_range[1]
+    assert WORKSPACE.y_range[0] <= cover["position"][1] <= WORKSPACE.y_range[1]
+    with load_world(scene, seed=423) as world:
+        assert "cover" in world.bodies
+
+
 def test_the_stress_suite_has_200_trials_over_the_four_trees() -> None:
     from rfgrasp_bt.eval.suite import load_suite
 

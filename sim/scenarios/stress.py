@@ -114,7 +114,12 @@ def _soft_cover(rng: np.random.Generator) -> dict[str, Any]:
     scene = layout(rng, _profile(rng, (0, 3), (0, 4)))
     target = scene["objects"][0]
     scene["piles"] = [pile for pile in scene["piles"] if pile.get("around") != "target"]
-    centre = np.array(target["position"]) + rng.normal(0.0, 0.03, 2)
+    # A target at the reach's edge would put the cover's centre off the table (stress soft_cover seed 423: an ERROR).
+    centre = np.clip(
+        np.array(target["position"]) + rng.normal(0.0, 0.03, 2),
+        [WORKSPACE.x_range[0], WORKSPACE.y_range[0]],
+        [WORKSPACE.x_range[1], WORKSPACE.y_range[1]],
+    )
     size = [round(float(rng.uniform(0.26, 0.34)), 3), round(float(rng.uniform(0.22, 0.36)), 3)]
     yaw_deg = round(float(rng.uniform(-90, 90)), 1)
     if _distance_to_rectangle(np.array(WORKSPACE.robot_base[:2]), centre, size, math.radians(yaw_deg)) < (
