@@ -322,3 +322,28 @@ def test_a_plan_is_executed_only_up_to_where_it_would_take_the_gripper_into_spac
     assert seen_prefix(world_map, q, route[1:], UR5E) == []
     assert len(seen_prefix(world_map, q, route[:1], UR5E)) == 1
     world.close()
+
+
+def test_a_reseed_route_stops_where_it_would_go_into_space_no_frame_saw() -> None:
+    """Paper M5N15 seed 72: the reseed's last leg down to its view of the tag put a finger on a box no frame had seen
+    (the map showed every sphere 21 cm clear). The route ends at its last IK sample before the unseen space."""
+    from rfgrasp_bt.motion import top_down_pose
+    from rfgrasp_bt.skills.servoing import seen_route
+
+    scenario = servo_scenario(0)
+    world = load_world(scenario, seed=0)
+    world_map = WorkspaceMap()
+    world_map.integrate(world.camera.capture())
+    robot = world.robot
+    wall = np.array(scenario["occluders"][0]["position"][:2])
+    behind = np.array(scenario["objects"][0]["position"][:2])
+    in_front = wall - 1.5 * (behind - wall)
+    over_the_seen_table = top_down_pose(np.array([*in_front, 0.25]), 0.0)
+    low_behind_the_wall = top_down_pose(np.array([*behind, 0.12]), 0.0)
+    assert seen_route(world_map, robot, [over_the_seen_table], UR5E) == [over_the_seen_table]
+    route = seen_route(world_map, robot, [over_the_seen_table, low_behind_the_wall], UR5E)
+    assert len(route) == 2 and route[0] is over_the_seen_table, "the first leg whole, the second cut short"
+    stop = route[1][:3, 3]
+    share = np.dot(stop[:2] - in_front, behind - in_front) / np.dot(behind - in_front, behind - in_front)
+    assert 0.0 < share < 1.0 and stop[2] > 0.12, "stopped on the way, above and before the wall's shadow"
+    world.close()
