@@ -16,9 +16,8 @@ the map, in the other wrist configuration where the nearest one hangs the wrist 
 (:mod:`rfgrasp_bt.motion.wrist`; the grasp primitive then turns into it above the grasp); the best grasp
 that passes is taken. The check reads the cautious map (what no frame saw may stand there: a box never in
 view is no table); where nothing passes it, the arm looks straight down over the target (the gap beside a
-tall box, or the box's top, may have been seen only from the side, or not at all; not where the map puts
-something in the way there) and decides again on the new frame, then, where nothing passes still, on what
-the camera saw; where no grasp passes that either, the
+tall box, or the box's top, may have been seen only from the side, or not at all) and decides again on the
+new frame, then, where nothing passes still, on what the camera saw; where no grasp passes that either, the
 skill fails without grasping: an arm that drives the network's best pixel into a box beside the target only
 collides.
 
@@ -94,8 +93,6 @@ def remember_tried(skill: Skill, epc: str | None, grasp: TriedGrasp) -> None:
     skill.set("tried", tried)
 
 
-#: Inventory rounds ``verify_rfid_moved`` takes for the target's size before it passes the lift unchecked.
-_FIT_ROUNDS = 3
 #: A grasp whose wrist clears the map is taken over the network's best (whose wrist would graze a box's edge)
 #: when its Q value is at least this fraction of the best's.
 WRIST_CLEAR_Q_FRACTION = 0.8
@@ -380,7 +377,6 @@ class AttemptGrasp(Skill):
             tool_lift_end=outcome.tool_lift_end,
             reads_before_lift=list(self._reads),
             estimate_before=self._target,
-            opening=outcome.opening if outcome.holding else 0.0,
         )
         self.set("report", report)
         if outcome.holding:
@@ -416,11 +412,6 @@ class VerifyRFIDMoved(Skill):
     too while the reads fit both a lift with the tool and a tag at rest (up to ``max_reads``): more reads
     narrow the fused estimate (stress soft_cover seed 331: the target lifted 15 cm read 10 cm up from four
     reads, as likely at rest, and was set aside).
-
-    A tag that moved with the tool is not yet the target alone in the jaws: a neighbour squeezed in beside it comes
-    up too (stress multi_pile seeds 426, 427, 429: the tag lifted, the jaws 59-66 mm apart round items of 46-52 mm).
-    Where the inventory gives the tag's ``dimensions``, jaws standing ``fit_slack`` wider than its largest one fail
-    the check, one inventory round later, so that the tree sets both aside and grasps again.
     """
 
     NAME = "verify_rfid_moved"
@@ -431,12 +422,6 @@ class VerifyRFIDMoved(Skill):
         "agreeing": InputPort(int, 3, doc="of those, the fewest that must agree with each other (multipath)"),
         "max_reads": InputPort(int, 16, doc="reads after the lift at most, while too few agree or both verdicts fit"),
         "confidence": InputPort(float, 0.99, doc="chi-square confidence of the test"),
-        "fit_slack": InputPort(
-            float,
-            0.008,
-            doc="jaws that stand more than this (m) wider than the tag's largest 'dimensions' attribute hold "
-            "something else too (FAILURE); 0: not checked",
-        ),
         "report": InputPort(GraspReport, doc="the grasp attempt to verify (attempt_grasp's report)", key=GRASP_REPORT),
     }
     PRELOAD = ("rfgrasp_bt.grasping.verification",)
@@ -444,8 +429,6 @@ class VerifyRFIDMoved(Skill):
     def initialise(self) -> None:
         self._reads: list[TagEstimate] = []
         self._misses = 0
-        self._moved: str | None = None  # the verdict, once the tag moved with the tool
-        self._inventory_rounds = 0
 
     def update(self) -> Status:
         report: GraspReport | None = self.get("report") if self.has("report") else None
@@ -459,8 +442,6 @@ class VerifyRFIDMoved(Skill):
         if not report.reads_before_lift or (report.epc and epc != report.epc):
             self.feedback_message = f"no RF reads of {epc} from before the lift"
             return Status.FAILURE
-        if self._moved is not None:
-            return self._check_fit(report, epc, self._moved)
         estimate = self.ctx.rfid.locate(epc)
         if estimate is None:
             self._misses += 1
@@ -497,30 +478,4 @@ class VerifyRFIDMoved(Skill):
         if undecided and len(self._reads) < int(self.get("max_reads")):
             self.feedback_message = f"reading {epc}: a lift and rest both fit {len(self._reads)} reads"
             return Status.RUNNING
-        if test.moved_with_tool and float(self.get("fit_slack")) > 0 and report.opening > 0:
-            self._moved = self.feedback_message
-            self.feedback_message += "; asking the inventory for its size"
-            return Status.RUNNING
         return Status.SUCCESS if test.moved_with_tool else Status.FAILURE
-
-    def _check_fit(self, report: GraspReport, epc: str, moved: str) -> Status:
-        """After the tag moved with the tool: FAILURE where the jaws stand wider than the tag's item is; one
-        inventory round per tick, up to three while the round misses the tag, then SUCCESS unchecked."""
-        self._inventory_rounds += 1
-        info = next((info for info in self.ctx.rfid.inventory() if info.epc == epc), None)
-        if info is None and self._inventory_rounds < _FIT_ROUNDS:
-            return Status.RUNNING
-        dimensions = None if info is None else info.attributes.get("dimensions")
-        if not dimensions:
-            self.feedback_message = f"{moved}; the jaws not checked: the inventory gives no size of {epc}"
-            return Status.SUCCESS
-        widest = max(float(d) for d in dimensions)
-        if report.opening > widest + float(self.get("fit_slack")):
-            self.ctx.metrics.add("grasps_with_more_than_the_target")
-            self.feedback_message = (
-                f"{moved}; but the jaws stand {report.opening * 1000:.0f} mm apart, wider than {epc}'s "
-                f"{widest * 1000:.0f} mm at most: something else came up with it"
-            )
-            return Status.FAILURE
-        self.feedback_message = f"{moved}; the jaws ({report.opening * 1000:.0f} mm) fit it"
-        return Status.SUCCESS

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -80,28 +79,6 @@ def test_lifting_the_target_is_verified_by_rf(world: object) -> None:
     recorded = sink.drain_as_bytes()
     for path in (b"grasp/heightmap/height", b"grasp/crop/kernel", b"grasp/crop/q_map", b"grasp/chosen"):
         assert path in recorded
-
-
-def test_a_lift_whose_jaws_stand_wider_than_the_target_fails_verification(world: object) -> None:
-    """Stress multi_pile seeds 426, 427, 429: the tag moved with the gripper, and a neighbour came up with it (the jaws
-    59-66 mm apart round items of 46-52 mm). The inventory's ``dimensions`` of the tag tell: the jaws the target alone
-    leaves pass; wider ones fail, so that the tree sets both aside and grasps again."""
-    ctx = SkillContext(world)  # type: ignore[arg-type]
-    assert _grasp(world, ctx, world.rfid.locate(TARGET)) == Status.SUCCESS  # type: ignore[attr-defined]
-    report = Blackboard.get(f"/{GRASP_REPORT}")
-    assert 0.03 < report.opening <= 0.05 + 0.008, "the target alone: its 3.5 cm side, or its 5 cm one"
-    status, message = _verify(world, ctx)
-    assert status == Status.SUCCESS and message.endswith(f"the jaws ({report.opening * 1000:.0f} mm) fit it")
-    Blackboard.set(f"/{GRASP_REPORT}", replace(report, opening=0.066))
-    status, message = _verify(world, ctx)
-    assert status == Status.FAILURE
-    assert message.endswith(
-        f"jaws stand 66 mm apart, wider than {TARGET}'s 50 mm at most: something else came up with it"
-    )
-    assert ctx.metrics.as_dict()["grasps_with_more_than_the_target"] == 1
-    skill = VerifyRFIDMoved("verify", {"tag": TARGET, "fit_slack": 0.0})
-    skill.setup(context=ctx)
-    assert tick_until_done(skill, world) == Status.SUCCESS, "fit_slack 0: not checked"
 
 
 def test_lifting_a_neighbour_fails_verification(world: object) -> None:

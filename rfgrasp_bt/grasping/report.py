@@ -30,6 +30,3 @@ class GraspReport:
     #: The estimate the grasp aimed at: the tag's reads at rest before the grasp, fused. ``verify_rfid_moved``
     #: adds it to the reads taken while the jaws closed where the two agree (the grasp did not push the tag).
     estimate_before: TagEstimate | None = None
-    #: How far apart (m) the jaws stood after the lift (0 when they closed on nothing): more than the target's
-    #: size means something else came up with it.
-    opening: float = 0.0
