@@ -368,9 +368,10 @@ class RFVisualServo(Skill):
                 route.append(pose @ camera_to_tool)
             if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES, joints_allowed=elbow_up):
                 continue  # the route clears the boxes with the camera, not with the forearm (paper M5N15/23)
-            seen = seen_route(world_map, robot, route, planner.arm)
-            if not seen:
-                continue  # its first steps already go into space no frame saw
+            # Where its very first steps go deeper into unseen space there is no shorter way: the route is taken whole
+            # (stress multi_pile seed 452: from a start with one frame in the map every route did, and the search
+            # stalled out).
+            seen = seen_route(world_map, robot, route, planner.arm) or route
             self._reseed_view, self._route = goal[:3, 3].copy(), seen
             where = np.round(goal[:3, 3], 2).tolist()
             self.feedback_message = f"search stalled: moving the camera to a view of the tag at {where}"
