@@ -48,7 +48,7 @@ from rfgrasp_bt.config import WORKSPACE, ServoingConfig
 from rfgrasp_bt.interfaces import CameraFrame, Robot, TagEstimate
 from rfgrasp_bt.kinematics import ArmModel, arm_spheres, sphere_centres
 from rfgrasp_bt.motion import ALL_SPHERES, move_straight_or_joint, way_clear
-from rfgrasp_bt.motion.links import WAY_SAMPLES
+from rfgrasp_bt.motion.links import way_samples
 from rfgrasp_bt.perception.color import count_green_pixels
 from rfgrasp_bt.perception.rf_reads import fuse_reads
 from rfgrasp_bt.registry import register_skill
@@ -141,23 +141,13 @@ def seen_prefix(world_map: WorkspaceMap, q: np.ndarray, waypoints: list[np.ndarr
 
 def seen_route(world_map: WorkspaceMap, robot: Robot, route: list[np.ndarray], arm: ArmModel) -> list[np.ndarray]:
     """A route of straight tool legs (poses, from where the tool is) up to the first of its IK samples
-    (:data:`~rfgrasp_bt.motion.links.WAY_SAMPLES` per leg, each seeded from the last) that :func:`seen_prefix`
-    stops at: the route ends there, at that leg's last sample before it. A reseed's way to a view of the tag, planned
-    over the mapped boxes, goes down into space no frame saw as a plan would (paper M5N15 seed 72: the last leg down
-    to the view put a finger on a box no frame had seen, six times); the next frame shows what stands there.
+    (:func:`~rfgrasp_bt.motion.links.way_samples`, as :func:`~rfgrasp_bt.motion.way_clear` checks them) that
+    :func:`seen_prefix` stops at: the route ends there, at that leg's last sample before it; the route itself where
+    none does. A reseed's way to a view of the tag, planned over the mapped boxes, goes down into space no frame saw
+    as a plan would (paper M5N15 seed 72: the last leg down to the view put a finger on a box no frame had seen, six
+    times); the next frame shows what stands there.
     """
-    q = robot.joint_positions()
-    samples: list[tuple[int, np.ndarray, np.ndarray]] = []  # (leg, tool pose, joints)
-    leg_start = robot.tool_pose()
-    for leg, leg_end in enumerate(route):
-        for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
-            pose = np.array(leg_end, dtype=float)
-            pose[:3, 3] = leg_start[:3, 3] + f * (pose[:3, 3] - leg_start[:3, 3])
-            solved = robot.solve_ik(pose, seed=q)
-            if solved is not None:
-                q = solved
-                samples.append((leg, pose, q))
-        leg_start = np.asarray(leg_end, dtype=float)
+    samples = list(way_samples(robot, route))
     kept = len(seen_prefix(world_map, robot.joint_positions(), [q for _, _, q in samples], arm))
     if kept == len(samples):
         return route
@@ -375,7 +365,7 @@ class RFVisualServo(Skill):
             self._reseed_view, self._route = goal[:3, 3].copy(), seen
             where = np.round(goal[:3, 3], 2).tolist()
             self.feedback_message = f"search stalled: moving the camera to a view of the tag at {where}"
-            if len(seen) < len(route) or not np.allclose(seen[-1], route[-1]):
+            if seen is not route:  # cut short (seen_route hands back the route itself when it keeps it whole)
                 self.ctx.metrics.add("servo_unseen_stops")
                 self.feedback_message += ", as far as what the camera has seen"
             self._phase = "reseed"

@@ -9,7 +9,7 @@ the same way.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -27,6 +27,7 @@ __all__ = [
     "own_body",
     "without_arm",
     "way_clear",
+    "way_samples",
     "joint_move_clear",
 ]
 
@@ -78,6 +79,25 @@ def link_clearances(
     return lambda q: obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii
 
 
+def way_samples(robot: Robot, corners: Sequence[np.ndarray]) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
+    """(leg index, tool pose, joints) at :data:`WAY_SAMPLES` poses along each straight tool leg from where the tool
+    is through ``corners``, IK seeded from the last solution; poses without one are left out, legs of zero length
+    too."""
+    q = robot.joint_positions()
+    leg_start = robot.tool_pose()
+    for leg, leg_end in enumerate(corners):
+        if np.allclose(leg_end[:3, 3], leg_start[:3, 3]):
+            continue  # no leg (a rise of zero length)
+        for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
+            pose = np.array(leg_end, dtype=float)
+            pose[:3, 3] = leg_start[:3, 3] + f * (pose[:3, 3] - leg_start[:3, 3])
+            solved = robot.solve_ik(pose, seed=q)
+            if solved is not None:
+                q = solved
+                yield leg, pose, q
+        leg_start = np.asarray(leg_end, dtype=float)
+
+
 def way_clear(
     robot: Robot,
     obstacle_distance: Callable[[np.ndarray], np.ndarray],
@@ -95,22 +115,10 @@ def way_clear(
     way could never start. Poses without an IK solution are skipped (the motion there is a joint move).
     """
     clearances = link_clearances(obstacle_distance, prefixes, arm)
-    q = robot.joint_positions()
-    needed = np.minimum(ARM_CLEARANCE, clearances(q) - 0.005)
-    leg_start = robot.tool_pose()
-    for leg_end in corners:
-        if np.allclose(leg_end[:3, 3], leg_start[:3, 3]):
-            continue  # no leg (a rise of zero length)
-        for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
-            pose = np.array(leg_end, dtype=float)
-            pose[:3, 3] = leg_start[:3, 3] + f * (pose[:3, 3] - leg_start[:3, 3])
-            solved = robot.solve_ik(pose, seed=q)
-            if solved is None:
-                continue
-            q = solved
-            if np.any(clearances(q) < needed) or (joints_allowed is not None and not joints_allowed(q)):
-                return False
-        leg_start = np.asarray(leg_end, dtype=float)
+    needed = np.minimum(ARM_CLEARANCE, clearances(robot.joint_positions()) - 0.005)
+    for _, _, q in way_samples(robot, corners):
+        if np.any(clearances(q) < needed) or (joints_allowed is not None and not joints_allowed(q)):
+            return False
     return True
 
 
