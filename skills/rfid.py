@@ -23,6 +23,7 @@ __all__ = [
     "LocateRFID",
     "SelectTargets",
     "TagsInPlace",
+    "TagInPlace",
     "TagInGripper",
 ]
 
@@ -147,8 +148,11 @@ class TagsInPlace(Skill):
         "on_table": ON_TABLE,
     }
 
+    def _tags(self) -> list[str]:
+        return [str(t) for t in self.get("tags")]
+
     def initialise(self) -> None:
-        tags = [str(t) for t in self.get("tags")]
+        tags = self._tags()
         self._pending = [TagReadings(epc, int(self.get("reads")), 3 * int(self.get("reads"))) for epc in tags]
         self._done: list[TagReadings] = []
 
@@ -180,6 +184,22 @@ class TagsInPlace(Skill):
             return Status.FAILURE
         self.feedback_message = f"all {len(self._done)} tag(s) read inside '{name}'"
         return Status.SUCCESS
+
+
+@register_skill
+class TagInPlace(TagsInPlace):
+    """Condition: one tag's fused RF estimate lies inside a named place: an item a sorting tree need not
+    retrieve again (stress sorting seed 460: released on the others in the bin, it read above the rim, fell in,
+    and nine grasps into the bin followed)."""
+
+    NAME = "tag_in_place"
+    PORTS = {
+        "tag": InputPort(str, doc="EPC of the tag that must be inside the place"),
+        **{name: port for name, port in TagsInPlace.PORTS.items() if name != "tags"},
+    }
+
+    def _tags(self) -> list[str]:
+        return [str(self.get("tag"))]
 
 
 @register_skill

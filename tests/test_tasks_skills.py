@@ -11,6 +11,7 @@ from fakes import Box, BoxWorld
 from py_trees.blackboard import Blackboard
 from ticking import tick_until_done
 
+from rfgrasp_bt.eval.suite import project_path
 from rfgrasp_bt.grasping.policy import GraspDecision, TriedGrasp
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.grasping.top_surface import find_top_surface_grasp
@@ -28,7 +29,7 @@ from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads, tag_follows_tool
 from rfgrasp_bt.skill import OFFLOAD, BlackboardRef, SkillContext, Status
 from rfgrasp_bt.skills.manipulation import LOOK_BACK_HEIGHT, MoveHome, PlaceInBin, RemoveCover, SetAside
-from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagsInPlace
+from rfgrasp_bt.skills.rfid import LocateRFID, SelectTargets, TagInGripper, TagInPlace, TagsInPlace
 
 
 def _block(name: str, xy: tuple[float, float], half: float = 0.025, z0: float = 0.0, **tag) -> Box:
@@ -395,6 +396,34 @@ def test_tags_in_place_names_the_tags_outside() -> None:
     world.boxes.remove(outside)
     skill = TagsInPlace("all", {"tags": ["b-1"], "place": "bin"})
     assert run_skill(skill, world) == Status.SUCCESS
+
+
+def test_tag_in_place_checks_one_tag() -> None:
+    inside = _block("in", (0.2, -0.45), z0=0.05, epc="b-1")
+    outside = _block("out", (0.0, 0.0), epc="b-2")
+    world = BoxWorld([inside, outside], {"bin": BIN})
+    assert run_skill(TagInPlace("in", {"tag": "b-1", "place": "bin"}), world) == Status.SUCCESS
+    skill = TagInPlace("out", {"tag": "b-2", "place": "bin"})
+    assert run_skill(skill, world) == Status.FAILURE
+    assert skill.feedback_message.startswith("not in 'bin': b-2 at (")
+
+
+def test_the_sorting_tree_does_not_retrieve_an_item_that_reads_in_the_bin() -> None:
+    """Stress sorting seed 460: an item released on the others read above the rim, then fell in; the tree's
+    retry grasped into the bin nine times. An item that reads inside is not retrieved again."""
+    from rfgrasp_bt.runtime import RunLimits, run_tree
+
+    placed = _block("placed", (0.2, -0.45), z0=0.05, epc="b-1", attributes={"category": "fragile"})
+    world = BoxWorld([placed], {"bin": BIN})
+    ran: set[str] = set()
+
+    def note_leaves(root: py_trees.behaviour.Behaviour, tick: int) -> None:
+        ran.update(node.name for node in root.iterate() if node.status != Status.INVALID and not node.children)
+
+    tree = project_path("trees/prioritized_sorting.yaml")
+    result = run_tree(tree, world, limits=RunLimits(max_ticks=400), on_tick=note_leaves)
+    assert result.status == "SUCCESS"
+    assert ran == {"select_targets", "tag_in_place", "tags_in_place"}
 
 
 def _two_ridges() -> tuple[BoxWorld, Box, list[Box]]:

@@ -27,18 +27,23 @@ root:
                   name: until this item reads in the bin
                   attempts: 3
                   child:
-                    sequence:
-                      name: retrieve and bin one item
+                    fallback:
+                      name: in the bin already, or retrieve and bin it
                       memory: true
                       children:
-                        - subtree:
-                            file: lib/retrieve.yaml
-                            with:
-                              target: "{target}"
-                              max_grasp_attempts: "{max_grasp_attempts}"
-                              exploration_budget: "{exploration_budget}"
-                              grasp_policy: "{grasp_policy}"
-                              grasp_report: "{grasp_report}"
-                              tried_grasps: "{tried_grasps}"
-                        - place_in_bin: {tag: "{target}", place: "{bin}", report: "{grasp_report}", tried: "{tried_grasps}"}
+                        - tag_in_place: {tag: "{target}", place: "{bin}"}
+                        - sequence:
+                            name: retrieve and bin one item
+                            memory: true
+                            children:
+                              - subtree:
+                                  file: lib/retrieve.yaml
+                                  with:
+                                    target: "{target}"
+                                    max_grasp_attempts: "{max_grasp_attempts}"
+                                    exploration_budget: "{exploration_budget}"
+                                    grasp_policy: "{grasp_policy}"
+                                    grasp_report: "{grasp_report}"
+                                    tried_grasps: "{tried_grasps}"
+                              - place_in_bin: {tag: "{target}", place: "{bin}", report: "{grasp_report}", tried: "{tried_grasps}"}
       - tags_in_place: {tags: "{targets}", place: "{bin}"}
