@@ -267,11 +267,12 @@ class AttemptGrasp(Skill):
         robot, obstacle_distance, tried = self.ctx.robot, self._map.obstacle_distance, self._tried()
         self._wrist_over_edge = False
         low_enough = self._low_enough()
-        arm_clear = feasibility(heightmaps, robot, obstacle_distance)
+        seen = self._heightmaps
+        arm_clear = feasibility(heightmaps, robot, obstacle_distance, seen=seen)
         best = policy.decide(
             attention, tried=tried, feasible=lambda grasp: low_enough(grasp) and arm_clear(grasp), q_maps=q_maps
         )
-        wrist_only = feasibility(heightmaps, robot, obstacle_distance, wrist=True)
+        wrist_only = feasibility(heightmaps, robot, obstacle_distance, wrist=True, seen=seen)
 
         def wrist_clear(decision: GraspDecision) -> bool:
             return low_enough(decision) and wrist_only(decision)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,7 +14,7 @@ from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
 
-from rfgrasp_bt.grasping.clearance import closes_on_item, fingers_clear, jaws_span, palm_clears
+from rfgrasp_bt.grasping.clearance import closes_on_item, feasibility, fingers_clear, jaws_span, palm_clears
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
 from rfgrasp_bt.interfaces import TagEstimate
@@ -132,7 +133,11 @@ def _nothing_clears(monkeypatch: pytest.MonkeyPatch, world: object, until_call: 
     cameras: list[np.ndarray] = []
 
     def feasibility(
-        heightmaps: HeightMaps, robot: object, obstacle_distance: object = None, wrist: bool = False
+        heightmaps: HeightMaps,
+        robot: object,
+        obstacle_distance: object = None,
+        wrist: bool = False,
+        seen: HeightMaps | None = None,
     ) -> object:
         if not wrist:  # each decision checks without the wrist first
             cameras.append(world.robot.camera_pose()[:3, 3].copy())  # type: ignore[attr-defined]
@@ -216,22 +221,26 @@ def _wrist_grazes(monkeypatch: pytest.MonkeyPatch, grazing: Callable[[GraspDecis
     the first decision checked, the network's best). Returns the decisions checked with the wrist."""
     import rfgrasp_bt.skills.grasping as grasping_skills
 
-    seen: list = []
+    checked: list = []
 
     def feasibility(
-        heightmaps: HeightMaps, robot: object, obstacle_distance: object = None, wrist: bool = False
+        heightmaps: HeightMaps,
+        robot: object,
+        obstacle_distance: object = None,
+        wrist: bool = False,
+        seen: HeightMaps | None = None,
     ) -> object:
         def check(decision: GraspDecision) -> bool:
             if not wrist:
-                seen.append(("arm", decision))
+                checked.append(("arm", decision))
                 return True
-            seen.append(("wrist", decision))
-            return not grazing(seen[0][1], decision)
+            checked.append(("wrist", decision))
+            return not grazing(checked[0][1], decision)
 
         return check
 
     monkeypatch.setattr(grasping_skills, "feasibility", feasibility)
-    return seen
+    return checked
 
 
 def _same(a: GraspDecision, b: GraspDecision) -> bool:
@@ -579,6 +588,29 @@ def test_the_corner_of_a_tall_box_is_no_grasp_though_both_fingers_clear() -> Non
     assert fingers_clear(maps, grasp, yaw) and palm_clears(maps, grasp, yaw)
     assert not jaws_span(maps, grasp, yaw)
     assert jaws_span(_scene_maps(), np.array([0.2, 0.0, 0.02]), math.pi / 2), "a 5 cm item fits between the jaws"
+
+
+def test_a_tall_box_top_is_judged_on_the_seen_map_where_the_cautious_map_breaks_it_up() -> None:
+    """Stress single_target seed 471: the cautious map raised cells of an 18.5 cm box's top to the next voxel
+    boundary, 1 cm up, and the jaws spanned such a patch; they closed on the box's top (a contact, nothing held).
+    The seen map holds the top whole: what the jaws close on is judged on both."""
+    from fakes import BoxWorld
+
+    seen = _scene_maps()
+    rows, cols = np.indices(seen.shape)
+    x = seen.origin[0] + (rows + 0.5) * seen.resolution
+    y = seen.origin[1] + (cols + 0.5) * seen.resolution
+    seen.height[:] = 0.0
+    seen.height[(np.abs(x - 0.2) <= 0.0575) & (np.abs(y) <= 0.1035)] = 0.185
+    grasp = np.array([0.2, 0.05, 0.165])
+    cautious = replace(seen, height=seen.height.copy())
+    cautious.height[np.hypot(x - grasp[0], y - grasp[1]) <= 0.015] = 0.195
+    decision = GraspDecision(0, 0, 0, 1.0, np.zeros((1, 1)), grasp, 0.0)
+    robot = BoxWorld([]).robot
+    assert feasibility(cautious, robot)(decision), "alone, the cautious map's 3 cm patch fits between the jaws"
+    assert not feasibility(cautious, robot, seen=seen)(decision), "the seen top reaches 11.5 cm along the jaws"
+    item = np.array([0.2, 0.0, 0.02])
+    assert feasibility(_scene_maps(), robot, seen=_scene_maps())(replace(decision, position=item, yaw=math.pi / 2))
 
 
 def test_the_top_edge_of_a_divider_is_no_item_though_the_jaws_span_it() -> None:

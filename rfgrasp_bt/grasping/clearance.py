@@ -314,6 +314,7 @@ def feasibility(
     robot: Robot,
     obstacle_distance: Callable[[np.ndarray], np.ndarray] | None = None,
     wrist: bool = False,
+    seen: HeightMaps | None = None,
 ) -> Callable[[GraspDecision], bool]:
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
     close on fits between them and is no fixture's edge, and at one of the two half turns the wrist camera clears
@@ -321,20 +322,28 @@ def feasibility(
     ``obstacle_distance``'s obstacles, in the other wrist configuration where the nearest one's meet them
     (:func:`arm_reaches`; the map's, where there is one).
 
-    Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts.
+    Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts. Then pass
+    the plain :meth:`WorkspaceMap.heightmaps` as ``seen``: what the jaws close on must be an item on both. The
+    cautious map raises cells to voxel boundaries, 1 cm steps that break a box's top into patches the jaws span
+    (stress single_target seed 471: the jaws closed on the corner of an 18.5 cm box the seen map called a 1 m top).
     """
 
-    extent = top_patch_extent(heightmaps)
+    maps = [heightmaps] if seen is None or seen is heightmaps else [heightmaps, seen]
+    extents = [top_patch_extent(m) for m in maps]
     reaches = arm_reaches(robot, obstacle_distance, wrist=wrist, other_wrist=True)
+
+    def an_item(decision: GraspDecision) -> bool:
+        return all(
+            jaws_span(m, decision.position, decision.yaw, extent=extent) and closes_on_item(m, decision.position)
+            for m, extent in zip(maps, extents, strict=True)
+        )
 
     def feasible(decision: GraspDecision) -> bool:
         if not palm_clears(heightmaps, decision.position, decision.yaw):
             return False
         if not fingers_clear(heightmaps, decision.position, decision.yaw):
             return False
-        if not jaws_span(heightmaps, decision.position, decision.yaw, extent=extent):
-            return False
-        if not closes_on_item(heightmaps, decision.position):
+        if not an_item(decision):
             return False
         return any(
             camera_clears(heightmaps, decision.position, decision.yaw + turn)

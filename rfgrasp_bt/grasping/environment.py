@@ -197,7 +197,7 @@ class GraspEnvironment:
     def feasible(self) -> Callable[[GraspDecision], bool]:
         """The run-time skill's check of a grasp candidate, on the last observation's height maps."""
         assert self.clearance_maps is not None, "observe() before feasible()"
-        return feasibility(self.clearance_maps, self.world.robot)
+        return feasibility(self.clearance_maps, self.world.robot, seen=self.heightmaps)
 
     def execute(self, decision: GraspDecision) -> AttemptResult:
         """Run one grasp to completion (physics ticks inside), score it, clear the lifted object."""
