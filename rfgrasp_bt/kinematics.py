@@ -27,6 +27,7 @@ __all__ = [
     "link_cylinders",
     "CollisionSphere",
     "arm_spheres",
+    "base_spheres",
     "sphere_centres",
     "CAMERA_BODY_SIZE",
     "CAMERA_BODY_BEHIND",
@@ -271,6 +272,28 @@ def arm_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
         CollisionSphere(n, tuple(0.55 * tool), 0.055, "gripper_body"),
         CollisionSphere(n, tuple(tool - [0.0, 0.0, 0.01]), 0.045, "fingertips"),
         CollisionSphere(n, tuple(camera), 0.03, "camera"),
+    )
+
+
+def base_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
+    """Spheres bounding what :func:`arm_spheres` leaves out: the base plate and the shoulder link's column (DH frame
+    0; they turn only about their own axis) and the shoulder joint's housing (DH frame 1), as
+    :data:`BASE_CYLINDER` and :func:`link_cylinders` shape them.
+
+    No motion moves them into anything, so no clearance check needs them; the self-filter does: from a view back over
+    the base the wrist camera sees the shoulder, and fused it stands in the map as an obstacle next to the upper
+    arm (stress multi_pile seed 468: every route to a view of a tag behind the base met it).
+    """
+    column, housing = link_cylinders(arm)[0][-1], link_cylinders(arm)[1][0]
+    plate_half = BASE_CYLINDER.length / 2
+    column_half = column.length / 2
+    housing_half = housing.length / 2
+    return (
+        CollisionSphere(0, (0.0, 0.0, plate_half), float(np.hypot(BASE_CYLINDER.radius, plate_half)), "base"),
+        CollisionSphere(
+            0, (0.0, 0.0, column.start[2] + column_half), float(np.hypot(column.radius, column_half)), "shoulder_column"
+        ),
+        CollisionSphere(1, (0.0, 0.0, 0.0), float(np.hypot(housing.radius, housing_half)), "shoulder_housing"),
     )
 
 

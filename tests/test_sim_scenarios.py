@@ -196,3 +196,21 @@ def test_the_frames_skills_fuse_leave_out_the_arm_in_view() -> None:
     assert not np.any((masked.depth > 0) & own), "no return left on the arm"
     kept = (masked.depth > 0) & scene
     assert kept.sum() >= 0.9 * scene.sum(), "the scene around it stays"
+
+
+def test_the_frames_skills_fuse_leave_out_the_base_and_shoulder_in_view() -> None:
+    """Stress multi_pile seed 468: looking back over the base for a tag behind it, the wrist camera saw its own
+    shoulder (13,000 returns, a sixth of the frame); fused, it stood next to the upper arm, every route to a view of
+    the tag met it, and the search stalled out. The joints are those of the stalled search."""
+    from rfgrasp_bt.sim.scenarios import generate_stress
+    from rfgrasp_bt.skill import SkillContext
+
+    with load_world(generate_stress("multi_pile", seed=468), seed=468) as world:
+        world.robot.reset_joints(np.array([-1.46, -2.40, 2.49, -1.02, -2.26, 1.55]))
+        raw = world.camera.capture()
+        own = world.camera.last_segmentation == world.robot.body_id
+        scene = (raw.depth > 0) & ~own
+        assert (own & (raw.depth > 0)).mean() > 0.1, "the base and shoulder are in view"
+        masked = SkillContext(world).capture()
+    assert not np.any((masked.depth > 0) & own), "no return left on the arm"
+    assert ((masked.depth > 0) & scene).sum() >= 0.9 * scene.sum(), "the scene around it stays"

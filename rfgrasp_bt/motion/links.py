@@ -15,7 +15,7 @@ import numpy as np
 
 from ..config import WORKSPACE
 from ..interfaces import CameraFrame, Robot
-from ..kinematics import UR5E, ArmModel, arm_spheres, sphere_centres
+from ..kinematics import UR5E, ArmModel, arm_spheres, base_spheres, sphere_centres
 
 __all__ = [
     "ARM_CLEARANCE",
@@ -52,9 +52,10 @@ def own_body(robot: Robot, arm: ArmModel = UR5E, margin: float = SELF_FILTER_MAR
 
     The wrist camera sees the arm's own forearm and fingers (from an elbow-low start, from a look-down); fused,
     they become obstacles that cast occluded regions, and a pinch search takes a link in view for the highest
-    thing to grasp (stress soft_cover seed 181: three cover grasps at 30-41 cm, on the forearm).
+    thing to grasp (stress soft_cover seed 181: three cover grasps at 30-41 cm, on the forearm). The base and the
+    shoulder (:func:`~rfgrasp_bt.kinematics.base_spheres`) are masked too: a view back over the base sees them.
     """
-    spheres = arm_spheres(arm)
+    spheres = (*arm_spheres(arm), *base_spheres(arm))
     centres = sphere_centres(robot.joint_positions(), WORKSPACE.base_pose(), arm, spheres)
     radii = np.array([s.radius + margin for s in spheres])
     return np.column_stack([centres, radii])
