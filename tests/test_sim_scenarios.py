@@ -12,6 +12,7 @@ from rfgrasp_bt.cli import main
 from rfgrasp_bt.errors import InputError
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.sim.scenarios import PAPER_GRID, TARGET_EPC, bundled, generate
+from rfgrasp_bt.sim.world import SimWorld
 
 
 def _snapshot(world) -> tuple[dict, np.ndarray]:
@@ -179,23 +180,29 @@ def test_cli_run_exits_2_on_a_bad_scenario(tmp_path):
     assert f"{bad}:3:17:" in result.output
 
 
+def _assert_arm_masked(world: SimWorld, joints: list[float], in_view: float) -> None:
+    """With the arm at ``joints`` and at least ``in_view`` of the frame on it, the frame a skill fuses has no return
+    on the arm and keeps the scene."""
+    from rfgrasp_bt.skill import SkillContext
+
+    world.robot.reset_joints(np.array(joints))
+    raw = world.camera.capture()
+    own = world.camera.last_segmentation == world.robot.body_id
+    scene = (raw.depth > 0) & ~own
+    assert (own & (raw.depth > 0)).mean() > in_view, "the arm is in view"
+    masked = SkillContext(world).capture()
+    assert not np.any((masked.depth > 0) & own), "no return left on the arm"
+    assert ((masked.depth > 0) & scene).sum() >= 0.9 * scene.sum(), "the scene around it stays"
+
+
 def test_the_frames_skills_fuse_leave_out_the_arm_in_view() -> None:
     """Stress soft_cover seed 181 starts elbow-low: in 33 of its 48 frames the wrist camera saw its own forearm
     (up to a quarter of the frame), which the map took for an obstacle and the cover grasp for the highest fold
     (three grasps at 30-41 cm). The joints are those of one such frame."""
     from rfgrasp_bt.sim.scenarios import generate_stress
-    from rfgrasp_bt.skill import SkillContext
 
     with load_world(generate_stress("soft_cover", seed=181), seed=181) as world:
-        world.robot.reset_joints(np.array([-1.3197, -3.2372, 1.8184, 2.9897, 1.5708, -6.0321]))
-        raw = world.camera.capture()
-        own = world.camera.last_segmentation == world.robot.body_id
-        scene = (raw.depth > 0) & ~own
-        assert (own & (raw.depth > 0)).mean() > 0.05, "the arm is in view at this start"
-        masked = SkillContext(world).capture()
-    assert not np.any((masked.depth > 0) & own), "no return left on the arm"
-    kept = (masked.depth > 0) & scene
-    assert kept.sum() >= 0.9 * scene.sum(), "the scene around it stays"
+        _assert_arm_masked(world, [-1.3197, -3.2372, 1.8184, 2.9897, 1.5708, -6.0321], in_view=0.05)
 
 
 def test_the_frames_skills_fuse_leave_out_the_base_and_shoulder_in_view() -> None:
@@ -203,14 +210,6 @@ def test_the_frames_skills_fuse_leave_out_the_base_and_shoulder_in_view() -> Non
     shoulder (13,000 returns, a sixth of the frame); fused, it stood next to the upper arm, every route to a view of
     the tag met it, and the search stalled out. The joints are those of the stalled search."""
     from rfgrasp_bt.sim.scenarios import generate_stress
-    from rfgrasp_bt.skill import SkillContext
 
     with load_world(generate_stress("multi_pile", seed=468), seed=468) as world:
-        world.robot.reset_joints(np.array([-1.46, -2.40, 2.49, -1.02, -2.26, 1.55]))
-        raw = world.camera.capture()
-        own = world.camera.last_segmentation == world.robot.body_id
-        scene = (raw.depth > 0) & ~own
-        assert (own & (raw.depth > 0)).mean() > 0.1, "the base and shoulder are in view"
-        masked = SkillContext(world).capture()
-    assert not np.any((masked.depth > 0) & own), "no return left on the arm"
-    assert ((masked.depth > 0) & scene).sum() >= 0.9 * scene.sum(), "the scene around it stays"
+        _assert_arm_masked(world, [-1.46, -2.40, 2.49, -1.02, -2.26, 1.55], in_view=0.1)
