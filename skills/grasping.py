@@ -29,6 +29,7 @@ is chosen to keep the wrist camera clear of the fused map (see ``clearer_half_tu
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from concurrent.futures import Future
 from functools import partial
@@ -38,7 +39,13 @@ import numpy as np
 
 from rfgrasp_bt.config import GraspingConfig
 from rfgrasp_bt.errors import InputError
-from rfgrasp_bt.grasping.clearance import arm_transit_height, feasibility, transit_height
+from rfgrasp_bt.grasping.clearance import (
+    arm_reaches,
+    arm_transit_height,
+    clear_half_turns,
+    feasibility,
+    transit_height,
+)
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.motion import (
@@ -149,6 +156,7 @@ class AttemptGrasp(Skill):
         self._look: MotionScript | None = None
         self._looked = False
         self._wrist_over_edge = False
+        self._decided_on: HeightMaps | None = None  # the maps _decide checked the grasp on
 
     def _policy(self, kind: str, model: str) -> GraspPolicy:
         from rfgrasp_bt.grasping.policy import load_policy
@@ -235,6 +243,9 @@ class AttemptGrasp(Skill):
             return Status.FAILURE
         robot, decision = self.ctx.robot, self._decision
         transit = transit_height(cautious, robot.tool_pose()[:2, 3], decision.position)
+        assert self._decided_on is not None
+        reaches = arm_reaches(robot, self._map.obstacle_distance, other_wrist=True)
+        turns = clear_half_turns(self._decided_on, reaches, decision) or (0.0, math.pi)
         self._primitive = GraspPrimitive(
             robot,
             decision.position,
@@ -245,6 +256,7 @@ class AttemptGrasp(Skill):
                 robot, self._map.obstacle_distance, decision.position, decision.yaw, transit
             ),
             wrist_turn=partial(wrist_turn, robot, self._map.obstacle_distance),
+            half_turns=turns,
         )
         turned = ""
         if self._primitive.turn is not None:
@@ -266,6 +278,7 @@ class AttemptGrasp(Skill):
         assert self._map is not None
         robot, obstacle_distance, tried = self.ctx.robot, self._map.obstacle_distance, self._tried()
         self._wrist_over_edge = False
+        self._decided_on = heightmaps
         low_enough = self._low_enough()
         seen = self._heightmaps
         arm_clear = feasibility(heightmaps, robot, obstacle_distance, seen=seen)

@@ -372,6 +372,26 @@ def test_without_obstacles_the_half_turn_nearest_the_wrist_is_kept() -> None:
     assert math.cos(primitive.yaw) == pytest.approx(1.0), "the same tool pose as yaw 0, not its half turn"
 
 
+@pytest.mark.parametrize("side", [1.0, -1.0])
+def test_the_primitive_keeps_to_the_half_turn_the_check_cleared(side: float) -> None:
+    """Stress single_target seed 483: the check cleared one half turn (the other's camera over a box whose top the
+    height map showed and no voxel did); the primitive took the other, whose camera was farther from any voxel, and
+    the camera struck the box."""
+    grasp = np.array([0.2, 0.0, 0.02])
+    distance = _wall_distance(side)
+    free = GraspPrimitive(_ToolAt(0.0), grasp, 0.0, 0.01, clearance=distance)  # type: ignore[arg-type]
+    other = free.yaw + math.pi  # the half turn whose camera is nearer the wall
+    kept = GraspPrimitive(
+        _ToolAt(0.0),  # type: ignore[arg-type]
+        grasp,
+        0.0,
+        0.01,
+        clearance=distance,
+        half_turns=(other % (2 * math.pi),),
+    )
+    assert math.cos(kept.yaw - other) == pytest.approx(1.0), "the half turn the check cleared, not the other"
+
+
 class _RecordingRobot(_ToolAt):
     """Moves instantly to every commanded pose and records them (a kinematic double)."""
 
@@ -780,6 +800,32 @@ def test_an_item_on_the_floor_of_an_open_box_is_grasped_over_that_floor() -> Non
     on_table = _scene_maps()
     row, col = on_table.world_to_pixel(np.array([0.2, 0.0]))
     assert pixel_to_grasp(on_table, row, col, yaw=0.0)[2] == pytest.approx(0.02), "on the table: 2 cm into the item"
+
+
+def test_the_camera_check_covers_the_housing_s_ends() -> None:
+    """Stress single_target seed 483: the end of the 9.9 cm camera housing, 4.2 cm from its centre, struck a box
+    that a 3 cm circle round the camera missed."""
+    from rfgrasp_bt.grasping.clearance import CAMERA_RADIUS, camera_clears
+    from rfgrasp_bt.motion.grasp import camera_body_ends, wrist_points
+
+    grasp = np.array([0.2, 0.0, 0.02])
+    camera = wrist_points(grasp, 0.0, UR5E)[-1]
+    ends = camera_body_ends(grasp, 0.0, UR5E)
+    along = (ends[0] - camera)[:2] / np.linalg.norm((ends[0] - camera)[:2])
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    xy = np.stack(
+        [maps.origin[0] + (rows + 0.5) * maps.resolution, maps.origin[1] + (cols + 0.5) * maps.resolution], -1
+    )
+    beyond = (xy - camera[:2]) @ along
+    maps.height[
+        (beyond > CAMERA_RADIUS + 0.012)
+        & (beyond < 0.08)
+        & (np.abs((xy - camera[:2]) @ np.array([-along[1], along[0]])) < 0.01)
+    ] = 0.22
+    assert not camera_clears(maps, grasp, 0.0), "the housing's end would come down on the box"
+    assert camera_clears(maps, grasp, math.pi), "the half turn puts it on the other side"
+    assert camera_clears(_scene_maps(), grasp, 0.0)
 
 
 def test_the_camera_check_rejects_the_half_turn_whose_camera_comes_down_on_a_tall_box() -> None:

@@ -15,8 +15,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..interfaces import Robot
-from ..kinematics import GRIPPER, UR5E, ArmModel, GripperGeometry
-from ..motion.grasp import APPROACH_HEIGHT, wrist_points
+from ..kinematics import CAMERA_BODY_SIZE, GRIPPER, UR5E, ArmModel, GripperGeometry
+from ..motion.grasp import APPROACH_HEIGHT, camera_body_ends, wrist_points
 from ..motion.links import link_clearances, way_clear
 from ..motion.poses import tool_yaw, top_down_pose
 from ..motion.wrist import wrist_turn
@@ -42,6 +42,7 @@ __all__ = [
     "links_clear",
     "arm_reaches",
     "feasibility",
+    "clear_half_turns",
 ]
 
 #: The tool moves across to a grasp this high (m) over what the map shows within
@@ -247,12 +248,21 @@ def arm_transit_height(
 def camera_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, arm: ArmModel = UR5E) -> bool:
     """Whether the wrist camera and its mount, beside the gripper of a top-down grasp at ``position``, ``yaw``,
     stay above what the map shows under them: the camera comes down with the gripper, and beside a tall
-    box it strikes the box before the fingers reach the grasp."""
+    box it strikes the box before the fingers reach the grasp. The housing's length too: what stands under it from
+    end to end (:func:`~rfgrasp_bt.motion.grasp.camera_body_ends`), with :data:`PALM_CLEARANCE` all round, must lie
+    a housing's depth below its lowest end."""
     for point in wrist_points(position, yaw, arm):
         top = heightmaps.highest_along(point[:2], point[:2], CAMERA_RADIUS)
         if float(point[2]) - CAMERA_RADIUS < top + PALM_CLEARANCE:
             return False
-    return True
+    ends = camera_body_ends(position, yaw, arm)
+    along = (ends[0, :2] - ends[1, :2]) / np.linalg.norm(ends[0, :2] - ends[1, :2])
+    top = heightmaps.highest_along(
+        ends[0, :2] + PALM_CLEARANCE * along,
+        ends[1, :2] - PALM_CLEARANCE * along,
+        CAMERA_BODY_SIZE[1] / 2 + PALM_CLEARANCE,
+    )
+    return float(ends[:, 2].min()) - CAMERA_BODY_SIZE[2] >= top + PALM_CLEARANCE
 
 
 def camera_clearance(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarray]:
@@ -345,10 +355,19 @@ def feasibility(
             return False
         if not an_item(decision):
             return False
-        return any(
-            camera_clears(heightmaps, decision.position, decision.yaw + turn)
-            and reaches(top_down_pose(decision.position, decision.yaw + turn))
-            for turn in (0.0, math.pi)
-        )
+        return bool(clear_half_turns(heightmaps, reaches, decision))
 
     return feasible
+
+
+def clear_half_turns(
+    heightmaps: HeightMaps, reaches: Callable[[np.ndarray], bool], decision: GraspDecision
+) -> tuple[float, ...]:
+    """The turns (0, pi) of a grasp's yaw at which the wrist camera clears the map and the arm ``reaches`` it
+    (:func:`arm_reaches`): the half turns :func:`feasibility` accepts a grasp at, and the grasp primitive may take."""
+    return tuple(
+        turn
+        for turn in (0.0, math.pi)
+        if camera_clears(heightmaps, decision.position, decision.yaw + turn)
+        and reaches(top_down_pose(decision.position, decision.yaw + turn))
+    )

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..interfaces import Robot
-from ..kinematics import UR5E, ArmModel
+from ..kinematics import CAMERA_BODY_SIZE, UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
 from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
@@ -48,6 +48,7 @@ __all__ = [
     "GraspPrimitive",
     "clearer_half_turn",
     "wrist_points",
+    "camera_body_ends",
 ]
 
 #: How high (m) above the grasp point the descent starts, at the least.
@@ -109,18 +110,25 @@ class GraspPrimitive:
         arm: ArmModel = UR5E,
         opening: float = GRIPPER_OPEN,
         wrist_turn: Callable[[np.ndarray, float, float], WristTurn | None] | None = None,
+        half_turns: tuple[float, ...] = (0.0, math.pi),
     ) -> None:
         """``transit_height``: the world z the tool keeps while it moves across to the grasp (at least
         ``approach_height`` above the grasp point); None for just that. ``opening``: the jaw opening on the
         way down (narrower than full to pass between the folds of a cover). ``wrist_turn``: (position, yaw,
         lowest height above it) -> the turn into the other wrist configuration the grasp needs, or None
-        (:func:`.wrist.wrist_turn` over the map); asked once the half turn and the approach height are set."""
+        (:func:`.wrist.wrist_turn` over the map); asked once the half turn and the approach height are set.
+        ``half_turns``: the turns of ``yaw`` (0, pi) the grasp may take, the others left out by a check the
+        primitive cannot make (:func:`~rfgrasp_bt.grasping.clearance.clear_half_turns`: the wrist camera over a box
+        whose top the height map shows and no voxel does; stress single_target seed 483)."""
         self.robot = robot
         self._decided_at = robot.joint_positions()  # where a grasp check solved the grasp's IK from (see _approach)
         self.position = np.asarray(position, dtype=float)
+        self._allowed_yaws = [float(yaw) + turn for turn in half_turns]
         self.yaw = yaw_near(float(yaw), robot.tool_pose())
-        if clearance is not None:
+        if clearance is not None and len(half_turns) > 1:
             self.yaw = clearer_half_turn(self.position, self.yaw, clearance, arm)
+        if not self._allowed(self.yaw):
+            self.yaw += math.pi
         self.approach_height = approach_height
         if transit_height is not None:
             self.approach_height = max(approach_height, transit_height - float(self.position[2]))
@@ -234,6 +242,10 @@ class GraspPrimitive:
         self.robot.command_joints(q_above)
         return True
 
+    def _allowed(self, yaw: float) -> bool:
+        """Whether ``yaw`` puts the wrist camera on the side of one of the half turns the grasp may take."""
+        return any(math.cos(yaw - allowed) > 0.5 for allowed in self._allowed_yaws)
+
     def _descend(self) -> bool:
         """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
         joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
@@ -245,7 +257,11 @@ class GraspPrimitive:
             return False
         if not self._commanded:
             if not self._command():
-                if self.phase in ("approach", "turn", "descend") and not self._flipped:
+                if (
+                    self.phase in ("approach", "turn", "descend")
+                    and not self._flipped
+                    and self._allowed(self.yaw + math.pi)
+                ):
                     # The same grasp with the wrist turned half a turn may be reachable.
                     self._flipped = True
                     self.yaw += math.pi
@@ -306,6 +322,16 @@ def wrist_points(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
     flange = top_down_pose(position, yaw) @ np.linalg.inv(arm.flange_to_tool)
     camera = (flange @ arm.flange_to_camera)[:3, 3]
     return np.stack([0.5 * (flange[:3, 3] + camera), camera])
+
+
+def camera_body_ends(position: np.ndarray, yaw: float, arm: ArmModel) -> np.ndarray:
+    """World points (2, 3) of the wrist camera housing's two ends with the tool at ``position``, ``yaw``: on its long
+    axis, which lies across the camera's offset from the tool axis, level with the lens. The housing is 9.9 cm long;
+    a check of a circle round the camera misses its ends (stress single_target seed 483: an end 4.2 cm from the centre
+    struck a box)."""
+    camera = top_down_pose(position, yaw) @ np.linalg.inv(arm.flange_to_tool) @ arm.flange_to_camera
+    half = CAMERA_BODY_SIZE[0] / 2
+    return np.stack([camera[:3, 3] + side * half * camera[:3, 0] for side in (1.0, -1.0)])
 
 
 def clearer_half_turn(
