@@ -296,12 +296,6 @@ class RemoveCover(Skill):
             float, 0.12, doc="search radius (m) when nothing within radius can be pinched (a tall box beside it)"
         ),
         "grip_depth": InputPort(float, 0.012, doc="how far below the top surface the fingertips close (m)"),
-        "max_rise": InputPort(
-            float,
-            0.10,
-            doc="highest (m) a pinch may close above the target's estimate: on the cover over the target or over a "
-            "heap on it, not over the top of a divider or tall box beside it that the cover drapes; 0: no limit",
-        ),
         "pre_openings": InputPort(
             list[float],
             [0.03, 0.045, 0.06, 0.08],
@@ -409,19 +403,10 @@ class RemoveCover(Skill):
                 openings=[float(v) for v in self.get("pre_openings")],
                 grip_depth=float(self.get("grip_depth")),
                 reaches=arm_clear,
-                highest=self._highest(),
             )
             if grasp is not None:
                 return grasp
         return None
-
-    def _highest(self) -> float:
-        """The highest top (world z, m) a pinch may close on: the ``max_rise`` limit over the target's estimate. Above
-        it lies the top of a divider or a tall box that the cover drapes: three pinches of a cover over a divider's
-        top, 13.5 cm above the estimate, held nothing, a finger on the divider each time (stress soft_cover seed 496;
-        the cover hanging down both sides hid that it was a wall's edge)."""
-        rise = float(self.get("max_rise"))
-        return float(self._target.position[2]) + rise if rise > 0.0 else math.inf
 
     def _plan_grasp(self) -> Status:
         assert self._job is not None
@@ -434,8 +419,7 @@ class RemoveCover(Skill):
         grip_depth = float(self.get("grip_depth"))
         if grasp is None:
             where = f" away from the {len(missed)} spot(s) that missed" if missed else ""
-            below = f", {float(self.get('max_rise')):g} m above it at most" if self._highest() < math.inf else ""
-            self.feedback_message = f"nothing on top of the target region{where} that the jaws can close around{below}"
+            self.feedback_message = f"nothing on top of the target region{where} that the jaws can close around"
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
         grip_z = max(top - grip_depth, 0.01)

@@ -69,15 +69,3 @@ def test_folds_close_together_are_pinched_with_the_narrow_opening() -> None:
     assert grasp is not None
     assert min(abs(grasp.position[0] - f.center[0]) for f in folds) < 0.006
     assert grasp.opening == 0.03
-
-
-def test_no_pinch_closes_higher_than_it_may_above_the_target() -> None:
-    """Stress soft_cover seed 496: the highest thing near the target was a cover over an 18 cm divider, which the jaws
-    spanned; three pinches there held nothing, a finger on the divider each time. remove_cover pinches at most
-    ``max_rise`` (0.10 m) above the target's estimate."""
-    tall = Box("tall", np.array([0.1, 0.09, 0.09]), np.array([0.03, 0.03, 0.09]))  # 6 cm across, its top at 18 cm
-    frame = _frame(tall)
-    unlimited = find_top_surface_grasp(frame, TARGET.center, 0.12)
-    assert unlimited is not None and abs(unlimited.position[2] - tall.top) < 0.005, "alone, the box's top is highest"
-    limited = find_top_surface_grasp(frame, TARGET.center, 0.12, highest=TARGET.center[2] + 0.10)
-    assert limited is not None and abs(limited.position[2] - TARGET.top) < 0.005, "the target, below the limit"

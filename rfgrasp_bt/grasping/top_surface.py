@@ -155,7 +155,6 @@ def find_top_surface_grasp(
     grip_depth: float = 0.012,
     gripper: GripperGeometry = GRIPPER,
     reaches: Callable[[np.ndarray, float], bool] | None = None,
-    highest: float = math.inf,
 ) -> TopSurfaceGrasp | None:
     """The best pinch within ``radius`` (xy) of ``center`` in a depth frame: the highest, nearest spot the
     jaws (opened to one of ``openings``, closing ``grip_depth`` below its top) can close around, with the palm
@@ -166,14 +165,12 @@ def find_top_surface_grasp(
     Spots within ``avoid_radius`` (xy) of an ``avoid`` point (grasps that held nothing) are left out, so that a
     retry aims elsewhere. ``reaches(grasp_point, yaw)``: whether the arm takes the pinch with its links clear of
     the workspace map (a cover draped over a tall divider: reaching in low to its ridge, the forearm lies on it).
-    ``highest``: no spot whose top lies higher (world z, m) is pinched.
     """
     around = local_heightmaps(frame, center, radius + CLEARANCE_MARGIN)  # for the palm and the camera
     maps = _cropped(around, center, radius + max(openings) / 2 + gripper.finger_size[0] + PINCH_TOLERANCE)
     xy = maps.pixel_to_world(np.stack(np.indices(maps.shape), axis=-1).astype(np.float64))
     distance = np.linalg.norm(xy - np.asarray(center, dtype=float)[:2], axis=-1)
-    tops = maps.height + WORKSPACE.z_range[0]
-    allowed = (distance <= radius) & maps.observed & (maps.height >= MIN_TOP + grip_depth) & (tops <= highest)
+    allowed = (distance <= radius) & maps.observed & (maps.height >= MIN_TOP + grip_depth)
     for missed in avoid:
         allowed &= np.linalg.norm(xy - np.asarray(missed, dtype=float)[:2], axis=-1) > avoid_radius
     if not allowed.any():
