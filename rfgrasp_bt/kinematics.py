@@ -284,7 +284,8 @@ def base_spheres(arm: ArmModel = UR5E) -> tuple[CollisionSphere, ...]:
     the base the wrist camera sees the shoulder, and fused it stands in the map as an obstacle next to the upper
     arm (stress multi_pile seed 468: every route to a view of a tag behind the base met it).
     """
-    column, housing = link_cylinders(arm)[0][-1], link_cylinders(arm)[1][0]
+    shoulder, upper_arm = link_cylinders(arm)[:2]
+    column, housing = shoulder[-1], upper_arm[0]
     plate_half = BASE_CYLINDER.length / 2
     column_half = column.length / 2
     housing_half = housing.length / 2
