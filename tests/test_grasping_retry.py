@@ -18,7 +18,7 @@ from rfgrasp_bt.grasping.clearance import closes_on_item, feasibility, fingers_c
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
 from rfgrasp_bt.interfaces import TagEstimate
-from rfgrasp_bt.kinematics import UR5E
+from rfgrasp_bt.kinematics import GRIPPER, UR5E
 from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
 from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
@@ -796,7 +796,9 @@ def test_an_item_on_the_floor_of_an_open_box_is_grasped_over_that_floor() -> Non
     maps = _maps_with_open_box()
     row, col = maps.world_to_pixel(np.array([0.2, 0.0]))
     assert pixel_to_grasp(maps, row, col)[2] == pytest.approx(0.012), "without the jaws' yaw: over the table"
-    assert pixel_to_grasp(maps, row, col, yaw=0.0)[2] == pytest.approx(0.022), "the fingertips stay off the floor"
+    assert pixel_to_grasp(maps, row, col, yaw=0.0)[2] == pytest.approx(0.028), "the fingertips stay off the floor"
+    tips = pixel_to_grasp(maps, row, col, yaw=0.0)[2] - (GRIPPER.tip_z - UR5E.flange_to_tool[2, 3])
+    assert tips > 0.01 + 0.005, "the tips 5 mm over the floor read 1 cm up, which the map may put a few mm too low"
     on_table = _scene_maps()
     row, col = on_table.world_to_pixel(np.array([0.2, 0.0]))
     assert pixel_to_grasp(on_table, row, col, yaw=0.0)[2] == pytest.approx(0.02), "on the table: 2 cm into the item"

@@ -84,6 +84,7 @@ def pixel_to_grasp(
     window: int = 2,
     yaw: float | None = None,
     gripper: GripperGeometry = GRIPPER,
+    mapped_floor_margin: float = 0.006,
 ) -> np.ndarray:
     """World grasp point for a crop cell: ``grasp_depth`` below the local top, never below ``min_height``
     over the floor the fingers come down on.
@@ -91,14 +92,18 @@ def pixel_to_grasp(
     The local top is the highest cell within ``window`` cells, so a grasp aimed at an object's edge
     still closes around it instead of driving the fingertips into its top face. The floor is the table
     (0), or, given the jaws' ``yaw``, :func:`finger_floor`: an item on the floor of an open box is
-    grasped ``min_height`` over that floor, not over the table beneath it.
+    grasped ``min_height`` over that floor, not over the table beneath it. The fingertips reach 1 cm below
+    the tool point, so ``min_height`` leaves them 2 mm above the table; a floor read from the map lies up to a
+    few millimetres above the lowest cell under a finger (stress multi_pile seed 524: a 1 cm box floor read at
+    6 mm, both fingertips on it), so such a floor adds ``mapped_floor_margin``.
     """
     xy = crop.pixel_to_world(np.array([row, col], dtype=float))
     r0, r1 = max(row - window, 0), min(row + window + 1, crop.shape[0])
     c0, c1 = max(col - window, 0), min(col + window + 1, crop.shape[1])
     top = float(crop.height[r0:r1, c0:c1].max())
     floor = 0.0 if yaw is None else finger_floor(crop, xy, yaw, gripper)
-    return np.array([xy[0], xy[1], max(top - grasp_depth, floor + min_height)])
+    lowest = min_height if floor <= 0.0 else floor + min_height + mapped_floor_margin
+    return np.array([xy[0], xy[1], max(top - grasp_depth, lowest)])
 
 
 def finger_floor(crop: HeightMaps, xy: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> float:
