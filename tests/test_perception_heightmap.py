@@ -145,3 +145,19 @@ def test_highest_along_reads_the_tallest_block_in_the_corridor() -> None:
     assert clear < 0.01
     outside = maps.highest_along(np.array([5.0, 5.0]), np.array([6.0, 5.0]), 0.05)
     assert outside == 0.0
+
+
+def test_highest_along_a_point_reads_the_disc_round_it() -> None:
+    from dataclasses import replace
+
+    from rfgrasp_bt.perception.heightmap import HeightMaps
+
+    maps = _fused_map(Scene(BLOCKS)).heightmaps()
+    flat = replace(maps, height=np.zeros_like(maps.height))
+    flat.height[tuple(flat.world_to_pixel(np.array([0.10, 0.125])))] = 0.2  # 2.5 cm from the point along y
+    flat.height[tuple(flat.world_to_pixel(np.array([0.12, 0.12])))] = 0.3  # 2.8 cm from it, diagonally
+    point = np.array([0.10, 0.10])
+    assert isinstance(flat, HeightMaps)
+    assert flat.highest_along(point, point, 0.03) == pytest.approx(0.3), "the whole disc, not a line along x"
+    assert flat.highest_along(point, point, 0.026) == pytest.approx(0.2), "the disc's corners left out"
+    assert flat.highest_along(point, point, 0.02) == 0.0

@@ -56,18 +56,23 @@ class HeightMaps:
         return np.all((rc >= 0) & (rc < np.array(self.shape)), axis=-1)
 
     def highest_along(self, start_xy: np.ndarray, end_xy: np.ndarray, half_width: float) -> float:
-        """The greatest mapped height in the corridor ``half_width`` either side of the segment start-end.
+        """The greatest mapped height in the corridor ``half_width`` either side of the segment start-end; for a
+        point (start = end), in the disc of radius ``half_width`` about it.
 
         Cells outside the map count as empty. What a tool must clear to move level from start to end.
         """
         start, end = np.asarray(start_xy, dtype=float)[:2], np.asarray(end_xy, dtype=float)[:2]
         span = end - start
         length = float(np.linalg.norm(span))
-        along = span / length if length > 1e-9 else np.array([1.0, 0.0])
-        across = np.array([-along[1], along[0]])
-        t = np.linspace(0.0, length, max(2, int(np.ceil(length / self.resolution)) + 1))
         w = np.linspace(-half_width, half_width, max(2, int(np.ceil(2 * half_width / self.resolution)) + 1))
-        points = start + t[:, None, None] * along + w[None, :, None] * across
+        if length > 1e-9:
+            along = span / length
+            across = np.array([-along[1], along[0]])
+            t = np.linspace(0.0, length, max(2, int(np.ceil(length / self.resolution)) + 1))
+            points = start + t[:, None, None] * along + w[None, :, None] * across
+        else:
+            offsets = np.stack(np.meshgrid(w, w, indexing="ij"), axis=-1).reshape(-1, 2)
+            points = start + offsets[np.linalg.norm(offsets, axis=1) <= half_width + 1e-12]
         cells = self.world_to_pixel(points.reshape(-1, 2))
         cells = cells[self.contains(cells)]
         return float(self.height[cells[:, 0], cells[:, 1]].max()) if len(cells) else 0.0
