@@ -627,8 +627,9 @@ def test_a_tall_box_top_is_judged_on_the_seen_map_where_the_cautious_map_breaks_
     cautious.height[np.hypot(x - grasp[0], y - grasp[1]) <= 0.015] = 0.195
     decision = GraspDecision(0, 0, 0, 1.0, np.zeros((1, 1)), grasp, 0.0)
     robot = BoxWorld([]).robot
-    assert feasibility(cautious, robot)(decision), "alone, the cautious map's 3 cm patch fits between the jaws"
-    assert not feasibility(cautious, robot, seen=seen)(decision), "the seen top reaches 11.5 cm along the jaws"
+    assert jaws_span(cautious, grasp, 0.0), "alone, the cautious map's 3 cm patch fits between the jaws"
+    assert not jaws_span(seen, grasp, 0.0), "the seen top reaches 11.5 cm along the jaws"
+    assert not feasibility(cautious, robot, seen=seen)(decision)
     item = np.array([0.2, 0.0, 0.02])
     assert feasibility(_scene_maps(), robot, seen=_scene_maps())(replace(decision, position=item, yaw=math.pi / 2))
 
@@ -802,6 +803,37 @@ def test_an_item_on_the_floor_of_an_open_box_is_grasped_over_that_floor() -> Non
     on_table = _scene_maps()
     row, col = on_table.world_to_pixel(np.array([0.2, 0.0]))
     assert pixel_to_grasp(on_table, row, col, yaw=0.0)[2] == pytest.approx(0.02), "on the table: 2 cm into the item"
+
+
+def _heap_beside_a_rim(rim: bool) -> HeightMaps:
+    """An open box (1 cm floor, 10 cm walls 1 cm thick, 8 cm out from (0.2, 0.0)) with a heap item 11 cm up
+    against its +x wall; ``rim=False``: no box, the wall's place taken by a 4 cm item 10 cm high."""
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[:] = 0.0
+    if rim:
+        outer = (np.abs(x - 0.2) < 0.08) & (np.abs(y) < 0.08)
+        maps.height[outer] = 0.10
+        maps.height[(np.abs(x - 0.2) < 0.07) & (np.abs(y) < 0.07)] = 0.01
+    else:
+        maps.height[(np.abs(x - 0.275) < 0.02) & (np.abs(y) < 0.02)] = 0.10
+    maps.height[(np.abs(x - 0.23) < 0.025) & (np.abs(y) < 0.025)] = 0.11
+    return maps
+
+
+def test_a_finger_does_not_come_down_through_an_open_box_s_rim() -> None:
+    from rfgrasp_bt.grasping.clearance import fingers_off_fixtures
+
+    grasp = np.array([0.2275, 0.0, 0.09])  # the +x finger over the wall (x 0.27-0.28), the tips at 8 cm
+    boxed, loose = _heap_beside_a_rim(rim=True), _heap_beside_a_rim(rim=False)
+    assert fingers_clear(boxed, grasp, 0.0) and fingers_clear(loose, grasp, 0.0), "both pass the height test"
+    assert not fingers_off_fixtures(boxed, grasp, 0.0), "the rim is a fixture: the finger would land on it"
+    assert fingers_off_fixtures(loose, grasp, 0.0), "an item there slides aside"
+    assert fingers_off_fixtures(boxed, np.array([0.2275, 0.0, 0.115]), 0.0), "the tips above the rim: clear"
+    across = np.array([0.23, 0.0, 0.09])  # closing along y: both fingers over the heap item and the floor
+    assert fingers_off_fixtures(boxed, across, math.pi / 2)
 
 
 def test_the_camera_check_covers_the_housing_s_ends() -> None:

@@ -102,7 +102,8 @@ def test_a_grasp_at_empty_table_fails_and_is_counted(world: object) -> None:
 def test_no_grasp_closes_on_the_top_of_a_tall_box_far_above_the_tag() -> None:
     """Stress single_target 399: the network's best grasp was the top of a 23 cm box beside the target, whose jaws
     slid down its faces (12 contacts) and held nothing. Here the estimate points at such a box: within ``max_rise``
-    of the tag no grasp is left, and the skill refuses; with no limit it grasps the box's top and holds nothing."""
+    of the tag no grasp is left, and the skill refuses. With no limit it refuses too (it used to grasp the box's top
+    and hold nothing): the fingers would come down through the box's top, a fixture's (``fingers_off_fixtures``)."""
     from rfgrasp_bt.sim.world import load_world
 
     box = {"kind": "box", "name": "box", "position": [0.2, 0.11], "size": [0.06, 0.15, 0.22], "yaw_deg": 90.0}
@@ -121,8 +122,9 @@ def test_no_grasp_closes_on_the_top_of_a_tall_box_far_above_the_tag() -> None:
     assert "grasp_attempts" not in metrics and metrics["grasp_failures/refused"] == 1
     assert collisions == 0
     status, message, metrics, collisions = outcomes[0.0]
-    assert status == Status.FAILURE and metrics == {"grasp_attempts": 1.0, "grasp_failures/nothing_held": 1.0}
-    assert collisions > 0, "the fingers on the box"
+    assert status == Status.FAILURE and "it closes over" not in message
+    assert "grasp_attempts" not in metrics and metrics["grasp_failures/refused"] == 1
+    assert collisions == 0
 
 
 def test_verify_without_a_grasp_says_so(world: object) -> None:

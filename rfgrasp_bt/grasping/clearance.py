@@ -34,6 +34,8 @@ __all__ = [
     "camera_clears",
     "camera_clearance",
     "fingers_clear",
+    "fingers_off_fixtures",
+    "fixture_tops",
     "jaws_span",
     "closes_on_item",
     "top_patch_extent",
@@ -80,6 +82,13 @@ WALL_DROP = 0.10
 SUPPORT_RING = (0.03, 0.06)
 #: Height band (m) of a cell's top patch: the cells about as high as it that join it.
 PATCH_BAND = 0.005
+#: A top patch reaching farther than this (m) along some direction is a fixture's (an open box's rim, a divider's
+#: ridge, a box's top), no loose item: the cell's items are 3.5-7 cm across.
+FIXTURE_EXTENT = 0.12
+#: A fixture's top at most this much (m) above the fingertips is map noise, not in their way.
+FIXTURE_TOUCH = 0.003
+#: Directions (rad) along which a patch's reach is measured for :data:`FIXTURE_EXTENT`.
+_FIXTURE_YAWS = (0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4)
 
 
 def palm_clears(heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER) -> bool:
@@ -122,6 +131,73 @@ def fingers_clear(heightmaps: HeightMaps, position: np.ndarray, yaw: float, grip
         if top > grasped_top + FINGER_TOLERANCE:
             return False
     return True
+
+
+def fingers_off_fixtures(
+    heightmaps: HeightMaps,
+    position: np.ndarray,
+    yaw: float,
+    gripper: GripperGeometry = GRIPPER,
+    fixtures: Callable[[np.ndarray], np.ndarray] | None = None,
+    arm: ArmModel = UR5E,
+) -> bool:
+    """Whether neither open finger comes down through a fixture's top on its way to the grasp.
+
+    :func:`fingers_clear` lets a finger land on a top as high as the one grasped, since loose clutter slides
+    aside; an open box's rim does not (stress multi_pile seeds 483, 492, 498: a heap item grasped 8.6 cm up,
+    the fingertips to 7.6 cm, one finger on the 10 cm rim of the box the heap lies in). No cell under a finger's
+    footprint (as :func:`fingers_clear` draws it) over :data:`FIXTURE_TOUCH` above the fingertips, and above the
+    table, may be a fixture's (:func:`fixture_tops`). Pass the seen map (:meth:`WorkspaceMap.heightmaps`): the
+    cautious map's 1 cm steps join patches. ``fixtures``: :func:`fixture_tops` of the map, to share its work over
+    many checks.
+    """
+    center = np.asarray(position, dtype=float)[:2]
+    tips = float(position[2]) + float(arm.flange_to_tool[2, 3]) - gripper.tip_z
+    is_fixture = fixtures or fixture_tops(heightmaps)
+    closing = np.array([math.cos(yaw), math.sin(yaw)])
+    across = np.array([-closing[1], closing[0]])
+    offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
+    margin = max(heightmaps.resolution, FINGER_CLEARANCE)
+    half_along, half_across = gripper.finger_size[0] / 2 + margin, gripper.finger_size[1] / 2 + margin
+    step = heightmaps.resolution / 2
+    along_steps = np.arange(-half_along, half_along + 1e-9, step)
+    across_steps = np.arange(-half_across, half_across + 1e-9, step)
+    for side in (1.0, -1.0):
+        finger = center + side * offset * closing
+        points = finger + along_steps[:, None, None] * closing + across_steps[None, :, None] * across
+        cells = np.unique(heightmaps.world_to_pixel(points.reshape(-1, 2)), axis=0)
+        cells = cells[heightmaps.contains(cells)]
+        heights = heightmaps.height[cells[:, 0], cells[:, 1]]
+        pushed = cells[
+            (heights > max(tips + FIXTURE_TOUCH, TABLE_LEVEL)) & heightmaps.observed[cells[:, 0], cells[:, 1]]
+        ]
+        if len(pushed) and bool(np.any(is_fixture(pushed))):
+            return False
+    return True
+
+
+def fixture_tops(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarray]:
+    """Cells (N, 2) -> whether each lies on a fixture's top: its top patch (the seen cells within
+    :data:`PATCH_BAND` of its height joined to it, as :func:`top_patch_extent` draws it) reaches farther than
+    :data:`FIXTURE_EXTENT` along one of four directions. Worked out per height band and patch, once."""
+    from scipy import ndimage
+
+    levels: dict[int, tuple[np.ndarray, dict[int, bool]]] = {}
+    directions = np.array([[math.cos(a), math.sin(a)] for a in _FIXTURE_YAWS]).T
+
+    def on_fixture(row: int, col: int) -> bool:
+        level = int(round(float(heightmaps.height[row, col]) / PATCH_BAND))
+        if level not in levels:
+            band = np.abs(heightmaps.height - level * PATCH_BAND) <= PATCH_BAND
+            levels[level] = (ndimage.label(heightmaps.observed & band)[0], {})
+        labels, verdicts = levels[level]
+        label = int(labels[row, col])
+        if label not in verdicts:
+            along = (np.argwhere(labels == label) * heightmaps.resolution) @ directions
+            verdicts[label] = bool(np.max(np.ptp(along, axis=0)) + heightmaps.resolution > FIXTURE_EXTENT)
+        return verdicts[label]
+
+    return lambda cells: np.array([on_fixture(int(r), int(c)) for r, c in np.asarray(cells)], dtype=bool)
 
 
 def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], float]:
@@ -326,11 +402,11 @@ def feasibility(
     wrist: bool = False,
     seen: HeightMaps | None = None,
 ) -> Callable[[GraspDecision], bool]:
-    """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear, what the jaws
-    close on fits between them and is no fixture's edge, and at one of the two half turns the wrist camera clears
-    the map and the arm reaches (IK) with its upper arm and forearm (and, with ``wrist``, its wrist) out of
-    ``obstacle_distance``'s obstacles, in the other wrist configuration where the nearest one's meet them
-    (:func:`arm_reaches`; the map's, where there is one).
+    """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear (no finger through
+    a fixture's top on the seen map), what the jaws close on fits between them and is no fixture's edge, and at
+    one of the two half turns the wrist camera clears the map and the arm reaches (IK) with its upper arm and
+    forearm (and, with ``wrist``, its wrist) out of ``obstacle_distance``'s obstacles, in the other wrist
+    configuration where the nearest one's meet them (:func:`arm_reaches`; the map's, where there is one).
 
     Pass :meth:`WorkspaceMap.cautious_heightmaps` where there is a map: what a frame never saw counts. Then pass
     the plain :meth:`WorkspaceMap.heightmaps` as ``seen``: what the jaws close on must be an item on both. The
@@ -340,6 +416,7 @@ def feasibility(
 
     maps = [heightmaps] if seen is None or seen is heightmaps else [heightmaps, seen]
     extents = [top_patch_extent(m) for m in maps]
+    fixtures = fixture_tops(maps[-1])
     reaches = arm_reaches(robot, obstacle_distance, wrist=wrist, other_wrist=True)
 
     def an_item(decision: GraspDecision) -> bool:
@@ -352,6 +429,8 @@ def feasibility(
         if not palm_clears(heightmaps, decision.position, decision.yaw):
             return False
         if not fingers_clear(heightmaps, decision.position, decision.yaw):
+            return False
+        if not fingers_off_fixtures(maps[-1], decision.position, decision.yaw, fixtures=fixtures):
             return False
         if not an_item(decision):
             return False
