@@ -16,6 +16,13 @@ def _frame(*boxes: Box):
     return world.camera.capture()
 
 
+def _frame_over(xy: np.ndarray, *boxes: Box):
+    """A look-down frame from 42 cm over ``xy``."""
+    world = BoxWorld([TARGET, *boxes])
+    world.robot.pose[:3, 3] = (float(xy[0]), float(xy[1]), 0.42)
+    return world.camera.capture()
+
+
 def test_a_tall_box_beside_the_target_is_not_grasped_by_its_flat_top() -> None:
     """Stress soft_cover seeds 56, 72, 75, 87: the highest surface near the target was a tall box's top, and
     three grasps there held nothing. The fold lying over the target is what the jaws can close around."""
@@ -69,3 +76,22 @@ def test_folds_close_together_are_pinched_with_the_narrow_opening() -> None:
     assert grasp is not None
     assert min(abs(grasp.position[0] - f.center[0]) for f in folds) < 0.006
     assert grasp.opening == 0.03
+
+
+def test_a_divider_s_bare_top_is_not_pinched_but_a_fold_draped_over_one_is() -> None:
+    """Stress soft_cover seeds 496, 527, 544: the highest spot near the target was a divider's bare 2 cm top, which
+    the jaws span as they would a fold; three pinches each closed on the divider. What stands round it lies far
+    lower: a wall's edge. A cover draped over the divider hangs high round its ridge and is still pinched."""
+    fold = Box("fold", np.array([0.1, 0.0, 0.06]), np.array([0.006, 0.06, 0.01]))
+    divider = Box("divider", np.array([0.1, 0.07, 0.09]), np.array([0.10, 0.01, 0.09]))  # 18 cm tall, 2 cm thick
+    view = np.array([0.1, 0.03])  # both of the divider's sides in view
+    grasp = find_top_surface_grasp(_frame_over(view, fold, divider), TARGET.center, 0.08)
+    assert grasp is not None
+    assert abs(grasp.position[2] - fold.top) < 0.005, "the fold over the target, not the divider's top 18 cm up"
+    draped = [  # the cover's two sides hanging 4 cm out from the ridge, 13 cm up
+        Box(f"side{k}", np.array([0.1, 0.07 + side * 0.04, 0.13]), np.array([0.10, 0.03, 0.005]))
+        for k, side in enumerate((-1.0, 1.0))
+    ]
+    ridge = Box("ridge", np.array([0.1, 0.07, 0.19]), np.array([0.10, 0.01, 0.01]))  # the cover over its top
+    grasp = find_top_surface_grasp(_frame_over(view, fold, divider, ridge, *draped), TARGET.center, 0.08)
+    assert grasp is not None and abs(grasp.position[2] - ridge.top) < 0.005, "the cover draped over it is pinched"

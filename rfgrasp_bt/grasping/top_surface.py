@@ -22,7 +22,7 @@ import numpy as np
 from ..config import WORKSPACE, Workspace
 from ..interfaces import CameraFrame
 from ..kinematics import GRIPPER, GripperGeometry
-from .clearance import camera_clears, palm_clears, top_patch_extent
+from .clearance import camera_clears, closes_on_item, palm_clears, top_patch_extent
 
 if TYPE_CHECKING:  # scipy (under the height maps) is imported when a cover grasp is planned, not at load
     from ..perception.heightmap import HeightMaps
@@ -158,9 +158,14 @@ def find_top_surface_grasp(
 ) -> TopSurfaceGrasp | None:
     """The best pinch within ``radius`` (xy) of ``center`` in a depth frame: the highest, nearest spot the
     jaws (opened to one of ``openings``, closing ``grip_depth`` below its top) can close around, with the palm
-    and the wrist camera clear; None when there is none. At a spot the jaws close across the narrowest direction
-    of what they pinch (its top patch), opened to the narrowest opening that spans it and fits: the folds of a
-    cover lie a few centimetres apart, and wider jaws land on the next fold.
+    and the wrist camera clear, and no wall's top edge; None when there is none. At a spot the jaws close across the
+    narrowest direction of what they pinch (its top patch), opened to the narrowest opening that spans it and fits:
+    the folds of a cover lie a few centimetres apart, and wider jaws land on the next fold.
+
+    A divider's bare top is a 2 cm ridge the jaws span as they would a fold, and the highest spot near the target: it
+    is left out where :func:`~rfgrasp_bt.grasping.clearance.closes_on_item` calls it a wall's edge (what stands round
+    it lies far lower), as for a grasp (stress soft_cover seeds 496, 527, 544: three pinches each on a divider's top,
+    a contact each, nothing held). A cover draped over a divider hangs high round its ridge and stays a pinch.
 
     Spots within ``avoid_radius`` (xy) of an ``avoid`` point (grasps that held nothing) are left out, so that a
     retry aims elsewhere. ``reaches(grasp_point, yaw)``: whether the arm takes the pinch with its links clear of
@@ -185,6 +190,8 @@ def find_top_surface_grasp(
     for flat in np.argsort(score, axis=None)[::-1][: min(candidates, MAX_CHECKED)]:
         r, c = (int(v) for v in np.unravel_index(flat, score.shape))
         position = np.array([*xy[r, c], float(maps.height[r, c]) + WORKSPACE.z_range[0]])
+        if not closes_on_item(around, position):
+            continue
         grasp_point = position - np.array([0.0, 0.0, grip_depth])
         # Across the narrowest direction of what is pinched; the narrowest opening that fits it and its place.
         extents = {k: patch_extent(r, c, yaws[k]) for k in range(PINCH_YAWS) if fits[:, k, r, c].any()}
