@@ -165,7 +165,7 @@ def fingers_off_fixtures(
     for side in (1.0, -1.0):
         finger = center + side * offset * closing
         points = finger + along_steps[:, None, None] * closing + across_steps[None, :, None] * across
-        cells = np.unique(heightmaps.world_to_pixel(points.reshape(-1, 2)), axis=0)
+        cells = heightmaps.world_to_pixel(points.reshape(-1, 2))  # a cell read twice is judged alike
         cells = cells[heightmaps.contains(cells)]
         heights = heightmaps.height[cells[:, 0], cells[:, 1]]
         pushed = cells[
@@ -185,19 +185,26 @@ def fixture_tops(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarray]:
     levels: dict[int, tuple[np.ndarray, dict[int, bool]]] = {}
     directions = np.array([[math.cos(a), math.sin(a)] for a in _FIXTURE_YAWS]).T
 
-    def on_fixture(row: int, col: int) -> bool:
-        level = int(round(float(heightmaps.height[row, col]) / PATCH_BAND))
-        if level not in levels:
-            band = np.abs(heightmaps.height - level * PATCH_BAND) <= PATCH_BAND
-            levels[level] = (ndimage.label(heightmaps.observed & band)[0], {})
-        labels, verdicts = levels[level]
-        label = int(labels[row, col])
-        if label not in verdicts:
-            along = (np.argwhere(labels == label) * heightmaps.resolution) @ directions
-            verdicts[label] = bool(np.max(np.ptp(along, axis=0)) + heightmaps.resolution > FIXTURE_EXTENT)
-        return verdicts[label]
+    def on_fixture(cells: np.ndarray) -> np.ndarray:
+        cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        heights = heightmaps.height[cells[:, 0], cells[:, 1]].astype(np.float64)
+        cell_levels = np.round(heights / PATCH_BAND).astype(np.int64)
+        out = np.zeros(len(cells), dtype=bool)
+        for level in (int(v) for v in np.unique(cell_levels)):
+            if level not in levels:
+                band = np.abs(heightmaps.height - level * PATCH_BAND) <= PATCH_BAND
+                levels[level] = (ndimage.label(heightmaps.observed & band)[0], {})
+            labels, verdicts = levels[level]
+            at = cell_levels == level
+            cell_labels = labels[cells[at, 0], cells[at, 1]]
+            for label in np.unique(cell_labels):
+                if int(label) not in verdicts:
+                    along = (np.argwhere(labels == label) * heightmaps.resolution) @ directions
+                    verdicts[int(label)] = bool(np.max(np.ptp(along, axis=0)) + heightmaps.resolution > FIXTURE_EXTENT)
+            out[at] = [verdicts[int(label)] for label in cell_labels]
+        return out
 
-    return lambda cells: np.array([on_fixture(int(r), int(c)) for r, c in np.asarray(cells)], dtype=bool)
+    return on_fixture
 
 
 def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], float]:

@@ -14,6 +14,7 @@ footprint). Cells no frame has covered stay ``observed = False`` with height 0.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -64,18 +65,28 @@ class HeightMaps:
         start, end = np.asarray(start_xy, dtype=float)[:2], np.asarray(end_xy, dtype=float)[:2]
         span = end - start
         length = float(np.linalg.norm(span))
-        w = np.linspace(-half_width, half_width, max(2, int(np.ceil(2 * half_width / self.resolution)) + 1))
         if length > 1e-9:
+            w = np.linspace(-half_width, half_width, max(2, int(np.ceil(2 * half_width / self.resolution)) + 1))
             along = span / length
             across = np.array([-along[1], along[0]])
             t = np.linspace(0.0, length, max(2, int(np.ceil(length / self.resolution)) + 1))
             points = start + t[:, None, None] * along + w[None, :, None] * across
         else:
-            offsets = np.stack(np.meshgrid(w, w, indexing="ij"), axis=-1).reshape(-1, 2)
-            points = start + offsets[np.linalg.norm(offsets, axis=1) <= half_width + 1e-12]
+            points = start + _disc_offsets(float(half_width), float(self.resolution))
         cells = self.world_to_pixel(points.reshape(-1, 2))
         cells = cells[self.contains(cells)]
         return float(self.height[cells[:, 0], cells[:, 1]].max()) if len(cells) else 0.0
+
+
+@functools.lru_cache(maxsize=64)
+def _disc_offsets(radius: float, resolution: float) -> np.ndarray:
+    """Offsets (N, 2) of a grid at ``resolution`` spacing, or finer, inside the disc of ``radius``: one set per
+    radius the checks use, not one per call."""
+    w = np.linspace(-radius, radius, max(2, int(np.ceil(2 * radius / resolution)) + 1))
+    offsets = np.stack(np.meshgrid(w, w, indexing="ij"), axis=-1).reshape(-1, 2)
+    disc = offsets[np.linalg.norm(offsets, axis=1) <= radius + 1e-12]
+    disc.setflags(write=False)
+    return disc
 
 
 def world_image(frame: CameraFrame) -> tuple[np.ndarray, np.ndarray]:
