@@ -39,6 +39,7 @@ __all__ = [
     "jaws_span",
     "closes_on_item",
     "top_patch_extent",
+    "TopPatches",
     "transit_height",
     "arm_transit_height",
     "links_clear",
@@ -176,57 +177,78 @@ def fingers_off_fixtures(
     return True
 
 
-def fixture_tops(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarray]:
-    """Cells (N, 2) -> whether each lies on a fixture's top: its top patch (the seen cells within
-    :data:`PATCH_BAND` of its height joined to it, as :func:`top_patch_extent` draws it) reaches farther than
-    :data:`FIXTURE_EXTENT` along one of four directions. Worked out per height band and patch, once."""
-    from scipy import ndimage
+class TopPatches:
+    """A height map's top patches: per height band of :data:`PATCH_BAND`, the seen cells about as high joined into
+    patches, labelled once per band, each patch's points found once; what :func:`top_patch_extent` and
+    :func:`fixture_tops` both measure, so one instance serves both over a decision's candidates."""
 
-    levels: dict[int, tuple[np.ndarray, dict[int, bool]]] = {}
+    def __init__(self, heightmaps: HeightMaps) -> None:
+        self.heightmaps = heightmaps
+        self._labels: dict[int, np.ndarray] = {}
+        self._points: dict[tuple[int, int], np.ndarray] = {}
+
+    @staticmethod
+    def level(height: float) -> int:
+        """The band a height lies in."""
+        return int(round(float(height) / PATCH_BAND))
+
+    def labels(self, level: int) -> np.ndarray:
+        """Patch labels (H, W) of the band ``level``: 0 outside it."""
+        if level not in self._labels:
+            from scipy import ndimage
+
+            maps = self.heightmaps
+            band = np.abs(maps.height - level * PATCH_BAND) <= PATCH_BAND
+            self._labels[level] = ndimage.label(maps.observed & band)[0]
+        return self._labels[level]
+
+    def points(self, level: int, label: int) -> np.ndarray:
+        """The patch's cells (N, 2) in metres from the map's corner (rows follow x, columns y)."""
+        if (level, label) not in self._points:
+            self._points[level, label] = np.argwhere(self.labels(level) == label) * self.heightmaps.resolution
+        return self._points[level, label]
+
+
+def fixture_tops(heightmaps: HeightMaps, patches: TopPatches | None = None) -> Callable[[np.ndarray], np.ndarray]:
+    """Cells (N, 2) -> whether each lies on a fixture's top: its top patch (:class:`TopPatches`, as
+    :func:`top_patch_extent` measures it) reaches farther than :data:`FIXTURE_EXTENT` along one of four
+    directions. Judged once per patch."""
+    patches = patches or TopPatches(heightmaps)
+    verdicts: dict[tuple[int, int], bool] = {}
     directions = np.array([[math.cos(a), math.sin(a)] for a in _FIXTURE_YAWS]).T
+
+    def verdict(level: int, label: int) -> bool:
+        if (level, label) not in verdicts:
+            reach = np.ptp(patches.points(level, label) @ directions, axis=0)
+            verdicts[level, label] = bool(np.max(reach) + heightmaps.resolution > FIXTURE_EXTENT)
+        return verdicts[level, label]
 
     def on_fixture(cells: np.ndarray) -> np.ndarray:
         cells = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
         heights = heightmaps.height[cells[:, 0], cells[:, 1]].astype(np.float64)
-        cell_levels = np.round(heights / PATCH_BAND).astype(np.int64)
+        cell_levels = np.round(heights / PATCH_BAND).astype(np.int64)  # TopPatches.level, for many cells
         out = np.zeros(len(cells), dtype=bool)
         for level in (int(v) for v in np.unique(cell_levels)):
-            if level not in levels:
-                band = np.abs(heightmaps.height - level * PATCH_BAND) <= PATCH_BAND
-                levels[level] = (ndimage.label(heightmaps.observed & band)[0], {})
-            labels, verdicts = levels[level]
             at = cell_levels == level
-            cell_labels = labels[cells[at, 0], cells[at, 1]]
-            for label in np.unique(cell_labels):
-                if int(label) not in verdicts:
-                    along = (np.argwhere(labels == label) * heightmaps.resolution) @ directions
-                    verdicts[int(label)] = bool(np.max(np.ptp(along, axis=0)) + heightmaps.resolution > FIXTURE_EXTENT)
-            out[at] = [verdicts[int(label)] for label in cell_labels]
+            cell_labels = patches.labels(level)[cells[at, 0], cells[at, 1]]
+            out[at] = [verdict(level, int(label)) for label in cell_labels]
         return out
 
     return on_fixture
 
 
-def top_patch_extent(heightmaps: HeightMaps) -> Callable[[int, int, float], float]:
+def top_patch_extent(heightmaps: HeightMaps, patches: TopPatches | None = None) -> Callable[[int, int, float], float]:
     """How far (m) the patch of cells about as high as a cell, and joined to it, reaches along a jaw yaw.
 
     What the jaws close on must fit between them as a whole: the corner of a tall box is narrow where the
     fingers come down, but its flat top reaches on past them; a fold reaches far only along itself.
     """
-    from scipy import ndimage
-
-    levels: dict[int, tuple[np.ndarray, dict[int, np.ndarray]]] = {}
+    patches = patches or TopPatches(heightmaps)
 
     def extent(row: int, col: int, yaw: float) -> float:
-        level = int(round(float(heightmaps.height[row, col]) / PATCH_BAND))
-        if level not in levels:
-            band = np.abs(heightmaps.height - level * PATCH_BAND) <= PATCH_BAND
-            levels[level] = (ndimage.label(heightmaps.observed & band)[0], {})
-        labels, patches = levels[level]
-        label = int(labels[row, col])
-        if label not in patches:
-            patches[label] = np.argwhere(labels == label) * heightmaps.resolution
-        along = patches[label] @ np.array([math.cos(yaw), math.sin(yaw)])  # rows follow x, columns y
+        level = TopPatches.level(heightmaps.height[row, col])
+        label = int(patches.labels(level)[row, col])
+        along = patches.points(level, label) @ np.array([math.cos(yaw), math.sin(yaw)])
         return float(np.ptp(along)) + heightmaps.resolution
 
     return extent
@@ -422,8 +444,9 @@ def feasibility(
     """
 
     maps = [heightmaps] if seen is None or seen is heightmaps else [heightmaps, seen]
-    extents = [top_patch_extent(m) for m in maps]
-    fixtures = fixture_tops(maps[-1])
+    patches = [TopPatches(m) for m in maps]
+    extents = [top_patch_extent(m, p) for m, p in zip(maps, patches, strict=True)]
+    fixtures = fixture_tops(maps[-1], patches[-1])
     reaches = arm_reaches(robot, obstacle_distance, wrist=wrist, other_wrist=True)
 
     def an_item(decision: GraspDecision) -> bool:
