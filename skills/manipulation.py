@@ -14,14 +14,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rfgrasp_bt.grasping.clearance import arm_reaches, arm_transit_height, camera_clearance
+from rfgrasp_bt.grasping.clearance import arm_reaches, arm_transit_height, camera_clearance, transit_height
+from rfgrasp_bt.grasping.cover_drag import DRAG_LENGTH, CoverDrag, find_cover_drag
 from rfgrasp_bt.grasping.report import GraspReport
-from rfgrasp_bt.grasping.top_surface import TopSurfaceGrasp, find_top_surface_grasp
+from rfgrasp_bt.grasping.top_surface import TopSurfaceGrasp, find_top_surface_grasp, local_heightmaps
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
 from rfgrasp_bt.motion import (
     CARRY_HEIGHT,
+    GRIPPER_OPEN,
     STILL_HOLDING,
     GraspPrimitive,
+    GripperMove,
     MotionScript,
     Step,
     ToolMove,
@@ -33,6 +36,7 @@ from rfgrasp_bt.motion import (
     spread_spot,
     top_down_pose,
 )
+from rfgrasp_bt.motion.grasp import APPROACH_HEIGHT
 from rfgrasp_bt.perception.rf_reads import TagReadings, tag_follows_tool
 from rfgrasp_bt.registry import register_skill
 from rfgrasp_bt.skill import InputPort, OutputPort, Port, Skill, Status
@@ -42,7 +46,7 @@ from rfgrasp_bt.skills.rfid import ON_TABLE
 if TYPE_CHECKING:
     from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 
-__all__ = ["LOOK_BACK_HEIGHT", "MoveHome", "SetAside", "PlaceInBin", "RemoveCover"]
+__all__ = ["LOOK_BACK_HEIGHT", "MoveHome", "SetAside", "PlaceInBin", "RemoveCover", "DragCover"]
 
 
 def _set_aside_count_port() -> Port:
@@ -315,6 +319,12 @@ class RemoveCover(Skill):
             "failure after which a tree may check tag_in_gripper; false otherwise",
             key="cover_lifted_target",
         ),
+        "nothing_to_pinch": OutputPort(
+            bool,
+            doc="true when it failed because the look-down frame showed nothing the jaws can close around (a "
+            "cover leaning steep on a box: a tree may drag_cover it); false otherwise",
+            key="cover_nothing_to_pinch",
+        ),
     }
     PRELOAD = ("rfgrasp_bt.perception.heightmap",)
 
@@ -322,6 +332,7 @@ class RemoveCover(Skill):
         target: TagEstimate = self.get("target")
         self._target = target
         self.set("lifted_target", False)
+        self.set("nothing_to_pinch", False)
         self._phase = "look down"
         view_height = float(self.get("view_height"))
         self._script = MotionScript(self.ctx.robot, look_down_steps(self.ctx.robot, target.position[:2], view_height))
@@ -420,6 +431,7 @@ class RemoveCover(Skill):
         if grasp is None:
             where = f" away from the {len(missed)} spot(s) that missed" if missed else ""
             self.feedback_message = f"nothing on top of the target region{where} that the jaws can close around"
+            self.set("nothing_to_pinch", True)
             return Status.FAILURE
         x, y, top = (float(v) for v in grasp.position)
         grip_z = max(top - grip_depth, 0.01)
@@ -522,4 +534,145 @@ class RemoveCover(Skill):
             job.cancel()
             self._job = None
         if new_status == Status.INVALID and self._grasp is not None and self._grasp.running:
+            self.ctx.robot.stop()
+
+
+#: Half size (m) of the look-down frame's height map a drag is planned in: the drag's start and end and the palm.
+DRAG_MAP_HALF_SIZE = 0.4
+#: A descent to the drag's start that stops this far (m) above it came down on something the map did not show.
+DRAG_DESCENT_BLOCKED = 0.02
+
+
+@register_skill
+class DragCover(Skill):
+    """Pull a cover that leans on a box off it, with the closed jaws, when there is nothing on it to pinch.
+
+    Looks down at the target's estimate and plans, in that frame, a drag away from the tallest thing behind the
+    target (:func:`~rfgrasp_bt.grasping.cover_drag.find_cover_drag`): the fingertips come down behind one of the
+    cover's folds, on the near side of the target, and move ``length`` level over the table; the cover slides
+    off the box, away from the target, where it lies flatter (a tree then pinches it with ``remove_cover``, or
+    the target lies bare). Goes across at a height that clears the map, then straight down; FAILURE with the
+    reason when no drag clears the map or the descent stops short of the fold. Not a grasp attempt.
+    """
+
+    NAME = "drag_cover"
+    PORTS = {
+        "target": InputPort(TagEstimate, doc="the target tag's estimate (from locate_rfid)"),
+        "length": InputPort(float, DRAG_LENGTH, doc="how far the fingertips pull the cover (m)"),
+        "view_height": InputPort(float, 0.42, doc="tool height for the look-down view the drag is planned in (m)"),
+    }
+    PRELOAD = ("rfgrasp_bt.perception.heightmap",)
+
+    def initialise(self) -> None:
+        self._target: TagEstimate = self.get("target")
+        view = look_down_steps(self.ctx.robot, self._target.position[:2], float(self.get("view_height")))
+        self._script = MotionScript(self.ctx.robot, view)
+        self._phase = "look down"
+        self._job: Future[CoverDrag | None] | None = None
+        self._map: WorkspaceMap | None = None
+        self._drag: CoverDrag | None = None
+
+    def update(self) -> Status:
+        if self._phase == "plan":
+            return self._plan()
+        status = self._script.advance()
+        if status == Status.RUNNING:
+            self.feedback_message = f"{self._phase}: {self._script.current}"
+            return status
+        if status == Status.FAILURE:
+            self.feedback_message = f"{self._phase}: {self._script.error}"
+            return status
+        if self._phase == "look down":
+            return self._start_plan()
+        if self._phase == "down":
+            return self._pull()
+        assert self._drag is not None
+        self.ctx.metrics.add("covers_dragged")
+        self.feedback_message = (
+            f"pulled the cover {float(self.get('length')):.2f} m off what it leans on ({self._drag.anchor:.2f} m high)"
+        )
+        return Status.SUCCESS
+
+    def _start_plan(self) -> Status:
+        from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
+        frame = self.ctx.capture()
+        self._map = self.ctx.resource("workspace_map", WorkspaceMap)
+        self._map.integrate(frame)
+        robot = self.ctx.robot
+        reaches = arm_reaches(robot, self._map.obstacle_distance, seed=robot.joint_positions())
+        self._job = self.ctx.compute(self._find, frame, reaches)
+        self._phase = "plan"
+        return self._plan()
+
+    def _find(self, frame: CameraFrame, reaches: Callable[[np.ndarray], bool]) -> CoverDrag | None:
+        """The drag in the look-down frame (in the worker)."""
+        heightmaps = local_heightmaps(frame, self._target.position, DRAG_MAP_HALF_SIZE)
+        return find_cover_drag(heightmaps, self._target.position[:2], reaches, float(self.get("length")))
+
+    def _plan(self) -> Status:
+        """RUNNING until the drag is planned; then the jaws close, the tool goes across above the start (at a
+        height that clears the map and lets the arm's links clear it) and straight down onto the cover."""
+        assert self._job is not None and self._map is not None
+        if not self._job.done():
+            self.feedback_message = "planning a drag off what the cover leans on (in the worker)"
+            return Status.RUNNING
+        job, self._job = self._job, None
+        drag = job.result()
+        if drag is None:
+            self.feedback_message = (
+                "no drag pulls the cover off: nothing taller behind the target that it leans on, no fold to push "
+                "on the near side, or the palm, the wrist camera or the arm would meet the map"
+            )
+            return Status.FAILURE
+        self._drag = drag
+        robot = self.ctx.robot
+        start = tuple(float(v) for v in drag.start)
+        across = transit_height(self._map.cautious_heightmaps(), robot.tool_pose()[:2, 3], drag.start)
+        height = max(across, start[2] + APPROACH_HEIGHT)
+        height = arm_transit_height(robot, self._map.obstacle_distance, drag.start, drag.yaw, height)
+        settle = settle_ticks(self.ctx.world.control_period)
+        self._script = MotionScript(
+            robot,
+            [
+                GripperMove(0.0, label="close the jaws", give_up_ticks=4 * settle),
+                ToolMove(
+                    (start[0], start[1], height), drag.yaw, linear=True, label="over the fold", joint_fallback=True
+                ),
+                ToolMove(start, drag.yaw, linear=True, label="down behind the fold", give_up_ticks=7 * settle),
+            ],
+        )
+        self._phase = "down"
+        self.feedback_message = f"dragging from ({start[0]:.2f}, {start[1]:.2f}, {start[2]:.2f}): going down"
+        return Status.RUNNING
+
+    def _pull(self) -> Status:
+        """The fingertips are on the cover: pull level to the drag's end, then lift and open the jaws."""
+        assert self._drag is not None
+        robot = self.ctx.robot
+        short = float(robot.tool_pose()[2, 3] - self._drag.start[2])
+        if short > DRAG_DESCENT_BLOCKED:
+            self.feedback_message = f"the descent stopped {100 * short:.0f} cm above the fold: something is in the way"
+            return Status.FAILURE
+        end = tuple(float(v) for v in self._drag.end)
+        settle = settle_ticks(self.ctx.world.control_period)
+        self._script = MotionScript(
+            robot,
+            [
+                ToolMove(end, self._drag.yaw, linear=True, label="pull", give_up_ticks=12 * settle),
+                ToolMove(
+                    (end[0], end[1], end[2] + 0.15), self._drag.yaw, linear=True, label="lift", joint_fallback=True
+                ),
+                GripperMove(GRIPPER_OPEN, label="open the jaws", give_up_ticks=4 * settle),
+            ],
+        )
+        self._phase = "pull"
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        job = getattr(self, "_job", None)
+        if job is not None:  # halted while the worker plans: its result is dropped
+            job.cancel()
+            self._job = None
+        if new_status == Status.INVALID and getattr(self, "_phase", "plan") in ("look down", "down", "pull"):
             self.ctx.robot.stop()

@@ -35,3 +35,25 @@ def test_sorting_completes_where_carries_approaches_and_the_servo_used_to_fail(s
     assert outcome["completed"], f"{outcome['judged']}; tree {outcome['status']} {outcome['failure']}"
     assert outcome["grasp_attempts"] <= 30
     assert outcome["exploration_distance"] <= 15.0
+
+
+def test_soft_cover_drags_a_cover_leaning_on_a_box_off_it_then_retrieves_the_target() -> None:
+    """Stress soft_cover seed 568: the cover leans on a 23.5 cm box over the target and nothing on it can be pinched
+    (the tree used to try three pinches and ten grasps, each refused, from the same pose). The shipped tree drags it
+    off the box, pinches it where it fell, sets it aside and lifts the target, touching nothing but the cover."""
+    from task_outcomes import LIMITS
+
+    from rfgrasp_bt.runtime import run_tree
+    from rfgrasp_bt.sim.scenarios import generate_stress
+    from rfgrasp_bt.sim.world import load_world
+
+    task = TASKS["soft_cover"]
+    with load_world(generate_stress("soft_cover", seed=568), seed=568) as world:
+        targets = list(world.spec.targets)
+        start = {"tag_positions": world.ground_truth.tag_positions()}
+        result = run_tree(task.tree, world, parameters={"target": targets[0]}, limits=LIMITS)
+        completed, why = task.judge(world, targets, start)
+        collisions = world.metrics()["collisions"]
+    assert completed, f"{why}; tree {result.status}"
+    assert result.metrics["covers_dragged"] == 1 and result.metrics["covers_removed"] == 1
+    assert collisions == 0

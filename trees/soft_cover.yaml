@@ -2,9 +2,10 @@ tree: soft_cover
 description: >
   Retrieve a tagged item hidden under a soft cover (the paper's scenario 1): go to the tag, take the
   cover off and set it aside, then retrieve the item from the clutter that was under it. A cover grasp
-  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts; when no cover
-  grasp works (nothing the jaws can pinch), the grasping network takes what lies there, setting aside
-  whatever is not the target, as in the paper. The first
+  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts. A cover
+  leaning steep on a box shows nothing the jaws can pinch: the closed jaws drag it off the box, and
+  the next try pinches it where it fell. When no cover grasp works, the grasping network takes what
+  lies there, setting aside whatever is not the target, as in the paper. The first
   search may end without eq. (2): what the cover hides stays hidden from every view until the cover is
   off, so that search has a budget of its own (cover_search_budget) and the cover comes off either way.
 scenario: sim/scenarios/soft_cover.yaml
@@ -48,6 +49,15 @@ root:
                           children:
                             - condition: {key: "{cover_lifted_target}", equals: true}
                             - tag_in_gripper: {tag: "{target}", before: "{target_estimate}"}
+                      - success_is_failure:
+                          name: then pinch it again
+                          child:
+                            sequence:
+                              name: pull the cover off what it leans on
+                              memory: true
+                              children:
+                                - condition: {key: "{cover_nothing_to_pinch}", equals: true}
+                                - drag_cover: {target: "{target_estimate}"}
             - subtree:
                 name: retrieve as the grasping network sees it
                 file: lib/retrieve.yaml
