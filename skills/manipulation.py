@@ -365,7 +365,9 @@ class RemoveCover(Skill):
             frame = self.ctx.capture()
             self._map = self.ctx.resource("workspace_map", WorkspaceMap)
             self._map.integrate(frame)
-            reaches = arm_reaches(self.ctx.robot, self._map.obstacle_distance, seed=self.ctx.robot.joint_positions())
+            reaches = arm_reaches(
+                self.ctx.robot, self._map.obstacle_distance, wrist=True, seed=self.ctx.robot.joint_positions()
+            )
             self._job = self.ctx.compute(self._find, frame, self._missed(), reaches)
             self._phase = "find"
             return self._plan_grasp()
@@ -400,7 +402,8 @@ class RemoveCover(Skill):
         self, frame: CameraFrame, missed: list[np.ndarray], reaches: Callable[[np.ndarray], bool]
     ) -> TopSurfaceGrasp | None:
         """What to pinch in the look-down frame: within ``radius``, else within ``wider_radius`` (in the worker),
-        where the arm ``reaches`` down to it with its upper arm and forearm clear of the map at one half turn."""
+        where the arm ``reaches`` down to it with its upper arm, forearm and wrist clear of the map at one half turn
+        (the grasp skill may let the wrist graze a box's edge; a pinch has many spots to choose from)."""
 
         def arm_clear(point: np.ndarray, yaw: float) -> bool:
             return any(reaches(top_down_pose(point, yaw + turn)) for turn in (0.0, math.pi))

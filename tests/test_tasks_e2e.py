@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import pytest
 import torch
-from task_outcomes import TASKS, recorded_task, run_task
+from task_outcomes import LIMITS, TASKS, recorded_task, run_task
+
+from rfgrasp_bt.runtime import RunResult, run_tree
 
 #: with pytest-xdist, on the worker that also runs tests/test_run_view.py (they share the recorded runs)
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("task_runs")]
@@ -37,23 +39,34 @@ def test_sorting_completes_where_carries_approaches_and_the_servo_used_to_fail(s
     assert outcome["exploration_distance"] <= 15.0
 
 
-def test_soft_cover_drags_a_cover_leaning_on_a_box_off_it_then_retrieves_the_target() -> None:
-    """Stress soft_cover seed 568: the cover leans on a 23.5 cm box over the target and nothing on it can be pinched
-    (the tree used to try three pinches and ten grasps, each refused, from the same pose). The shipped tree drags it
-    off the box, pinches it where it fell, sets it aside and lifts the target, touching nothing but the cover."""
-    from task_outcomes import LIMITS
-
-    from rfgrasp_bt.runtime import run_tree
+def _stress_soft_cover(seed: int) -> tuple[RunResult, bool, str, float]:
+    """The shipped soft-cover tree on the stress suite's soft_cover scene of ``seed``: the run, whether the ground
+    truth calls it completed (and why), and the contacts the world counted."""
     from rfgrasp_bt.sim.scenarios import generate_stress
     from rfgrasp_bt.sim.world import load_world
 
     task = TASKS["soft_cover"]
-    with load_world(generate_stress("soft_cover", seed=568), seed=568) as world:
+    with load_world(generate_stress("soft_cover", seed=seed), seed=seed) as world:
         targets = list(world.spec.targets)
         start = {"tag_positions": world.ground_truth.tag_positions()}
         result = run_tree(task.tree, world, parameters={"target": targets[0]}, limits=LIMITS)
         completed, why = task.judge(world, targets, start)
-        collisions = world.metrics()["collisions"]
+        return result, completed, why, world.metrics()["collisions"]
+
+
+def test_soft_cover_drags_a_cover_leaning_on_a_box_off_it_then_retrieves_the_target() -> None:
+    """Stress soft_cover seed 568: the cover leans on a 23.5 cm box over the target and nothing on it can be pinched
+    (the tree used to try three pinches and ten grasps, each refused, from the same pose). The shipped tree drags it
+    off the box, pinches it where it fell, sets it aside and lifts the target, touching nothing but the cover."""
+    result, completed, why, collisions = _stress_soft_cover(568)
     assert completed, f"{why}; tree {result.status}"
     assert result.metrics["covers_dragged"] == 1 and result.metrics["covers_removed"] == 1
+    assert collisions == 0
+
+
+def test_soft_cover_pinches_the_cover_where_the_wrist_clears_the_boxes_beside_it() -> None:
+    """Stress soft_cover seed 610: the first pinch came down between two boxes and the wrist struck one (the pinch
+    checked the upper arm and forearm only); with the wrist checked too the task completes without a contact."""
+    result, completed, why, collisions = _stress_soft_cover(610)
+    assert completed, f"{why}; tree {result.status}"
     assert collisions == 0
