@@ -571,7 +571,7 @@ class DragCover(Skill):
         view = look_down_steps(self.ctx.robot, self._target.position[:2], float(self.get("view_height")))
         self._script = MotionScript(self.ctx.robot, view)
         self._phase = "look down"
-        self._job: Future[CoverDrag | None] | None = None
+        self._job: Future[CoverDrag | str] | None = None
         self._map: WorkspaceMap | None = None
         self._drag: CoverDrag | None = None
 
@@ -608,8 +608,8 @@ class DragCover(Skill):
         self._phase = "plan"
         return self._plan()
 
-    def _find(self, frame: CameraFrame, reaches: Callable[[np.ndarray], bool]) -> CoverDrag | None:
-        """The drag in the look-down frame (in the worker)."""
+    def _find(self, frame: CameraFrame, reaches: Callable[[np.ndarray], bool]) -> CoverDrag | str:
+        """The drag in the look-down frame, or why there is none (in the worker)."""
         heightmaps = local_heightmaps(frame, self._target.position, DRAG_MAP_HALF_SIZE)
         return find_cover_drag(heightmaps, self._target.position[:2], reaches, float(self.get("length")))
 
@@ -622,11 +622,8 @@ class DragCover(Skill):
             return Status.RUNNING
         job, self._job = self._job, None
         drag = job.result()
-        if drag is None:
-            self.feedback_message = (
-                "no drag pulls the cover off: nothing taller behind the target that it leans on, no fold to push "
-                "on the near side, or the palm, the wrist camera or the arm would meet the map"
-            )
+        if isinstance(drag, str):
+            self.feedback_message = f"no drag pulls the cover off: {drag}"
             return Status.FAILURE
         self._drag = drag
         robot = self.ctx.robot

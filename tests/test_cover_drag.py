@@ -7,9 +7,10 @@ import math
 import numpy as np
 import py_trees
 import pytest
+from fakes import Box, BoxWorld
 from ticking import tick_until_done
 
-from rfgrasp_bt.grasping.cover_drag import DRAG_LENGTH, PRESS_DEPTH, START_RANGE, find_cover_drag
+from rfgrasp_bt.grasping.cover_drag import DRAG_LENGTH, NO_DRAG, PRESS_DEPTH, START_RANGE, CoverDrag, find_cover_drag
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext, Status
@@ -41,7 +42,7 @@ def _leaning_cover(leaning: bool = True) -> HeightMaps:
 def test_a_cover_leaning_on_a_box_is_dragged_away_from_the_box_from_behind_a_fold() -> None:
     maps = _leaning_cover()
     drag = find_cover_drag(maps, TARGET_XY)
-    assert drag is not None
+    assert isinstance(drag, CoverDrag), drag
     heading = drag.end[:2] - drag.start[:2]
     assert np.linalg.norm(heading) == pytest.approx(DRAG_LENGTH, abs=1e-6)
     assert math.atan2(heading[1], heading[0]) == pytest.approx(-math.pi / 2, abs=math.pi / 8), "away from the box"
@@ -60,14 +61,14 @@ def test_a_cover_leaning_on_a_box_is_dragged_away_from_the_box_from_behind_a_fol
 
 
 def test_no_drag_without_something_taller_behind_or_over_unseen_table() -> None:
-    assert find_cover_drag(_leaning_cover(leaning=False), TARGET_XY) is None, (
+    assert find_cover_drag(_leaning_cover(leaning=False), TARGET_XY) == NO_DRAG[0], (
         "a cover lying free is pinched, not dragged"
     )
     maps = _leaning_cover()
     unseen = maps.observed.copy()
     unseen[:, maps.world_to_pixel(np.array([0.0, 0.27]))[1] :: -1] = False  # the table beyond the cover's foot
     blind = HeightMaps(maps.color, maps.height, unseen, maps.origin, maps.resolution)
-    assert find_cover_drag(blind, TARGET_XY) is None
+    assert find_cover_drag(blind, TARGET_XY) == "no frame saw the way the fingertips would take"
 
 
 def test_no_drag_where_the_palm_would_sweep_through_a_box_on_the_way() -> None:
@@ -77,7 +78,7 @@ def test_no_drag_where_the_palm_would_sweep_through_a_box_on_the_way() -> None:
     height[(np.abs(xy[..., 0] - 0.14) < 0.2) & (xy[..., 1] > 0.18) & (xy[..., 1] < 0.24)] = 0.2  # a wall in front
     walled = HeightMaps(maps.color, height, maps.observed, maps.origin, maps.resolution)
     drag = find_cover_drag(walled, TARGET_XY)
-    assert drag is None, "every drag away from the box runs into the wall"
+    assert drag == "the palm or the wrist camera would meet the map on the way", "the drags past the wall cross it"
 
 
 def test_in_the_simulator_the_dragged_cover_comes_off_the_box_and_is_then_pinched_off() -> None:
@@ -113,3 +114,17 @@ def test_in_the_simulator_the_dragged_cover_comes_off_the_box_and_is_then_pinche
         assert run(again) == Status.SUCCESS, again.feedback_message
         assert "cover removed" in again.feedback_message
         assert py_trees.blackboard.Blackboard.get("/cover_nothing_to_pinch") is False
+
+
+def test_the_skill_says_why_it_found_no_drag() -> None:
+    """A cover lying flat over the target, nothing taller beside it: ``drag_cover`` fails and says why (the tree's
+    next try pinches the cover instead), with the look down done and no contact."""
+    py_trees.blackboard.Blackboard.clear()
+    target = Box("target", np.array([0.1, 0.0, 0.025]), np.array([0.025, 0.025, 0.025]), epc="t")
+    cover = Box("cover", np.array([0.1, 0.0, 0.055]), np.array([0.10, 0.10, 0.005]))
+    world = BoxWorld([target, cover])
+    skill = DragCover("drag", {"target": TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4)})
+    skill.setup(context=SkillContext(world))
+    assert tick_until_done(skill, world) == Status.FAILURE
+    assert skill.feedback_message == f"no drag pulls the cover off: {NO_DRAG[0]}"
+    np.testing.assert_allclose(world.robot.pose[:3, 3], (0.1, 0.0, 0.42), atol=1e-6), "looked down first"

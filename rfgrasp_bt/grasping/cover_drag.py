@@ -23,7 +23,7 @@ from .clearance import TABLE_LEVEL, camera_clears, palm_clears
 if TYPE_CHECKING:
     from ..perception.heightmap import HeightMaps
 
-__all__ = ["CoverDrag", "find_cover_drag", "DRAG_LENGTH"]
+__all__ = ["CoverDrag", "find_cover_drag", "DRAG_LENGTH", "NO_DRAG"]
 
 #: Drag directions tried over a full turn (a drag has a sense).
 DRAG_YAWS = 16
@@ -47,6 +47,15 @@ ANCHOR_RISE = 0.05
 FINGER_HALF_WIDTH = GRIPPER.finger_size[1] / 2
 #: Along the drag, the palm's and the camera's clearance is checked every this much (m).
 PATH_STEP = 0.02
+#: Why no drag was found: the check the best start failed, in the order they are made.
+NO_DRAG = (
+    "nothing stands 5 cm higher behind the target for the cover to lean on, or nothing covers the near side",
+    "no fold on the cover's near side stands up for the closed jaws to push",
+    "no frame saw the way the fingertips would take",
+    "the way does not end over bare table",
+    "the palm or the wrist camera would meet the map on the way",
+    "the arm does not reach the drag's ends with its links clear of the map",
+)
 
 
 @dataclass(frozen=True)
@@ -81,8 +90,9 @@ def find_cover_drag(
     reaches: Callable[[np.ndarray], bool] | None = None,
     length: float = DRAG_LENGTH,
     gripper: GripperGeometry = GRIPPER,
-) -> CoverDrag | None:
-    """The drag that best pulls what covers ``target_xy`` off the tallest thing behind it; None when there is none.
+) -> CoverDrag | str:
+    """The drag that best pulls what covers ``target_xy`` off the tallest thing behind it; where there is none, why
+    (of :data:`NO_DRAG`: the check that the start which got furthest failed).
 
     Along each of :data:`DRAG_YAWS` directions: something at least :data:`ANCHOR_RISE` higher than the start
     stands behind the target (what the cover leans on); the fingertips come down on the cover between
@@ -97,32 +107,47 @@ def find_cover_drag(
     tip_below_tool = gripper.tip_z - float(UR5E.flange_to_tool[2, 3])
     t = np.arange(-ANCHOR_REACH, START_RANGE[1] + length + res, res)
     best: tuple[tuple[float, float], CoverDrag] | None = None
+    furthest = 0  # index into NO_DRAG of the furthest check a start failed
     for k in range(DRAG_YAWS):
         yaw = 2 * math.pi * k / DRAG_YAWS
         direction = np.array([math.cos(yaw), math.sin(yaw)])
         profile, seen = _profile(heightmaps, target, direction, t)
         anchor = float(profile[t < 0].max())
-        for i in np.flatnonzero((t >= START_RANGE[0]) & (t <= START_RANGE[1])):
+        for i in (int(v) for v in np.flatnonzero((t >= START_RANGE[0]) & (t <= START_RANGE[1]))):
             top = float(profile[i])
             tips = top - PRESS_DEPTH
             if top < MIN_START_TOP or anchor < top + ANCHOR_RISE:
                 continue
-            ahead = (t > t[i]) & (t <= t[i] + HOOK_REACH)
-            if not (profile[ahead] >= tips + HOOK_RISE).any():
+            failed = _way_fails(profile, seen, t, i, tips, length, res)
+            if failed:
+                furthest = max(furthest, failed)
                 continue
-            end_t = t[i] + length
-            if not seen[(t >= t[i]) & (t <= end_t + 2 * res)].all():
-                continue  # the fingertips' way must have been seen
-            if float(profile[np.abs(t - end_t) <= 2 * res].max()) > max(tips, TABLE_LEVEL):
-                continue  # the drag must end over the table, not push the cover into something
             if best is not None and (anchor, -t[i]) <= best[0]:
                 break  # a later start along this line scores no better
             start = target + t[i] * direction
             drag = _feasible_drag(heightmaps, start, direction, tips + tip_below_tool, length, reaches, gripper)
-            if drag is not None:
-                best = ((anchor, -float(t[i])), CoverDrag(drag[0], drag[1], drag[2], anchor))
-                break
-    return None if best is None else best[1]
+            if isinstance(drag, int):
+                furthest = max(furthest, drag)
+                continue
+            best = ((anchor, -float(t[i])), CoverDrag(drag[0], drag[1], drag[2], anchor))
+            break
+    return NO_DRAG[furthest] if best is None else best[1]
+
+
+def _way_fails(
+    profile: np.ndarray, seen: np.ndarray, t: np.ndarray, i: int, tips: float, length: float, res: float
+) -> int:
+    """0 when a start at ``t[i]`` (fingertips at ``tips``) has a fold ahead to push, a seen way and an end over the
+    table; otherwise the index into :data:`NO_DRAG` of the first of those it lacks."""
+    ahead = (t > t[i]) & (t <= t[i] + HOOK_REACH)
+    if not (profile[ahead] >= tips + HOOK_RISE).any():
+        return 1
+    end_t = t[i] + length
+    if not seen[(t >= t[i]) & (t <= end_t + 2 * res)].all():
+        return 2
+    if float(profile[np.abs(t - end_t) <= 2 * res].max()) > max(tips, TABLE_LEVEL):
+        return 3  # the drag would push the cover into something
+    return 0
 
 
 def _feasible_drag(
@@ -133,14 +158,15 @@ def _feasible_drag(
     length: float,
     reaches: Callable[[np.ndarray], bool] | None,
     gripper: GripperGeometry,
-) -> tuple[np.ndarray, np.ndarray, float] | None:
+) -> tuple[np.ndarray, np.ndarray, float] | int:
     """Start and end tool points and a yaw at which the palm and the wrist camera clear the map along the whole
-    drag and the arm reaches its two ends; None when no yaw does. The closing axis lies along the drag first (the
-    palm's narrow side leads), then across it (the palm reaches less far back, over the cover behind the start),
-    each at both half turns (the camera on either side)."""
+    drag and the arm reaches its two ends; where no yaw does, the index into :data:`NO_DRAG` of why. The closing
+    axis lies along the drag first (the palm's narrow side leads), then across it (the palm reaches less far back,
+    over the cover behind the start), each at both half turns (the camera on either side)."""
     steps = np.arange(0.0, length + 1e-9, PATH_STEP)
     points = [np.array([*(start_xy + s * direction), tool_z]) for s in steps]
     heading = math.atan2(direction[1], direction[0])
+    why = NO_DRAG.index("the palm or the wrist camera would meet the map on the way")
     for quarter in (0.0, math.pi / 2):
         if not all(palm_clears(heightmaps, point, heading + quarter, gripper) for point in points):
             continue
@@ -149,6 +175,7 @@ def _feasible_drag(
             if not all(camera_clears(heightmaps, point, yaw) for point in points):
                 continue
             if reaches is not None and not all(reaches(top_down_pose(point, yaw)) for point in (points[0], points[-1])):
+                why = NO_DRAG.index("the arm does not reach the drag's ends with its links clear of the map")
                 continue
             return points[0], points[-1], yaw
-    return None
+    return why
