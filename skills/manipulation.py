@@ -299,7 +299,9 @@ class RemoveCover(Skill):
         "wider_radius": InputPort(
             float, 0.12, doc="search radius (m) when nothing within radius can be pinched (a tall box beside it)"
         ),
-        "grip_depth": InputPort(float, 0.012, doc="how far below the top surface the fingertips close (m)"),
+        "grip_depth": InputPort(
+            float, 0.012, doc="how far below the top surface the tool point closes (m); the fingertips reach 1 cm lower"
+        ),
         "pre_openings": InputPort(
             list[float],
             [0.03, 0.045, 0.06, 0.08],

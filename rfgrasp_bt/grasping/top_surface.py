@@ -124,7 +124,8 @@ def pinch_clear(
     Both fingers' footprints, beside the cell along the closing axis, must lie at least ``grip_depth`` +
     :data:`PINCH_MARGIN` below the cell's top (cells no frame saw count as in the way), and must stay so with the
     grasp point :data:`PINCH_TOLERANCE` off either way along that axis. A flat top fails (the fingers would land
-    on it), and so does the edge of a tall box (one finger lands on the box).
+    on it), and so does the edge of a tall box (one finger lands on the box). ``grip_depth`` is the tool point's
+    depth: the fingertips reach 1 cm lower, which this check does not count (README, *What is simplified*).
     """
     from scipy import ndimage
 
