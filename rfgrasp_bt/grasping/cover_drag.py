@@ -47,15 +47,17 @@ ANCHOR_RISE = 0.05
 FINGER_HALF_WIDTH = GRIPPER.finger_size[1] / 2
 #: Along the drag, the palm's and the camera's clearance is checked every this much (m).
 PATH_STEP = 0.02
-#: Why no drag was found: the check the best start failed, in the order they are made.
+#: Why no drag was found: the check the start that got furthest failed, in the order they are made.
 NO_DRAG = (
-    "nothing stands 5 cm higher behind the target for the cover to lean on, or nothing covers the near side",
+    f"nothing stands {100 * ANCHOR_RISE:.0f} cm higher behind the target for the cover to lean on, or nothing covers "
+    "the near side",
     "no fold on the cover's near side stands up for the closed jaws to push",
     "no frame saw the way the fingertips would take",
     "the way does not end over bare table",
     "the palm or the wrist camera would meet the map on the way",
     "the arm does not reach the drag's ends with its links clear of the map",
 )
+_NO_FOLD, _UNSEEN, _NO_TABLE, _PALM_OR_CAMERA, _OUT_OF_REACH = range(1, len(NO_DRAG))
 
 
 @dataclass(frozen=True)
@@ -141,12 +143,12 @@ def _way_fails(
     table; otherwise the index into :data:`NO_DRAG` of the first of those it lacks."""
     ahead = (t > t[i]) & (t <= t[i] + HOOK_REACH)
     if not (profile[ahead] >= tips + HOOK_RISE).any():
-        return 1
+        return _NO_FOLD
     end_t = t[i] + length
     if not seen[(t >= t[i]) & (t <= end_t + 2 * res)].all():
-        return 2
+        return _UNSEEN
     if float(profile[np.abs(t - end_t) <= 2 * res].max()) > max(tips, TABLE_LEVEL):
-        return 3  # the drag would push the cover into something
+        return _NO_TABLE  # the drag would push the cover into something
     return 0
 
 
@@ -166,7 +168,7 @@ def _feasible_drag(
     steps = np.arange(0.0, length + 1e-9, PATH_STEP)
     points = [np.array([*(start_xy + s * direction), tool_z]) for s in steps]
     heading = math.atan2(direction[1], direction[0])
-    why = NO_DRAG.index("the palm or the wrist camera would meet the map on the way")
+    why = _PALM_OR_CAMERA
     for quarter in (0.0, math.pi / 2):
         if not all(palm_clears(heightmaps, point, heading + quarter, gripper) for point in points):
             continue
@@ -175,7 +177,7 @@ def _feasible_drag(
             if not all(camera_clears(heightmaps, point, yaw) for point in points):
                 continue
             if reaches is not None and not all(reaches(top_down_pose(point, yaw)) for point in (points[0], points[-1])):
-                why = NO_DRAG.index("the arm does not reach the drag's ends with its links clear of the map")
+                why = _OUT_OF_REACH
                 continue
             return points[0], points[-1], yaw
     return why
