@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from concurrent.futures import Future
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,11 +27,13 @@ from rfgrasp_bt.motion import (
     GraspPrimitive,
     GripperMove,
     MotionScript,
+    Pause,
     Step,
     ToolMove,
     choose_set_aside_spot,
     lift_steps,
     look_down_steps,
+    release_height_clear_of,
     release_steps,
     settle_ticks,
     spread_spot,
@@ -208,6 +211,7 @@ class PlaceInBin(Skill):
     def initialise(self) -> None:
         self._script: MotionScript | None = None
         self._readings: TagReadings | None = None
+        self._lowering: list[Step] = []
         self._error = ""
         places = self.ctx.world.places()
         name = str(self.get("place"))
@@ -220,10 +224,15 @@ class PlaceInBin(Skill):
             self._remember_slip()
             return
         self._place = places[name]
+        self._spot = spread_spot(self._place, _count(self, "items_placed"))
         height = float(self._place.center[2]) + float(self.get("release_height"))
-        spot = spread_spot(self._place, _count(self, "items_placed"))
-        steps = release_steps(robot, spot, height, settle_ticks(self.ctx.world.control_period))
-        self._script = MotionScript(robot, steps, holding_until="release")
+        steps = release_steps(robot, self._spot, height, settle_ticks(self.ctx.world.control_period))
+        lower = [step.label for step in steps].index("lower")
+        # Carried to above the bin first; how low the item goes is decided there, on the branch the arm is on.
+        self._lowering = steps[lower:]
+        self._script = MotionScript(
+            robot, [*steps[:lower], Pause(1, label="over the bin")], holding_until="over the bin"
+        )
 
     def update(self) -> Status:
         if self._script is None:
@@ -231,6 +240,10 @@ class PlaceInBin(Skill):
             return Status.FAILURE
         if self._readings is None:
             status = self._script.advance()
+            if status == Status.SUCCESS and self._lowering:
+                self._script = MotionScript(self.ctx.robot, self._lowered(), holding_until="release")
+                self._lowering = []
+                return Status.RUNNING
             if status != Status.SUCCESS:
                 self.feedback_message = self._script.error or f"placing in '{self._place.name}': {self._script.current}"
                 if self._script.slipped_during is not None:
@@ -255,6 +268,16 @@ class PlaceInBin(Skill):
             return Status.SUCCESS
         self.feedback_message = f"{where}: outside '{self._place.name}' at {np.round(self._place.center, 2).tolist()}"
         return Status.FAILURE
+
+    def _lowered(self) -> list[Step]:
+        """The way down into the bin, release and retreat, lowered only as far as the upper arm and forearm clear the
+        bin's walls from where the carry left the arm (:func:`~rfgrasp_bt.motion.carry.release_height_clear_of`)."""
+        lower, *rest = self._lowering
+        assert isinstance(lower, ToolMove)
+        height = release_height_clear_of(self.ctx.robot, self._spot, lower.position[2], self._place)
+        if height > lower.position[2]:
+            self.ctx.metrics.add("bin_releases_raised")
+        return [replace(lower, position=(lower.position[0], lower.position[1], height)), *rest]
 
     def _remember_slip(self) -> None:
         """The grasp that lifted this item and lost it on the way joins the ``tried`` grasps (counted)."""

@@ -10,6 +10,7 @@ from click.testing import CliRunner
 
 from rfgrasp_bt.cli import main
 from rfgrasp_bt.errors import InputError
+from rfgrasp_bt.interfaces import Place
 from rfgrasp_bt.sim import load_world
 from rfgrasp_bt.sim.scenarios import PAPER_GRID, TARGET_EPC, bundled, generate
 from rfgrasp_bt.sim.world import SimWorld
@@ -213,3 +214,35 @@ def test_the_frames_skills_fuse_leave_out_the_base_and_shoulder_in_view() -> Non
 
     with load_world(generate_stress("multi_pile", seed=468), seed=468) as world:
         _assert_arm_masked(world, [-1.46, -2.40, 2.49, -1.02, -2.26, 1.55], in_view=0.1)
+
+
+def test_an_item_is_released_over_a_bin_high_enough_for_the_forearm_to_clear_its_wall() -> None:
+    """Stress sorting 683: the carry to a bin near the base left the arm on a folded branch whose forearm runs
+    below the tool; lowered to the usual release height (14 cm over the rim) the forearm met the bin's wall. The
+    release is raised until the upper arm and forearm keep ARM_CLEARANCE from the bin, on the branch the arm is on."""
+    from rfgrasp_bt.motion import release_height_clear_of, top_down_pose
+    from rfgrasp_bt.motion.links import ARM_CLEARANCE
+    from rfgrasp_bt.motion.poses import tool_yaw
+    from rfgrasp_bt.sim.scenarios import generate_stress
+
+    with load_world(generate_stress("prioritized_sorting", seed=683), seed=683) as world:
+        folded = np.array([5.17, -3.61, 1.63, 0.41, -1.57, 5.36])  # over the bin, as the carry left it
+        world.robot.reset_joints(folded)
+        place = world.places()["bin"]
+        spot = world.robot.tool_pose()[:3, 3]
+        usual = float(place.center[2]) + 0.14
+        height = release_height_clear_of(world.robot, spot, usual, place)
+        assert usual + 0.02 <= height < 0.38, "raised, not left at the carry height"
+        for level, clear in ((usual, False), (height, True)):
+            q = world.robot.solve_ik(
+                top_down_pose((spot[0], spot[1], level), tool_yaw(world.robot.tool_pose())), folded
+            )
+            assert q is not None
+            assert _forearm_clears(q, place, ARM_CLEARANCE) is clear, level
+
+
+def _forearm_clears(q: np.ndarray, place: Place, clearance: float) -> bool:
+    from rfgrasp_bt.motion.carry import walls_distance
+    from rfgrasp_bt.motion.links import link_clearances
+
+    return bool(np.all(link_clearances(walls_distance(place), ("upper_arm", "forearm"))(q) >= clearance))

@@ -15,7 +15,15 @@ Everything goes through :class:`rfgrasp_bt.interfaces.Robot`, never the simulato
 blocks: a skill advances a script or a primitive once per tick.
 """
 
-from .carry import CARRY_HEIGHT, MIN_CARRY_RADIUS, carry_waypoints, lift_steps, look_down_steps, release_steps
+from .carry import (
+    CARRY_HEIGHT,
+    MIN_CARRY_RADIUS,
+    carry_waypoints,
+    lift_steps,
+    look_down_steps,
+    release_height_clear_of,
+    release_steps,
+)
 from .grasp import GRASP_FAILURES, GraspOutcome, GraspPrimitive, clearer_half_turn
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT, STILL_HOLDING
 from .links import ALL_SPHERES, ARM_CLEARANCE, joint_move_clear, way_clear
@@ -49,6 +57,7 @@ __all__ = [
     "look_down_steps",
     "move_straight_or_joint",
     "release_steps",
+    "release_height_clear_of",
     "set_aside_spot",
     "settle_ticks",
     "spread_spot",

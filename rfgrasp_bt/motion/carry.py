@@ -8,12 +8,14 @@ carrying, in segments round the base axis where the direct line would pass over 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from ..config import WORKSPACE
-from ..interfaces import Robot
+from ..interfaces import Place, Robot
 from .gripper import GRIPPER_OPEN
+from .links import ARM_CLEARANCE, link_clearances
 from .poses import tool_yaw, top_down_pose
 from .script import GripperMove, Pause, Step, ToolMove
 
@@ -26,6 +28,8 @@ __all__ = [
     "look_down_steps",
     "carry_waypoints",
     "release_steps",
+    "release_height_clear_of",
+    "walls_distance",
 ]
 
 #: Tool height (m above the table top) for carrying items between places: clears every occluder.
@@ -115,3 +119,38 @@ def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_
         Pause(settle_ticks, label="settle"),
         ToolMove((x, y, CARRY_HEIGHT), yaw, linear=True, label="retreat"),
     ]
+
+
+#: A bin's walls (m) round its inner box: what the arm's links keep :data:`~.links.ARM_CLEARANCE` from.
+BIN_WALL = 0.01
+#: Steps (m) in which a release over a place is raised until the links clear its walls.
+RELEASE_RAISE_STEP = 0.02
+
+
+def walls_distance(place: Place) -> Callable[[np.ndarray], np.ndarray]:
+    """Points (N, 3) -> their distance (m) to a place's box: its inner box grown by :data:`BIN_WALL`, from its floor
+    to its rim (0 inside)."""
+    low = np.asarray(place.center, dtype=float) - np.asarray(place.half_extents, dtype=float) - BIN_WALL
+    high = np.asarray(place.center, dtype=float) + np.asarray(place.half_extents, dtype=float) + BIN_WALL
+    low[2] = float(place.center[2]) - 2 * float(place.half_extents[2]) - BIN_WALL
+    high[2] = float(place.center[2])
+    return lambda points: np.linalg.norm(np.maximum(np.maximum(low - points, points - high), 0.0), axis=-1)
+
+
+def release_height_clear_of(robot: Robot, spot: np.ndarray, height: float, place: Place) -> float:
+    """The lowest tool height from ``height`` up to :data:`CARRY_HEIGHT` at which the upper arm and forearm, at the
+    release pose over ``spot`` (IK from where the arm is: the carry and the lowering keep its branch), keep
+    :data:`~.links.ARM_CLEARANCE` from the place's walls and floor; :data:`CARRY_HEIGHT` when none below does.
+
+    On the folded branch that reaches a bin near the base the forearm runs below the tool, and lowered to the usual
+    release height it met the bin's wall (stress sorting 682, 683, 690, 695: one contact each)."""
+    clearances = link_clearances(walls_distance(place), ("upper_arm", "forearm"))
+    yaw = tool_yaw(robot.tool_pose())
+    q = robot.joint_positions()
+    level = float(height)
+    while level < CARRY_HEIGHT:
+        solved = robot.solve_ik(top_down_pose((float(spot[0]), float(spot[1]), level), yaw), seed=q)
+        if solved is None or bool(np.all(clearances(solved) >= ARM_CLEARANCE)):
+            return level  # out of reach there: the lowering stops where it can, as before
+        level += RELEASE_RAISE_STEP
+    return CARRY_HEIGHT
