@@ -18,6 +18,7 @@ __all__ = [
     "UR5E",
     "GripperGeometry",
     "GRIPPER",
+    "tips_below_tool",
     "dh_matrix",
     "forward_kinematics",
     "link_frames",
@@ -129,6 +130,12 @@ class GripperGeometry:
 
 
 GRIPPER = GripperGeometry()
+
+
+def tips_below_tool(gripper: GripperGeometry = GRIPPER, arm: ArmModel = UR5E) -> float:
+    """How far (m) the fingertips reach below the tool point: a grasp's height names the tool point, what the
+    fingers come down on meets their tips."""
+    return gripper.tip_z - float(arm.flange_to_tool[2, 3])
 
 
 def dh_matrix(theta: float, joint: DHJoint) -> np.ndarray:

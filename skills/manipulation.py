@@ -10,7 +10,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -30,13 +29,16 @@ from rfgrasp_bt.motion import (
     Pause,
     Step,
     ToolMove,
+    carry_steps,
     choose_set_aside_spot,
     lift_steps,
     look_down_steps,
+    lowering_steps,
     release_height_clear_of,
     release_steps,
     settle_ticks,
     spread_spot,
+    tool_yaw,
     top_down_pose,
 )
 from rfgrasp_bt.motion.grasp import APPROACH_HEIGHT
@@ -211,7 +213,6 @@ class PlaceInBin(Skill):
     def initialise(self) -> None:
         self._script: MotionScript | None = None
         self._readings: TagReadings | None = None
-        self._lowering: list[Step] = []
         self._error = ""
         places = self.ctx.world.places()
         name = str(self.get("place"))
@@ -225,14 +226,11 @@ class PlaceInBin(Skill):
             return
         self._place = places[name]
         self._spot = spread_spot(self._place, _count(self, "items_placed"))
-        height = float(self._place.center[2]) + float(self.get("release_height"))
-        steps = release_steps(robot, self._spot, height, settle_ticks(self.ctx.world.control_period))
-        lower = [step.label for step in steps].index("lower")
         # Carried to above the bin first; how low the item goes is decided there, on the branch the arm is on.
-        self._lowering = steps[lower:]
-        self._script = MotionScript(
-            robot, [*steps[:lower], Pause(1, label="over the bin")], holding_until="over the bin"
-        )
+        self._over_bin = False
+        self._yaw = tool_yaw(robot.tool_pose())  # the carry keeps it, and so does the way down
+        steps = [*carry_steps(robot, self._spot), Pause(1, label="over the bin")]
+        self._script = MotionScript(robot, steps, holding_until="over the bin")
 
     def update(self) -> Status:
         if self._script is None:
@@ -240,9 +238,9 @@ class PlaceInBin(Skill):
             return Status.FAILURE
         if self._readings is None:
             status = self._script.advance()
-            if status == Status.SUCCESS and self._lowering:
+            if status == Status.SUCCESS and not self._over_bin:
+                self._over_bin = True
                 self._script = MotionScript(self.ctx.robot, self._lowered(), holding_until="release")
-                self._lowering = []
                 return Status.RUNNING
             if status != Status.SUCCESS:
                 self.feedback_message = self._script.error or f"placing in '{self._place.name}': {self._script.current}"
@@ -272,12 +270,12 @@ class PlaceInBin(Skill):
     def _lowered(self) -> list[Step]:
         """The way down into the bin, release and retreat, lowered only as far as the upper arm and forearm clear the
         bin's walls from where the carry left the arm (:func:`~rfgrasp_bt.motion.carry.release_height_clear_of`)."""
-        lower, *rest = self._lowering
-        assert isinstance(lower, ToolMove)
-        height = release_height_clear_of(self.ctx.robot, self._spot, lower.position[2], self._place)
-        if height > lower.position[2]:
+        robot = self.ctx.robot
+        usual = float(self._place.center[2]) + float(self.get("release_height"))
+        height = release_height_clear_of(robot, self._spot, usual, self._place)
+        if height > usual:
             self.ctx.metrics.add("bin_releases_raised")
-        return [replace(lower, position=(lower.position[0], lower.position[1], height)), *rest]
+        return lowering_steps(self._spot, self._yaw, height, settle_ticks(self.ctx.world.control_period))
 
     def _remember_slip(self) -> None:
         """The grasp that lifted this item and lost it on the way joins the ``tried`` grasps (counted)."""

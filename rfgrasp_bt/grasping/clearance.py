@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..interfaces import Robot
-from ..kinematics import CAMERA_BODY_SIZE, GRIPPER, UR5E, ArmModel, GripperGeometry
+from ..kinematics import CAMERA_BODY_SIZE, GRIPPER, UR5E, ArmModel, GripperGeometry, tips_below_tool
 from ..motion.grasp import APPROACH_HEIGHT, camera_body_ends, wrist_points
 from ..motion.links import link_clearances, way_clear
 from ..motion.poses import tool_yaw, top_down_pose
@@ -153,7 +153,7 @@ def fingers_off_fixtures(
     many checks.
     """
     center = np.asarray(position, dtype=float)[:2]
-    tips = float(position[2]) + float(arm.flange_to_tool[2, 3]) - gripper.tip_z
+    tips = float(position[2]) - tips_below_tool(gripper, arm)
     is_fixture = fixtures or fixture_tops(heightmaps)
     closing = np.array([math.cos(yaw), math.sin(yaw)])
     across = np.array([-closing[1], closing[0]])

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..kinematics import GRIPPER, UR5E, GripperGeometry
+from ..kinematics import GRIPPER, GripperGeometry, tips_below_tool
 from ..motion.poses import top_down_pose
 from .clearance import TABLE_LEVEL, camera_clears, palm_clears
 
@@ -106,7 +106,7 @@ def find_cover_drag(
     """
     res = heightmaps.resolution
     target = np.asarray(target_xy, dtype=float)[:2]
-    tip_below_tool = gripper.tip_z - float(UR5E.flange_to_tool[2, 3])
+    tip_below_tool = tips_below_tool(gripper)
     t = np.arange(-ANCHOR_REACH, START_RANGE[1] + length + res, res)
     best: tuple[tuple[float, float], CoverDrag] | None = None
     furthest = 0  # index into NO_DRAG of the furthest check a start failed

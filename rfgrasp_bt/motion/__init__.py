@@ -18,9 +18,11 @@ blocks: a skill advances a script or a primitive once per tick.
 from .carry import (
     CARRY_HEIGHT,
     MIN_CARRY_RADIUS,
+    carry_steps,
     carry_waypoints,
     lift_steps,
     look_down_steps,
+    lowering_steps,
     release_height_clear_of,
     release_steps,
 )
@@ -58,6 +60,8 @@ __all__ = [
     "move_straight_or_joint",
     "release_steps",
     "release_height_clear_of",
+    "carry_steps",
+    "lowering_steps",
     "set_aside_spot",
     "settle_ticks",
     "spread_spot",

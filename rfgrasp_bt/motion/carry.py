@@ -28,6 +28,8 @@ __all__ = [
     "look_down_steps",
     "carry_waypoints",
     "release_steps",
+    "carry_steps",
+    "lowering_steps",
     "release_height_clear_of",
     "walls_distance",
 ]
@@ -99,9 +101,16 @@ def carry_waypoints(
 
 def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_ticks: int) -> list[Step]:
     """Lift, carry to above ``spot`` at carry height, lower to ``release_height``, open, settle, retreat."""
-    x, y = float(spot[0]), float(spot[1])
     yaw = tool_yaw(robot.tool_pose())
-    route = carry_waypoints(robot.tool_pose()[:2, 3], np.array([x, y]), np.array(WORKSPACE.robot_base[:2]))
+    return [*carry_steps(robot, spot), *lowering_steps(spot, yaw, release_height, settle_ticks)]
+
+
+def carry_steps(robot: Robot, spot: np.ndarray) -> list[Step]:
+    """Lift, then carry level to above ``spot`` at carry height (:func:`carry_waypoints`), the tool's yaw kept."""
+    yaw = tool_yaw(robot.tool_pose())
+    route = carry_waypoints(
+        robot.tool_pose()[:2, 3], np.asarray(spot, dtype=float)[:2], np.array(WORKSPACE.robot_base[:2])
+    )
     return [
         *lift_steps(robot),
         # Straight, steady segments at carry height: a joint-space move would fling the item out.
@@ -109,6 +118,13 @@ def release_steps(robot: Robot, spot: np.ndarray, release_height: float, settle_
             ToolMove((float(wx), float(wy), CARRY_HEIGHT), yaw, linear=True, label="carry", joint_fallback=True)
             for wx, wy in route
         ),
+    ]
+
+
+def lowering_steps(spot: np.ndarray, yaw: float, release_height: float, settle_ticks: int) -> list[Step]:
+    """From above ``spot``: lower to ``release_height``, open, settle, retreat to carry height."""
+    x, y = float(spot[0]), float(spot[1])
+    return [
         # Lowering onto what is already there may stall: the jaws then open where the tool stopped. A short
         # way down with no straight line (stress soft_cover seed 185: a cover held at the set-aside place) is
         # a joint move, not a failure that leaves the item hanging in the jaws over the next look-down.
