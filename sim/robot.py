@@ -1,7 +1,8 @@
 """The simulated UR5e + gripper: :class:`rfgrasp_bt.interfaces.Robot` over pybullet motors.
 
 Commands never block. A joint command becomes a straight line in joint space, a ``linear=True`` tool
-command a dense chain of IK solutions along the Cartesian line (5 mm apart); :meth:`SimRobot.substep`
+command a dense chain of IK solutions along the Cartesian line
+(:func:`rfgrasp_bt.ik.lines.line_joints`, 5 mm apart); :meth:`SimRobot.substep`
 advances a set-point along that path within the joint velocity limits (scaled by
 ``joint_speed_scale``) and, for Cartesian paths, at ``linear_speed``; the joint motors (position
 control, UR5e torque limits) track the set-point, so the arm is a dynamic body that can push and be
@@ -24,38 +25,13 @@ import numpy as np
 import pybullet as p
 
 from rfgrasp_bt.ik import solve_ik
+from rfgrasp_bt.ik.lines import line_joints, pose_interpolation
 from rfgrasp_bt.kinematics import UR5E, ArmModel, forward_kinematics, tool_pose
 from rfgrasp_bt.kinematics import camera_pose as fk_camera_pose
 
 from .urdf import ARM_JOINT_NAMES, FINGER_JOINT_NAMES, GRIPPER, GripperGeometry
 
-__all__ = ["SimRobot", "pose_interpolation"]
-
-
-def _slerp_matrix(R0: np.ndarray, R1: np.ndarray, s: float) -> np.ndarray:
-    """Rotation a fraction ``s`` of the way from R0 to R1 (about the fixed relative axis)."""
-    dR = R0.T @ R1
-    angle = math.acos(float(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
-    if angle < 1e-9:
-        return R0.copy()
-    axis = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
-    norm = np.linalg.norm(axis)
-    if norm < 1e-9:  # angle ~ pi: pick the axis from the symmetric part
-        w, v = np.linalg.eigh((dR + np.eye(3)) / 2)
-        axis = v[:, int(np.argmax(w))]
-    else:
-        axis = axis / norm
-    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    a = s * angle
-    return R0 @ (np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * K @ K)
-
-
-def pose_interpolation(T0: np.ndarray, T1: np.ndarray, s: float) -> np.ndarray:
-    """Straight-line position and constant-axis rotation between two poses."""
-    T = np.eye(4)
-    T[:3, :3] = _slerp_matrix(T0[:3, :3], T1[:3, :3], s)
-    T[:3, 3] = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
-    return T
+__all__ = ["SimRobot"]
 
 
 @dataclass
@@ -77,8 +53,6 @@ class _Waypoint:
 class SimRobot:
     """The arm and gripper of a :class:`~rfgrasp_bt.sim.world.SimWorld` (built by the world)."""
 
-    #: Cartesian waypoint spacing for linear motions (m).
-    LINEAR_STEP = 0.005
     #: Joint distance (rad) under which a motion counts as settled.
     SETTLE_TOLERANCE = 0.004
     #: IK never returns a branch with the elbow or the first wrist joint lower than this (world z, m).
@@ -196,21 +170,13 @@ class SimRobot:
             self.command_joints(q)
             return True
         start = tool_pose(start_q, self.base_pose, self.arm)
-        distance = float(np.linalg.norm(pose[:3, 3] - start[:3, 3]))
-        dR = start[:3, :3].T @ pose[:3, :3]
-        angle = math.acos(float(np.clip((np.trace(dR) - 1) / 2, -1.0, 1.0)))
-        n = max(1, math.ceil(max(distance / self.LINEAR_STEP, angle / 0.02)))
-        path: list[_Waypoint] = []
-        q = start_q
-        for k in range(1, n + 1):
-            waypoint = pose_interpolation(start, pose, k / n)
-            q_next = self.solve_ik(waypoint, q)
-            # A jump means the IK switched branch mid-line: that would not be a straight line.
-            if q_next is None or np.max(np.abs(q_next - q)) > 0.3:
-                return False
-            path.append(_Waypoint(q_next, waypoint[:3, 3].copy()))
-            q = q_next
-        self._path = path
+        joints = line_joints(self.solve_ik, start, pose, start_q)
+        if joints is None:  # no IK somewhere on the line, or it switches branch: not a straight line
+            return False
+        n = len(joints)
+        self._path = [
+            _Waypoint(q, pose_interpolation(start, pose, k / n)[:3, 3].copy()) for k, q in enumerate(joints, 1)
+        ]
         return True
 
     def motion_done(self) -> bool:

@@ -146,13 +146,15 @@ class SetAside(Skill):
         if robot.gripper_opening() < STILL_HOLDING:
             return
         away = self._away = self.get("away_from") if self.has("away_from") else None
+        release_height = float(self.get("release_height"))
         spot = choose_set_aside_spot(
             self.ctx,
             str(self.get("place")),
             away.position if away is not None else None,
             _count(self, "items_set_aside"),
+            release_height,
         )
-        height = float(spot[2]) + float(self.get("release_height"))
+        height = float(spot[2]) + release_height
         self._script = MotionScript(
             robot,
             release_steps(robot, spot, height, settle_ticks(self.ctx.world.control_period)),
@@ -293,6 +295,8 @@ class PlaceInBin(Skill):
 #: A cover that slipped out of the jaws while being lowered at the set-aside place, at least this far (m,
 #: in xy) from the target's estimate, is off the target: it fell where it was being put.
 COVER_CLEAR_DISTANCE = 0.25
+#: Tool height (m) over the set-aside spot at which a removed cover is let go.
+_COVER_RELEASE = 0.12
 
 
 @register_skill
@@ -543,9 +547,9 @@ class RemoveCover(Skill):
             self.set("lifted_target", True)
             return Status.FAILURE
         count = _count(self, "items_set_aside")
-        spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position, count)
+        spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position, count, _COVER_RELEASE)
         settle = settle_ticks(self.ctx.world.control_period)
-        steps = release_steps(robot, spot, float(spot[2]) + 0.12, settle)
+        steps = release_steps(robot, spot, float(spot[2]) + _COVER_RELEASE, settle)
         self._script = MotionScript(
             robot, steps, holding_until="release", held_opening=0.0 if self._by_a_fold else STILL_HOLDING
         )

@@ -154,7 +154,7 @@ def seen_route(world_map: WorkspaceMap, robot: Robot, route: list[np.ndarray], a
     if kept == 0:
         return []
     leg, pose, _ = samples[kept - 1]
-    return [*route[:leg], pose]
+    return route[:leg] if pose is None else [*route[:leg], pose]  # a joint move is taken whole or not at all
 
 
 def run_planner(ctx: SkillContext, camera: CameraModel, horizon: int) -> GBSPPlanner:

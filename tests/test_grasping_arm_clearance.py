@@ -104,3 +104,95 @@ def test_a_route_whose_joints_leave_what_is_allowed_is_not_clear(robot: object) 
     lowest = min(float(q[1]) for q in seen)
     # A range the route's lowest shoulder lift leaves: not clear, though no link comes near anything.
     assert not way_clear(robot, nothing, [corner], joints_allowed=lambda q: q[1] > lowest + 1e-3)  # type: ignore[arg-type]
+
+
+#: A straight line past the base's axis (found by a search over such lines): IK chained at eight coarse poses
+#: lands on another branch than the robot's own 5 mm chain, which turns the base the other way.
+_PAST_THE_BASE = (
+    top_down_pose(np.array([-0.254, 0.467, 0.277]), 1.658),
+    top_down_pose(np.array([-0.219, -0.444, 0.316]), -1.0),
+)
+_HOME = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])
+
+
+def test_a_line_past_the_base_is_checked_on_the_branch_the_robot_follows() -> None:
+    """Stress single_target 690, 691: the reseed's route was checked on one IK branch and driven on another, and
+    the forearm met a box the check had cleared. ``way_samples`` follows the robot's branch."""
+    from rfgrasp_bt.ik.lines import line_joints, pose_interpolation
+    from rfgrasp_bt.motion.links import WAY_SAMPLES, way_samples
+    from rfgrasp_bt.sim.world import load_world
+
+    start, end = _PAST_THE_BASE
+    world = load_world({"name": "line_branch_test", "targets": [], "objects": []}, seed=0)
+    try:
+        robot = world.robot
+        q0 = robot.solve_ik(start, seed=_HOME)
+        assert q0 is not None
+        robot.reset_joints(q0)
+        coarse = q0
+        for k in range(1, WAY_SAMPLES + 1):
+            coarse = robot.solve_ik(pose_interpolation(start, end, k / WAY_SAMPLES), seed=coarse)
+            assert coarse is not None
+        robots_own = line_joints(robot.solve_ik, start, end, q0)
+        assert robots_own is not None
+        assert np.max(np.abs(coarse - robots_own[-1])) > 1.0, "the coarse chain ends on another branch"
+
+        samples = list(way_samples(robot, [end]))
+        assert len(samples) == WAY_SAMPLES and all(pose is not None for _, pose, _ in samples)
+        assert np.allclose(samples[-1][2], robots_own[-1], atol=1e-6)
+
+        assert robot.command_tool_pose(end, linear=True)
+        assert world.run_until_motion_done()
+        assert np.allclose(robot.joint_positions(), samples[-1][2], atol=0.02), "the robot ends where it was checked"
+    finally:
+        world.close()
+
+
+def test_a_leg_with_no_straight_line_is_checked_as_the_joint_move_taken_instead(robot: object) -> None:
+    """Where a leg has no straight line the servo's route moves in joint space (``move_straight_or_joint``):
+    ``way_samples`` hands those joints over (pose None), so ``way_clear`` checks the links where they go."""
+    from rfgrasp_bt.ik.lines import line_joints
+    from rfgrasp_bt.motion.links import JOINT_MOVE_STEP, way_samples
+
+    here = robot.tool_pose()  # type: ignore[attr-defined]
+    behind = top_down_pose(np.array([-0.45, 0.05, 0.30]), YAW)  # past the base: the line runs through its column
+    assert line_joints(robot.solve_ik, here, behind, robot.joint_positions()) is None  # type: ignore[attr-defined]
+    goal = robot.solve_ik(behind)  # type: ignore[attr-defined]
+    assert goal is not None
+    samples = list(way_samples(robot, [behind]))
+    assert samples and all(pose is None for _, pose, _ in samples)
+    assert np.allclose(samples[-1][2], goal)
+    turns = np.diff(np.array([robot.joint_positions(), *(q for _, _, q in samples)]), axis=0)  # type: ignore[attr-defined]
+    assert np.max(np.abs(turns)) <= JOINT_MOVE_STEP + 1e-9
+
+
+def test_a_set_aside_spot_whose_release_puts_the_camera_on_a_box_is_passed_over(robot: object) -> None:
+    """Stress multi_pile 682: the nearest free patch of table lay beside a tall box, and lowered to release there the
+    wrist camera met the box's face. ``release_clear`` checks the whole arm at the release; ``free_spot_near`` then
+    takes the nearest spot that passes."""
+    from rfgrasp_bt.motion import tool_yaw
+    from rfgrasp_bt.motion.spots import free_spot_near, release_clear
+    from rfgrasp_bt.perception.heightmap import HeightMaps
+
+    shape = (400, 600)  # the workspace at 2 mm, all of it seen empty
+    maps = HeightMaps(
+        color=np.zeros((*shape, 3), np.uint8),
+        height=np.zeros(shape, np.float32),
+        observed=np.ones(shape, bool),
+        origin=np.array([-0.4, -0.6]),
+        resolution=0.002,
+    )
+    target, tool_xy, height = np.array([0.2, 0.1, 0.02]), np.array([0.2, -0.1]), 0.12
+    nearest = free_spot_near(maps, target, {}, tool_xy)
+    assert nearest is not None
+    yaw = tool_yaw(robot.tool_pose())  # type: ignore[attr-defined]
+    q = robot.solve_ik(top_down_pose(np.array([nearest[0], nearest[1], height]), yaw))  # type: ignore[attr-defined]
+    camera = tuple(s for s in arm_spheres() if s.name == "camera")
+    box = voxel_cube(sphere_centres(q, WORKSPACE.base_pose(), spheres=camera)[0] + [0.0, 0.0, -0.03])
+
+    assert not release_clear(robot, box, height)(nearest[:2])  # type: ignore[arg-type]
+    spot = free_spot_near(maps, target, {}, tool_xy, release_clear(robot, box, height))  # type: ignore[arg-type]
+    assert spot is not None and np.linalg.norm(spot[:2] - nearest[:2]) > 0.03
+    assert release_clear(robot, box, height)(spot[:2])  # type: ignore[arg-type]
+    nothing = voxel_cube(np.array([-0.3, -0.5, 0.05]))
+    assert np.allclose(free_spot_near(maps, target, {}, tool_xy, release_clear(robot, nothing, height)), nearest)  # type: ignore[arg-type]

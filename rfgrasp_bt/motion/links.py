@@ -14,8 +14,9 @@ from collections.abc import Callable, Iterator, Sequence
 import numpy as np
 
 from ..config import WORKSPACE
+from ..ik.lines import line_joints, pose_interpolation
 from ..interfaces import CameraFrame, Robot
-from ..kinematics import UR5E, ArmModel, arm_spheres, base_spheres, sphere_centres
+from ..kinematics import UR5E, ArmModel, arm_spheres, base_spheres, sphere_centres, tool_pose
 
 __all__ = [
     "ARM_CLEARANCE",
@@ -80,23 +81,32 @@ def link_clearances(
     return lambda q: obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii
 
 
-def way_samples(robot: Robot, corners: Sequence[np.ndarray]) -> Iterator[tuple[int, np.ndarray, np.ndarray]]:
-    """(leg index, tool pose, joints) at :data:`WAY_SAMPLES` poses along each straight tool leg from where the tool
-    is through ``corners``, IK seeded from the last solution; poses without one are left out, legs of zero length
-    too."""
+def way_samples(
+    robot: Robot, corners: Sequence[np.ndarray], arm: ArmModel = UR5E
+) -> Iterator[tuple[int, np.ndarray | None, np.ndarray]]:
+    """(leg index, tool pose, joints) along the motions that take the tool from where it is through ``corners`` as
+    :func:`~rfgrasp_bt.motion.move_straight_or_joint` does: :data:`WAY_SAMPLES` poses of each straight leg on the IK
+    branch the arm follows there (:func:`~rfgrasp_bt.ik.lines.line_joints`); where a leg has no straight line, the
+    joint move to its end (IK nearest the leg's start), every :data:`JOINT_MOVE_STEP` of its largest joint turn, with
+    pose None (its tool poses are no line to command). A leg whose end has no IK at all is left out, legs of zero
+    length too."""
     q = robot.joint_positions()
     leg_start = robot.tool_pose()
     for leg, leg_end in enumerate(corners):
+        leg_end = np.asarray(leg_end, dtype=float)
         if np.allclose(leg_end[:3, 3], leg_start[:3, 3]):
             continue  # no leg (a rise of zero length)
-        for f in np.linspace(0.0, 1.0, WAY_SAMPLES + 1)[1:]:
-            pose = np.array(leg_end, dtype=float)
-            pose[:3, 3] = leg_start[:3, 3] + f * (pose[:3, 3] - leg_start[:3, 3])
-            solved = robot.solve_ik(pose, seed=q)
-            if solved is not None:
-                q = solved
-                yield leg, pose, q
-        leg_start = np.asarray(leg_end, dtype=float)
+        line = line_joints(robot.solve_ik, leg_start, leg_end, q, WAY_SAMPLES)
+        if line is not None:
+            for k, q in enumerate(line, 1):
+                yield leg, pose_interpolation(leg_start, leg_end, k / WAY_SAMPLES), q
+        elif (goal := robot.solve_ik(leg_end, seed=q)) is not None:
+            turns = max(WAY_SAMPLES, int(np.ceil(np.max(np.abs(goal - q)) / JOINT_MOVE_STEP)))
+            start_q = q
+            for f in np.linspace(0.0, 1.0, turns + 1)[1:]:
+                q = start_q + f * (goal - start_q)
+                yield leg, None, q
+        leg_start = leg_end if line is not None else tool_pose(q, WORKSPACE.base_pose(), arm)
 
 
 def way_clear(
@@ -109,15 +119,15 @@ def way_clear(
 ) -> bool:
     """Whether straight tool legs from where the tool is through the poses ``corners`` keep the collision spheres
     named with one of ``prefixes`` (the links above the tool end; ``ALL_SPHERES`` for the whole arm)
-    :data:`ARM_CLEARANCE` from the map (IK at :data:`WAY_SAMPLES` poses per leg, each seeded from the last), and
-    each IK solution passes ``joints_allowed`` where given.
+    :data:`ARM_CLEARANCE` from the map (at the joints :func:`way_samples` follows: the straight lines' branch, the
+    joint move where a leg has no line), and those joints pass ``joints_allowed`` where given.
 
     A link already closer than that where the arm stands may come at most 5 mm closer: it is leaving, or the
-    way could never start. Poses without an IK solution are skipped (the motion there is a joint move).
+    way could never start.
     """
     clearances = link_clearances(obstacle_distance, prefixes, arm)
     needed = np.minimum(ARM_CLEARANCE, clearances(robot.joint_positions()) - 0.005)
-    for _, _, q in way_samples(robot, corners):
+    for _, _, q in way_samples(robot, corners, arm):
         if np.any(clearances(q) < needed) or (joints_allowed is not None and not joints_allowed(q)):
             return False
     return True

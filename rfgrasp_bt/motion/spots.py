@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..config import WORKSPACE
-from ..interfaces import Place
+from ..interfaces import Place, Robot
 from ..skill import SkillContext
+from .links import ALL_SPHERES, ARM_CLEARANCE, link_clearances
+from .poses import tool_yaw, top_down_pose
 
 if TYPE_CHECKING:  # scipy is imported when a map is built, not when the motion layer loads
     from ..perception.heightmap import HeightMaps
@@ -19,6 +22,7 @@ __all__ = [
     "NEARBY_HALF_SIDE",
     "spread_spot",
     "free_spot_near",
+    "release_clear",
     "set_aside_spot",
     "choose_set_aside_spot",
 ]
@@ -38,9 +42,14 @@ def spread_spot(place: Place, count: int) -> np.ndarray:
 
 
 def free_spot_near(
-    maps: HeightMaps, target: np.ndarray, places: dict[str, Place], tool_xy: np.ndarray
+    maps: HeightMaps,
+    target: np.ndarray,
+    places: dict[str, Place],
+    tool_xy: np.ndarray,
+    arm_clear: Callable[[np.ndarray], bool] | None = None,
 ) -> np.ndarray | None:
-    """The free table spot closest to the tool on rings around the target: seen, flat, no place, in reach.
+    """The free table spot closest to the tool on rings around the target: seen, flat, no place, in reach, and
+    where given, ``arm_clear`` (the spot's xy -> whether the arm may release there).
 
     Putting a wrong item down near the work instead of in a distant set-aside area saves travel (each
     cover or pile item would otherwise cost a round trip); the spot keeps ``NEARBY_CLEARANCE`` from the
@@ -48,7 +57,7 @@ def free_spot_near(
     """
     half = int(round(NEARBY_HALF_SIDE / maps.resolution))
     base = np.array(WORKSPACE.robot_base[:2])
-    best, best_distance = None, float("inf")
+    free: list[tuple[float, np.ndarray]] = []
     for radius in (NEARBY_CLEARANCE, NEARBY_CLEARANCE + 0.06, NEARBY_CLEARANCE + 0.12):
         for angle in np.linspace(0.0, 2 * math.pi, 24, endpoint=False):
             xy = np.asarray(target)[:2] + radius * np.array([math.cos(angle), math.sin(angle)])
@@ -66,10 +75,30 @@ def free_spot_near(
                 continue
             if float(maps.height[rows, cols].max()) > 0.01:
                 continue
-            distance = float(np.linalg.norm(xy - tool_xy))
-            if distance < best_distance:
-                best, best_distance = np.array([xy[0], xy[1], 0.0]), distance
-    return best
+            free.append((float(np.linalg.norm(xy - tool_xy)), np.array([xy[0], xy[1], 0.0])))
+    for _, spot in sorted(free, key=lambda candidate: candidate[0]):
+        if arm_clear is None or arm_clear(spot[:2]):
+            return spot
+    return None
+
+
+def release_clear(
+    robot: Robot, obstacle_distance: Callable[[np.ndarray], np.ndarray], height: float
+) -> Callable[[np.ndarray], bool]:
+    """A spot's xy -> whether the whole arm (camera, palm and links) keeps :data:`~.links.ARM_CLEARANCE` from the
+    map with the tool ``height`` over it, the yaw kept (IK from where the arm is).
+
+    A flat, empty patch of table can lie right beside a tall box: lowered to release, the wrist camera, which
+    stands out to the side of the tool, met the box's face (stress multi_pile 682; the map showed it 1 cm from the
+    camera's sphere)."""
+    clearances = link_clearances(obstacle_distance, ALL_SPHERES)
+    yaw = tool_yaw(robot.tool_pose())
+
+    def clear(xy: np.ndarray) -> bool:
+        q = robot.solve_ik(top_down_pose((float(xy[0]), float(xy[1]), height), yaw))
+        return q is not None and bool(np.all(clearances(q) >= ARM_CLEARANCE))
+
+    return clear
 
 
 def set_aside_spot(places: dict[str, Place], name: str, away_from: np.ndarray | None, count: int) -> np.ndarray:
@@ -90,9 +119,12 @@ def set_aside_spot(places: dict[str, Place], name: str, away_from: np.ndarray | 
     return candidates[int(np.argmax(distance))]
 
 
-def choose_set_aside_spot(ctx: SkillContext, place: str, target: np.ndarray | None, count: int) -> np.ndarray:
+def choose_set_aside_spot(
+    ctx: SkillContext, place: str, target: np.ndarray | None, count: int, release_height: float
+) -> np.ndarray:
     """Where a wrongly grasped item goes: ``nearby`` (a free spot near the target, seen in a fresh frame
-    fused into the run's workspace map), else the named place; the set-aside area when nothing is free.
+    fused into the run's workspace map, where the arm clears the map when it releases the item ``release_height``
+    over it), else the named place; the set-aside area when nothing is free.
 
     ``count``: how many items were set aside before this one (they spread out).
     """
@@ -102,7 +134,8 @@ def choose_set_aside_spot(ctx: SkillContext, place: str, target: np.ndarray | No
 
         workspace_map = ctx.resource("workspace_map", WorkspaceMap)
         workspace_map.integrate(ctx.capture())
-        spot = free_spot_near(workspace_map.heightmaps(), target, places, ctx.robot.tool_pose()[:2, 3])
+        arm_clear = release_clear(ctx.robot, workspace_map.obstacle_distance, release_height)
+        spot = free_spot_near(workspace_map.heightmaps(), target, places, ctx.robot.tool_pose()[:2, 3], arm_clear)
         if spot is not None:
             return spot
         place = "set_aside"
