@@ -796,8 +796,8 @@ def test_an_item_on_the_floor_of_an_open_box_is_grasped_over_that_floor() -> Non
 
     maps = _maps_with_open_box()
     row, col = maps.world_to_pixel(np.array([0.2, 0.0]))
-    assert pixel_to_grasp(maps, row, col)[2] == pytest.approx(0.012), "without the jaws' yaw: over the table"
-    assert pixel_to_grasp(maps, row, col, yaw=0.0)[2] == pytest.approx(0.028), "the fingertips stay off the floor"
+    assert pixel_to_grasp(maps, row, col)[2] == pytest.approx(0.015), "without the jaws' yaw: over the table"
+    assert pixel_to_grasp(maps, row, col, yaw=0.0)[2] == pytest.approx(0.031), "the fingertips stay off the floor"
     tips = pixel_to_grasp(maps, row, col, yaw=0.0)[2] - (GRIPPER.tip_z - UR5E.flange_to_tool[2, 3])
     assert tips > 0.01 + 0.005, "the tips 5 mm over the floor read 1 cm up, which the map may put a few mm too low"
     on_table = _scene_maps()

@@ -80,7 +80,7 @@ def pixel_to_grasp(
     row: int,
     col: int,
     grasp_depth: float = 0.02,
-    min_height: float = 0.012,
+    min_height: float = 0.015,
     window: int = 2,
     yaw: float | None = None,
     gripper: GripperGeometry = GRIPPER,
@@ -93,7 +93,9 @@ def pixel_to_grasp(
     still closes around it instead of driving the fingertips into its top face. The floor is the table
     (0), or, given the jaws' ``yaw``, :func:`finger_floor`: an item on the floor of an open box is
     grasped ``min_height`` over that floor, not over the table beneath it. The fingertips reach 1 cm below
-    the tool point, so ``min_height`` leaves them 2 mm above the table; a floor read from the map lies up to a
+    the tool point, so ``min_height`` leaves them 5 mm above the table: a finger that comes down on the edge of
+    the item tilts the gripper a few degrees, and with 2 mm the other finger struck the table (stress soft_cover
+    684, 735: the tool 11-14 mm up, a fingertip on the table); a floor read from the map lies up to a
     few millimetres above the lowest cell under a finger (stress multi_pile seed 524: a 1 cm box floor read at
     6 mm, both fingertips on it), so such a floor adds ``mapped_floor_margin``.
     """
