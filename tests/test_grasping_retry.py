@@ -474,8 +474,9 @@ class _NoStraightDescent(_RecordingRobot):
         return super().command_tool_pose(pose, linear)
 
     def solve_ik(self, pose: np.ndarray, seed: np.ndarray | None = None) -> np.ndarray:
+        """The grasp pose's joints lie ``joint_step`` from the arm's; every pose higher up on the arm's own."""
         self._solved_pose = np.array(pose)
-        return self.joints + self.joint_step
+        return self.joints + (self.joint_step if pose[2, 3] < 0.05 else 0.0)
 
     def joint_positions(self) -> np.ndarray:
         return self.joints
@@ -522,13 +523,17 @@ class _FoldedBranch(_RecordingRobot):
 
 
 def test_an_approach_ends_on_the_branch_that_reaches_the_grasp_not_the_one_the_arm_is_on() -> None:
+    """The branch changes over the grasp at the tool's height, then a straight line comes down: a joint move that
+    also descended swung the open fingers low (stress prioritized_sorting 730: a finger on a box's top edge)."""
     robot = _FoldedBranch(np.array([0.05, 0.0, 0.45]))
     grasp = np.array([0.2, 0.0, 0.02])
     _run_to_the_end(GraspPrimitive(robot, grasp, 0.0, 0.05))  # type: ignore[arg-type]
     assert [q[0] for q in robot.joint_commands] == [robot.OTHER], "one joint move, onto the other branch"
-    np.testing.assert_allclose(robot.joint_commands[0][1:4], grasp + [0.0, 0.0, 0.12], atol=1e-9)
-    descend = [position for position, linear in robot.commands if linear and position[2] < 0.05]
-    assert len(descend) == 1, "then straight down"
+    np.testing.assert_allclose(robot.joint_commands[0][1:4], [grasp[0], grasp[1], 0.45], atol=1e-9)
+    lines = [position for position, linear in robot.commands if linear][1:]  # after the rise (none: already high)
+    np.testing.assert_allclose(lines[0], grasp + [0.0, 0.0, 0.12], atol=1e-9, err_msg="then straight down above it")
+    descend = [position for position in lines if position[2] < 0.05]
+    assert len(descend) == 1, "then straight down to the grasp"
 
 
 def test_a_descent_with_no_straight_line_takes_a_short_joint_move_but_never_a_sweep() -> None:
@@ -831,7 +836,10 @@ def test_a_finger_does_not_come_down_through_an_open_box_s_rim() -> None:
     assert fingers_clear(boxed, grasp, 0.0) and fingers_clear(loose, grasp, 0.0), "both pass the height test"
     assert not fingers_off_fixtures(boxed, grasp, 0.0), "the rim is a fixture: the finger would land on it"
     assert fingers_off_fixtures(loose, grasp, 0.0), "an item there slides aside"
-    assert fingers_off_fixtures(boxed, np.array([0.2275, 0.0, 0.115]), 0.0), "the tips above the rim: clear"
+    assert fingers_off_fixtures(boxed, np.array([0.2275, 0.0, 0.116]), 0.0), "the tips 6 mm above the rim: clear"
+    # Stress multi_pile 743: the tips 1 mm under a rim the map read level with them; the finger landed on it.
+    assert not fingers_off_fixtures(boxed, np.array([0.2275, 0.0, 0.109]), 0.0), "the tips level with the rim"
+    assert not fingers_off_fixtures(boxed, np.array([0.2275, 0.0, 0.113]), 0.0), "3 mm over it: too close"
     across = np.array([0.23, 0.0, 0.09])  # closing along y: both fingers over the heap item and the floor
     assert fingers_off_fixtures(boxed, across, math.pi / 2)
 

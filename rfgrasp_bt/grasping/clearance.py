@@ -86,8 +86,9 @@ PATCH_BAND = 0.005
 #: A top patch reaching farther than this (m) along some direction is a fixture's (an open box's rim, a divider's
 #: ridge, a box's top), no loose item: the cell's items are 3.5-7 cm across.
 FIXTURE_EXTENT = 0.12
-#: A fixture's top at most this much (m) above the fingertips is map noise, not in their way.
-FIXTURE_TOUCH = 0.003
+#: An open finger's tips stay this far (m) above a fixture's top under them: a rim read level with the tips is one
+#: the finger lands on (stress multi_pile 743: a rim 1 mm over the tips, 18 contacts in one grasp).
+FIXTURE_GAP = 0.005
 #: Directions (rad) along which a patch's reach is measured for :data:`FIXTURE_EXTENT`.
 _FIXTURE_YAWS = (0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4)
 
@@ -147,7 +148,7 @@ def fingers_off_fixtures(
     :func:`fingers_clear` lets a finger land on a top as high as the one grasped, since loose clutter slides
     aside; an open box's rim does not (stress multi_pile seeds 483, 492, 498: a heap item grasped 8.6 cm up,
     the fingertips to 7.6 cm, one finger on the 10 cm rim of the box the heap lies in). No cell under a finger's
-    footprint (as :func:`fingers_clear` draws it) over :data:`FIXTURE_TOUCH` above the fingertips, and above the
+    footprint (as :func:`fingers_clear` draws it) higher than :data:`FIXTURE_GAP` below the fingertips, and above the
     table, may be a fixture's (:func:`fixture_tops`). Pass the seen map (:meth:`WorkspaceMap.heightmaps`): the
     cautious map's 1 cm steps join patches. ``fixtures``: :func:`fixture_tops` of the map, to share its work over
     many checks.
@@ -169,9 +170,7 @@ def fingers_off_fixtures(
         cells = heightmaps.world_to_pixel(points.reshape(-1, 2))  # a cell read twice is judged alike
         cells = cells[heightmaps.contains(cells)]
         heights = heightmaps.height[cells[:, 0], cells[:, 1]]
-        pushed = cells[
-            (heights > max(tips + FIXTURE_TOUCH, TABLE_LEVEL)) & heightmaps.observed[cells[:, 0], cells[:, 1]]
-        ]
+        pushed = cells[(heights > max(tips - FIXTURE_GAP, TABLE_LEVEL)) & heightmaps.observed[cells[:, 0], cells[:, 1]]]
         if len(pushed) and bool(np.any(is_fixture(pushed))):
             return False
     return True

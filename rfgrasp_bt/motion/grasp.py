@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..ik.lines import line_joints
 from ..interfaces import Robot
 from ..kinematics import CAMERA_BODY_SIZE, UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
@@ -145,6 +146,7 @@ class GraspPrimitive:
         self._phase_ticks = 0
         self._commanded = False
         self._flipped = False
+        self._then_down: np.ndarray | None = None  # the approach's straight way down after a branch change above
         self._lift_start = np.zeros(3)
         self.outcome: GraspOutcome | None = None
 
@@ -225,7 +227,11 @@ class GraspPrimitive:
         The branch comes from the grasp pose itself (solved first, then the pose above it seeded from
         that): a straight line keeps the branch the arm is on, which may reach the pose above but not the
         one below (an arm folded back over its base), and every retry would then end the same way. The
-        line is taken when it ends on that branch, a joint move to it otherwise. The grasp pose's IK starts
+        line is taken when it ends on that branch (:func:`~rfgrasp_bt.ik.lines.line_joints`: the branch the robot
+        follows along it), a joint move to it otherwise: where the tool stands higher than the pose above, the joint
+        move changes branch over the grasp at the tool's height and a straight line then comes down, since a joint
+        move that also descends swings the open fingers low on its way (stress prioritized_sorting 730: the wrist
+        flipped during a 28 cm descent and a finger struck a box's top edge). The grasp pose's IK starts
         from where the arm stood when the primitive was made, as a grasp check's does (``arm_reaches``): the
         rise may take the arm where IK lands on another branch (stress single_target seed 417: the base
         turned 2.3 rad and the elbow over, and the wrist came down on the box the checked branch cleared).
@@ -235,9 +241,19 @@ class GraspPrimitive:
         q_above = None if q_grasp is None else self.robot.solve_ik(above, seed=q_grasp)
         if q_above is None:
             return False
-        q_line_end = self.robot.solve_ik(above)
-        same_branch = q_line_end is not None and joint_step(q_line_end, q_above) <= MAX_DESCEND_JOINT_STEP
-        if same_branch and self.robot.command_tool_pose(above, linear=True):
+        here = self.robot.tool_pose()
+        line = line_joints(self.robot.solve_ik, here, above, self.robot.joint_positions())
+        on_branch = line is not None and joint_step(line[-1], q_above) <= MAX_DESCEND_JOINT_STEP
+        if on_branch and self.robot.command_tool_pose(above, linear=True):
+            return True
+        high = above.copy()
+        high[2, 3] = max(float(here[2, 3]), float(above[2, 3]))
+        q_high = self.robot.solve_ik(high, seed=q_above)
+        down = None if q_high is None else line_joints(self.robot.solve_ik, high, above, q_high)
+        if high[2, 3] > above[2, 3] and down is not None and joint_step(down[-1], q_above) <= MAX_DESCEND_JOINT_STEP:
+            assert q_high is not None
+            self.robot.command_joints(q_high)
+            self._then_down = above
             return True
         self.robot.command_joints(q_above)
         return True
@@ -281,6 +297,11 @@ class GraspPrimitive:
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds
             # the fingers where they are, which would stop them squeezing what they hold.
             self.robot.stop()
+        if self.phase == "approach" and settled and self._then_down is not None:
+            pose, self._then_down = self._then_down, None
+            if self.robot.command_tool_pose(pose, linear=True):  # the approach's way down, on the new branch
+                self._phase_ticks = 0
+                return True
         if self.phase in ("approach", "turn"):  # a turn stopped half way leaves the tool off the pose above too
             short = float(np.linalg.norm(self.robot.tool_pose()[:3, 3] - self._pose(self.approach_height)[:3, 3]))
             if short > APPROACH_BLOCKED:
