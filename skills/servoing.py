@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rfgrasp_bt.config import WORKSPACE, ServoingConfig
+from rfgrasp_bt.ik.lines import line_joints
 from rfgrasp_bt.interfaces import CameraFrame, Robot, TagEstimate
 from rfgrasp_bt.kinematics import ArmModel, arm_spheres, sphere_centres
 from rfgrasp_bt.motion import ALL_SPHERES, move_straight_or_joint, way_clear
@@ -358,10 +359,16 @@ class RFVisualServo(Skill):
                 route.append(pose @ camera_to_tool)
             if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES, joints_allowed=elbow_up):
                 continue  # the route clears the boxes with the camera, not with the forearm (paper M5N15/23)
-            # Where its very first steps go deeper into unseen space there is no shorter way: the route is taken whole
-            # (stress multi_pile seed 452: from a start with one frame in the map every route did, and the search
-            # stalled out).
-            seen = seen_route(world_map, robot, route, planner.arm) or route
+            # Where its very first steps go deeper into unseen space there is no shorter way: a route that starts
+            # with a straight line is taken whole (stress multi_pile seed 452: from a start with one frame in the map
+            # every route did, and the search stalled out); one that starts with a joint move, which swings the
+            # tool end through space far off the line, is not (stress single_target 759: the fingers 13 cm deep
+            # in unseen space, on a box).
+            seen = seen_route(world_map, robot, route, planner.arm)
+            if not seen:
+                if line_joints(robot.solve_ik, robot.tool_pose(), route[0], robot.joint_positions()) is None:
+                    continue
+                seen = route
             self._reseed_view, self._route = goal[:3, 3].copy(), seen
             where = np.round(goal[:3, 3], 2).tolist()
             self.feedback_message = f"search stalled: moving the camera to a view of the tag at {where}"
