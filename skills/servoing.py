@@ -45,7 +45,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rfgrasp_bt.config import WORKSPACE, ServoingConfig
-from rfgrasp_bt.ik.lines import line_joints
 from rfgrasp_bt.interfaces import CameraFrame, Robot, TagEstimate
 from rfgrasp_bt.kinematics import ArmModel, arm_spheres, sphere_centres
 from rfgrasp_bt.motion import ALL_SPHERES, move_straight_or_joint, way_clear
@@ -144,16 +143,22 @@ def seen_route(world_map: WorkspaceMap, robot: Robot, route: list[np.ndarray], a
     """A route of straight tool legs (poses, from where the tool is) up to the first of its IK samples
     (:func:`~rfgrasp_bt.motion.links.way_samples`, as :func:`~rfgrasp_bt.motion.way_clear` checks them) that
     :func:`seen_prefix` stops at: the route ends there, at that leg's last sample before it; the route itself where
-    none does. A reseed's way to a view of the tag, planned over the mapped boxes, goes down into space no frame saw
-    as a plan would (paper M5N15 seed 72: the last leg down to the view put a finger on a box no frame had seen, six
-    times); the next frame shows what stands there.
+    none does, or where the very first sample does on a straight leg; [] where it does on a joint move. A reseed's
+    way to a view of the tag, planned over the mapped boxes, goes down into space no frame saw as a plan would (paper
+    M5N15 seed 72: the last leg down to the view put a finger on a box no frame had seen, six times); the next frame
+    shows what stands there.
     """
     samples = list(way_samples(robot, route))
     kept = len(seen_prefix(world_map, robot.joint_positions(), [q for _, _, q in samples], arm))
     if kept == len(samples):
         return route
     if kept == 0:
-        return []
+        # Where its very first steps go deeper into unseen space there is no shorter way: a route that starts with a
+        # straight line is taken whole (stress multi_pile seed 452: from a start with one frame in the map every
+        # route did, and the search stalled out); one that starts with a joint move, which swings the tool end
+        # through space far off the line, is not (stress single_target 759: the fingers 13 cm deep in unseen space,
+        # on a box).
+        return route if samples[0][1] is not None else []
     leg, pose, _ = samples[kept - 1]
     return route[:leg] if pose is None else [*route[:leg], pose]  # a joint move is taken whole or not at all
 
@@ -359,16 +364,9 @@ class RFVisualServo(Skill):
                 route.append(pose @ camera_to_tool)
             if not way_clear(robot, world_map.obstacle_distance, route, prefixes=ALL_SPHERES, joints_allowed=elbow_up):
                 continue  # the route clears the boxes with the camera, not with the forearm (paper M5N15/23)
-            # Where its very first steps go deeper into unseen space there is no shorter way: a route that starts
-            # with a straight line is taken whole (stress multi_pile seed 452: from a start with one frame in the map
-            # every route did, and the search stalled out); one that starts with a joint move, which swings the
-            # tool end through space far off the line, is not (stress single_target 759: the fingers 13 cm deep
-            # in unseen space, on a box).
             seen = seen_route(world_map, robot, route, planner.arm)
             if not seen:
-                if line_joints(robot.solve_ik, robot.tool_pose(), route[0], robot.joint_positions()) is None:
-                    continue
-                seen = route
+                continue  # it starts with a joint move into space no frame saw
             self._reseed_view, self._route = goal[:3, 3].copy(), seen
             where = np.round(goal[:3, 3], 2).tolist()
             self.feedback_message = f"search stalled: moving the camera to a view of the tag at {where}"

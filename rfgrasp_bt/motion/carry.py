@@ -31,6 +31,7 @@ __all__ = [
     "carry_steps",
     "lowering_steps",
     "release_height_clear_of",
+    "release_clearances",
     "walls_distance",
 ]
 
@@ -153,6 +154,23 @@ def walls_distance(place: Place) -> Callable[[np.ndarray], np.ndarray]:
     return lambda points: np.linalg.norm(np.maximum(np.maximum(low - points, points - high), 0.0), axis=-1)
 
 
+def release_clearances(
+    robot: Robot, obstacle_distance: Callable[[np.ndarray], np.ndarray], prefixes: tuple[str, ...]
+) -> Callable[[np.ndarray, float], np.ndarray | None]:
+    """(a spot's xy, a tool height) -> how far (m) each collision sphere named with one of ``prefixes`` stands from
+    what ``obstacle_distance`` measures, with the tool top-down there at the yaw it has now (IK from where the arm
+    is); None where that pose has no IK. What a release is checked by, over a bin or a free spot."""
+    clearances = link_clearances(obstacle_distance, prefixes)
+    yaw = tool_yaw(robot.tool_pose())
+    q = robot.joint_positions()
+
+    def at(xy: np.ndarray, height: float) -> np.ndarray | None:
+        solved = robot.solve_ik(top_down_pose((float(xy[0]), float(xy[1]), float(height)), yaw), seed=q)
+        return None if solved is None else clearances(solved)
+
+    return at
+
+
 def release_height_clear_of(robot: Robot, spot: np.ndarray, height: float, place: Place) -> float:
     """The lowest tool height from ``height`` up to :data:`CARRY_HEIGHT` at which the upper arm and forearm, at the
     release pose over ``spot`` (IK from where the arm is: the carry and the lowering keep its branch), keep
@@ -160,13 +178,11 @@ def release_height_clear_of(robot: Robot, spot: np.ndarray, height: float, place
 
     On the folded branch that reaches a bin near the base the forearm runs below the tool, and lowered to the usual
     release height it met the bin's wall (stress sorting 682, 683, 690, 695: one contact each)."""
-    clearances = link_clearances(walls_distance(place), ("upper_arm", "forearm"))
-    yaw = tool_yaw(robot.tool_pose())
-    q = robot.joint_positions()
+    clearances = release_clearances(robot, walls_distance(place), ("upper_arm", "forearm"))
     level = float(height)
     while level < CARRY_HEIGHT:
-        solved = robot.solve_ik(top_down_pose((float(spot[0]), float(spot[1]), level), yaw), seed=q)
-        if solved is None or bool(np.all(clearances(solved) >= ARM_CLEARANCE)):
+        at_level = clearances(spot, level)
+        if at_level is None or bool(np.all(at_level >= ARM_CLEARANCE)):
             return level  # out of reach there: the lowering stops where it can, as before
         level += RELEASE_RAISE_STEP
     return CARRY_HEIGHT

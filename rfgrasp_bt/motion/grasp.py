@@ -33,6 +33,7 @@ from ..ik.lines import line_joints
 from ..interfaces import Robot
 from ..kinematics import CAMERA_BODY_SIZE, UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
+from .links import WAY_SAMPLES
 from .moves import move_straight_or_joint
 from .poses import joint_step, top_down_pose, yaw_near
 from .wrist import WristTurn
@@ -242,14 +243,14 @@ class GraspPrimitive:
         if q_above is None:
             return False
         here = self.robot.tool_pose()
-        line = line_joints(self.robot.solve_ik, here, above, self.robot.joint_positions())
+        line = line_joints(self.robot.solve_ik, here, above, self.robot.joint_positions(), WAY_SAMPLES)
         on_branch = line is not None and joint_step(line[-1], q_above) <= MAX_DESCEND_JOINT_STEP
         if on_branch and self.robot.command_tool_pose(above, linear=True):
             return True
         high = above.copy()
         high[2, 3] = max(float(here[2, 3]), float(above[2, 3]))
         q_high = self.robot.solve_ik(high, seed=q_above)
-        down = None if q_high is None else line_joints(self.robot.solve_ik, high, above, q_high)
+        down = None if q_high is None else line_joints(self.robot.solve_ik, high, above, q_high, WAY_SAMPLES)
         if high[2, 3] > above[2, 3] and down is not None and joint_step(down[-1], q_above) <= MAX_DESCEND_JOINT_STEP:
             assert q_high is not None
             self.robot.command_joints(q_high)

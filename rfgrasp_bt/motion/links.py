@@ -29,6 +29,7 @@ __all__ = [
     "without_arm",
     "way_clear",
     "way_samples",
+    "joint_move_samples",
     "joint_move_clear",
 ]
 
@@ -81,6 +82,14 @@ def link_clearances(
     return lambda q: obstacle_distance(sphere_centres(q, base, arm, spheres)) - radii
 
 
+def joint_move_samples(q_from: np.ndarray, q_to: np.ndarray) -> list[np.ndarray]:
+    """The joints a joint move from ``q_from`` to ``q_to`` passes (a straight line in joint space), at least
+    :data:`WAY_SAMPLES` and at most :data:`JOINT_MOVE_STEP` of the largest joint turn apart, ``q_to`` last."""
+    start, goal = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
+    samples = max(WAY_SAMPLES, int(np.ceil(np.max(np.abs(goal - start)) / JOINT_MOVE_STEP)))
+    return [start + f * (goal - start) for f in np.linspace(0.0, 1.0, samples + 1)[1:]]
+
+
 def way_samples(
     robot: Robot, corners: Sequence[np.ndarray], arm: ArmModel = UR5E
 ) -> Iterator[tuple[int, np.ndarray | None, np.ndarray]]:
@@ -101,11 +110,10 @@ def way_samples(
             for k, q in enumerate(line, 1):
                 yield leg, pose_interpolation(leg_start, leg_end, k / WAY_SAMPLES), q
         elif (goal := robot.solve_ik(leg_end, seed=q)) is not None:
-            turns = max(WAY_SAMPLES, int(np.ceil(np.max(np.abs(goal - q)) / JOINT_MOVE_STEP)))
-            start_q = q
-            for f in np.linspace(0.0, 1.0, turns + 1)[1:]:
-                q = start_q + f * (goal - start_q)
-                yield leg, None, q
+            joint_move = joint_move_samples(q, goal)
+            for sample in joint_move:
+                yield leg, None, sample
+            q = joint_move[-1]
         leg_start = leg_end if line is not None else tool_pose(q, WORKSPACE.base_pose(), arm)
 
 
@@ -147,7 +155,5 @@ def joint_move_clear(
     a divider). A sphere closer than that at the start may come at most 5 mm closer, as in :func:`way_clear`."""
     clearances = link_clearances(obstacle_distance, prefixes, arm)
     start = robot.joint_positions() if q_from is None else np.asarray(q_from, dtype=float)
-    goal = np.asarray(q_to, dtype=float)
     needed = np.minimum(ARM_CLEARANCE, clearances(start) - 0.005)
-    samples = max(WAY_SAMPLES, int(np.ceil(np.max(np.abs(goal - start)) / JOINT_MOVE_STEP)))
-    return all(np.all(clearances(start + f * (goal - start)) >= needed) for f in np.linspace(0.0, 1.0, samples + 1)[1:])
+    return all(np.all(clearances(q) >= needed) for q in joint_move_samples(start, q_to))

@@ -11,8 +11,8 @@ import numpy as np
 from ..config import WORKSPACE
 from ..interfaces import Place, Robot
 from ..skill import SkillContext
-from .links import ALL_SPHERES, ARM_CLEARANCE, link_clearances
-from .poses import tool_yaw, top_down_pose
+from .carry import release_clearances
+from .links import ALL_SPHERES, ARM_CLEARANCE
 
 if TYPE_CHECKING:  # scipy is imported when a map is built, not when the motion layer loads
     from ..perception.heightmap import HeightMaps
@@ -86,17 +86,16 @@ def release_clear(
     robot: Robot, obstacle_distance: Callable[[np.ndarray], np.ndarray], height: float
 ) -> Callable[[np.ndarray], bool]:
     """A spot's xy -> whether the whole arm (camera, palm and links) keeps :data:`~.links.ARM_CLEARANCE` from the
-    map with the tool ``height`` over it, the yaw kept (IK from where the arm is).
+    map with the tool ``height`` over it (:func:`~.carry.release_clearances`).
 
     A flat, empty patch of table can lie right beside a tall box: lowered to release, the wrist camera, which
     stands out to the side of the tool, met the box's face (stress multi_pile 682; the map showed it 1 cm from the
     camera's sphere)."""
-    clearances = link_clearances(obstacle_distance, ALL_SPHERES)
-    yaw = tool_yaw(robot.tool_pose())
+    clearances = release_clearances(robot, obstacle_distance, ALL_SPHERES)
 
     def clear(xy: np.ndarray) -> bool:
-        q = robot.solve_ik(top_down_pose((float(xy[0]), float(xy[1]), height), yaw))
-        return q is not None and bool(np.all(clearances(q) >= ARM_CLEARANCE))
+        at_release = clearances(xy, height)
+        return at_release is not None and bool(np.all(at_release >= ARM_CLEARANCE))
 
     return clear
 
