@@ -108,17 +108,17 @@ def test_named_scenarios_compare_with_the_generalized_tasks(tmp_path: Path) -> N
 
 def test_grasps_that_held_nothing_are_counted_by_why() -> None:
     pairs = [
-        make("rfgrasp", 3, 10, 0, grasp_attempts=3, grasp_failures={"nothing_held": 1, "descent_blocked": 1}),
-        make("rfgrasp", 3, 10, 1, grasp_attempts=2, grasp_failures={"nothing_held": 1, "refused": 2}),
+        make("rfgrasp", 3, 10, 0, grasp_attempts=4, grasp_failures={"nothing_held": 1, "descent_blocked": 1}),
+        make("rfgrasp", 3, 10, 1, grasp_attempts=2, grasp_failures={"descent_deflected": 1, "refused": 2}),
         make("baseline", 3, 10, 0),
     ]
     md = render_summary([s for s, _ in pairs], {r.trial_id: r for _, r in pairs}, "t")
     header = (
-        "| System | attempts | held nothing | unreachable | approach blocked | descent blocked | lift stalled "
-        "| jaws forced | nothing held | refused (no attempt) |"
+        "| System | attempts | held nothing | unreachable | approach blocked | descent blocked | descent deflected "
+        "| lift stalled | jaws forced | nothing held | refused (no attempt) |"
     )
     assert header in md
-    assert "| RF-Grasp | 5 | 3 | 0 | 0 | 1 | 0 | 0 | 2 | 2 |" in md
+    assert "| RF-Grasp | 6 | 3 | 0 | 0 | 1 | 1 | 0 | 0 | 1 | 2 |" in md
     assert "| Baseline |" not in md.split("by why")[1].split("##")[0], "no failures recorded: no row"
 
 

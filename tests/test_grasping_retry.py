@@ -550,6 +550,51 @@ def test_a_descent_with_no_straight_line_takes_a_short_joint_move_but_never_a_sw
     assert not primitive.outcome.reached and not primitive.outcome.holding
 
 
+class _PushedAside(_RecordingRobot):
+    """A descent whose finger lands on something that holds: the arm yields sideways and is still moving."""
+
+    def __init__(self, start: np.ndarray, push: float) -> None:
+        super().__init__(start)
+        self.push = push
+        self.moving = False
+        self.stops = 0
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        if linear and pose[2, 3] < 0.05:  # the descent: the tool gets 8 cm down, then is pushed aside
+            self.commands.append((pose[:3, 3].copy(), linear))
+            self._pose = top_down_pose(pose[:3, 3] + np.array([0.0, self.push, 0.04]), 0.0)
+            self.moving = True
+            return True
+        return super().command_tool_pose(pose, linear)
+
+    def motion_done(self) -> bool:
+        return not self.moving
+
+    def stop(self) -> None:
+        self.stops += 1
+        self.moving = False
+
+
+def test_a_descent_pushed_aside_stops_there_and_fails_without_closing() -> None:
+    """Stress single_target 769: a finger on an item beside a divider pushed the tool 2 cm sideways during the
+    descent and the palm struck the divider; the descent now stops once the tool leaves its line."""
+    grasp = np.array([0.2, 0.0, 0.02])
+    pushed = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.015)
+    primitive = GraspPrimitive(pushed, grasp, 0.0, 0.05)  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected"
+    assert "pushed 15 mm aside" in primitive.outcome.reason
+    assert pushed.stops == 1 and pushed.gripper_commands == [GRIPPER_OPEN], "stopped there, the jaws never closed"
+    slight = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.003)  # within the arm's tracking: the grasp goes on
+    primitive = GraspPrimitive(slight, grasp, 0.0, 0.05)  # type: ignore[arg-type]
+    while primitive.phase != "descend":
+        primitive.tick()
+    for _ in range(5):
+        primitive.tick()
+    assert primitive.phase == "descend" and primitive.outcome is None and slight.stops == 0
+
+
 def _maps_with_wall() -> HeightMaps:
     """The scene of ``_scene_maps`` plus a 22 cm wall 6 cm from the box centre in +y (outside the RF crop)."""
     maps = _scene_maps()

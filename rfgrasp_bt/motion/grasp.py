@@ -6,7 +6,8 @@ descent can use) -> turn (only where the grasp needs the other wrist configurati
 move into it above the grasp) -> descend (straight line) -> close -> lift (straight line) -> done. The
 transit height clears what the map shows between the tool and the grasp, so the arm never sweeps through an
 occluder on the way in; an approach that still ends short of the grasp (stopped by something the map missed)
-ends the attempt there. Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
+ends the attempt there, as does a straight descent that something pushes off its line (:data:`DESCENT_DEFLECTION`).
+Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
 :meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
 settled and returns whether the primitive is still running. A phase that does not settle within its
 time budget (:data:`PHASE_TIMEOUTS`: a descent stalled on something, an arm tracking a load) is
@@ -34,7 +35,7 @@ from ..interfaces import Robot
 from ..kinematics import CAMERA_BODY_SIZE, UR5E, ArmModel
 from .gripper import GRIPPER_OPEN, HELD_AFTER_LIFT
 from .links import WAY_SAMPLES
-from .moves import move_straight_or_joint
+from .moves import short_joint_move
 from .poses import joint_step, top_down_pose, yaw_near
 from .wrist import WristTurn
 
@@ -43,6 +44,7 @@ __all__ = [
     "APPROACH_BLOCKED",
     "APPROACH_HEIGHT",
     "DESCENT_BLOCKED",
+    "DESCENT_DEFLECTION",
     "JAWS_FORCED",
     "MAX_DESCEND_JOINT_STEP",
     "PHASE_TIMEOUTS",
@@ -61,6 +63,10 @@ MAX_DESCEND_JOINT_STEP = 1.0
 #: A descent that ends this far (m) above the grasp point was stopped by something in the way (a box top,
 #: a divider under a finger): closing there grasps nothing and pressing on strikes it again.
 DESCENT_BLOCKED = 0.03
+#: A straight descent whose tool is pushed this far (m) off its line has a finger on something that does not give
+#: way: the arm yields sideways, toward whatever stands beside the grasp (stress single_target 769: a finger on an
+#: item beside a divider pushed the tool 2 cm, into the divider). A UR arm would stop on the force; so does this.
+DESCENT_DEFLECTION = 0.006
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
@@ -72,7 +78,15 @@ JAWS_FORCED = 0.002
 #: Seconds each phase may take before the primitive moves on from wherever the robot is.
 PHASE_TIMEOUTS = {"open": 2.0, "rise": 3.0, "approach": 6.0, "turn": 6.0, "descend": 4.0, "close": 2.0, "lift": 3.0}
 #: Why a grasp held nothing (:attr:`GraspOutcome.failure`), in the order the primitive can meet them.
-GRASP_FAILURES = ("unreachable", "approach_blocked", "descent_blocked", "lift_stalled", "jaws_forced", "nothing_held")
+GRASP_FAILURES = (
+    "unreachable",
+    "approach_blocked",
+    "descent_blocked",
+    "descent_deflected",
+    "lift_stalled",
+    "jaws_forced",
+    "nothing_held",
+)
 
 
 @dataclass
@@ -143,6 +157,7 @@ class GraspPrimitive:
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
         self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
         self._heights: list[float] = []  # tool heights of the current descent, one per tick
+        self._descent_line: tuple[np.ndarray, np.ndarray] | None = None  # tool xy at its ends; None: a joint move
         self.phase = "open"
         self._phase_ticks = 0
         self._commanded = False
@@ -163,6 +178,16 @@ class GraspPrimitive:
         holds them apart as an item would, but does not come up."""
         start, goal = float(self._lift_start[2]), float(self.position[2]) + self.lift_height
         return float(self.robot.tool_pose()[2, 3]) < start + 0.5 * (goal - start)
+
+    def _pushed_aside(self) -> float:
+        """How far (m) the tool stands off the straight descent's line, in xy (0 outside a straight descent)."""
+        if self.phase != "descend" or self._descent_line is None:
+            return 0.0
+        start, end = self._descent_line
+        tool = self.robot.tool_pose()[:2, 3]
+        span = end - start
+        along = float(np.clip(np.dot(tool - start, span) / max(float(np.dot(span, span)), 1e-12), 0.0, 1.0))
+        return float(np.linalg.norm(tool - (start + along * span)))
 
     def _descent_stalled(self) -> bool:
         """Whether a descent has stopped going down (a finger on a box top): over the last
@@ -266,7 +291,12 @@ class GraspPrimitive:
     def _descend(self) -> bool:
         """Straight down to the grasp; where the line has no IK all the way (a wrist near a limit), a short
         joint move that keeps the arm on its branch (no joint turns more than ``MAX_DESCEND_JOINT_STEP``)."""
-        return move_straight_or_joint(self.robot, self._pose(0.0), max_joint_step=MAX_DESCEND_JOINT_STEP)
+        start = self.robot.tool_pose()[:2, 3].copy()
+        if self.robot.command_tool_pose(self._pose(0.0), linear=True):
+            self._descent_line = (start, self.position[:2].copy())
+            return True
+        self._descent_line = None  # a joint move's tool leaves the vertical: nothing to hold it to
+        return short_joint_move(self.robot, self._pose(0.0), MAX_DESCEND_JOINT_STEP)
 
     def tick(self) -> bool:
         """Advance by one control period's worth of decisions; True while still running."""
@@ -291,6 +321,13 @@ class GraspPrimitive:
             self._heights.clear()
             return True
         self._phase_ticks += 1
+        if (aside := self._pushed_aside()) > DESCENT_DEFLECTION:
+            self.robot.stop()
+            self._finish(
+                f"the descent was pushed {1000 * aside:.0f} mm aside: a finger came down on something that holds",
+                "descent_deflected",
+            )
+            return False
         settled = self.robot.motion_done()
         if not settled and self._phase_ticks < self.max_phase_ticks[self.phase] and not self._descent_stalled():
             return True

@@ -7,7 +7,7 @@ import numpy as np
 from ..interfaces import Robot
 from .poses import joint_step
 
-__all__ = ["move_straight_or_joint"]
+__all__ = ["move_straight_or_joint", "short_joint_move"]
 
 
 def move_straight_or_joint(robot: Robot, pose: np.ndarray, max_joint_step: float | None = None) -> bool:
@@ -22,6 +22,12 @@ def move_straight_or_joint(robot: Robot, pose: np.ndarray, max_joint_step: float
         return True
     if max_joint_step is None:
         return robot.command_tool_pose(pose, linear=False)
+    return short_joint_move(robot, pose, max_joint_step)
+
+
+def short_joint_move(robot: Robot, pose: np.ndarray, max_joint_step: float) -> bool:
+    """Command a joint move to ``pose`` solved from the current joints; False (nothing commanded) where there is no
+    solution or a joint would turn more than ``max_joint_step`` (rad): the move stays on the arm's IK branch."""
     q = robot.solve_ik(pose)
     if q is None or joint_step(q, robot.joint_positions()) > max_joint_step:
         return False
