@@ -20,11 +20,14 @@ from rfgrasp_bt.motion import (
     CARRY_HEIGHT,
     MIN_CARRY_RADIUS,
     MotionScript,
+    Pause,
     ToolMove,
     carry_waypoints,
     free_spot_near,
     set_aside_spot,
+    top_down_pose,
 )
+from rfgrasp_bt.motion.script import BLOCKED_TICKS, MAX_STEP_TICKS
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.perception.rf_reads import attributes_match, fuse_reads, tag_follows_tool
 from rfgrasp_bt.skill import OFFLOAD, BlackboardRef, SkillContext, Status
@@ -144,6 +147,56 @@ def test_motion_script_reports_unreachable_poses() -> None:
     script = MotionScript(world.robot, [ToolMove((0.9, 0.0, 0.2), label="far")])
     assert script.advance() == Status.FAILURE
     assert script.error == "step 'far': no IK solution for the tool at (0.90, 0.00, 0.20)"
+
+
+class _StuckArm:
+    """An arm that stops at ``stuck_at`` on its way (a link on something) and never settles there."""
+
+    def __init__(self, stuck_at: tuple[float, float, float]) -> None:
+        self.pose = top_down_pose(np.array(stuck_at), 0.0)
+        self.stops = 0
+
+    def command_tool_pose(self, pose: np.ndarray, linear: bool = False) -> bool:
+        return True
+
+    def tool_pose(self) -> np.ndarray:
+        return self.pose
+
+    def joint_positions(self) -> np.ndarray:
+        return np.zeros(6)
+
+    def motion_done(self) -> bool:
+        return False
+
+    def gripper_opening(self) -> float:
+        return 0.0
+
+    def stop(self) -> None:
+        self.stops += 1
+
+
+def _advance_until_done(script: MotionScript) -> tuple[Status, int]:
+    for ticks in range(1, MAX_STEP_TICKS + 10):
+        status = script.advance()
+        if status != Status.RUNNING:
+            return status, ticks
+    return status, ticks
+
+
+def test_a_move_the_arm_stops_on_far_from_its_end_fails_at_once_and_the_arm_is_stopped() -> None:
+    """Stress soft_cover 778 pressed an arm on a box for MAX_STEP_TICKS ticks on each try."""
+    arm = _StuckArm((0.30, 0.10, 0.30))
+    script = MotionScript(arm, [ToolMove((0.30, 0.20, 0.30), label="look down")])  # type: ignore[arg-type]
+    status, ticks = _advance_until_done(script)
+    assert status == Status.FAILURE and ticks <= BLOCKED_TICKS + 3 and arm.stops == 1
+    assert script.error.startswith("step 'look down' blocked 10 cm short of its end: the arm stopped moving")
+
+
+def test_a_move_the_arm_stops_on_next_to_its_end_is_done_and_the_next_step_runs() -> None:
+    arm = _StuckArm((0.30, 0.19, 0.30))
+    steps = [ToolMove((0.30, 0.20, 0.30), label="look down"), Pause(2)]
+    status, ticks = _advance_until_done(MotionScript(arm, steps))  # type: ignore[arg-type]
+    assert status == Status.SUCCESS and ticks <= BLOCKED_TICKS + 6 and arm.stops == 1
 
 
 def test_move_home_lifts_first_then_goes_home() -> None:

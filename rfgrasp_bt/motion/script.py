@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 from py_trees.common import Status
 
 from ..interfaces import Robot
@@ -16,10 +17,32 @@ from .gripper import STILL_HOLDING
 from .moves import move_straight_or_joint
 from .poses import top_down_pose
 
-__all__ = ["MAX_STEP_TICKS", "ToolMove", "GripperMove", "Pause", "Step", "MotionScript", "settle_ticks"]
+__all__ = [
+    "BLOCKED_DISTANCE",
+    "BLOCKED_SHIFT",
+    "BLOCKED_TICKS",
+    "BLOCKED_TURN",
+    "MAX_STEP_TICKS",
+    "ToolMove",
+    "GripperMove",
+    "Pause",
+    "Step",
+    "MotionScript",
+    "settle_ticks",
+]
 
 #: Ticks (at the world's control period) one motion step may take before the script gives up.
 MAX_STEP_TICKS = 400
+#: A tool move whose tool moved less than BLOCKED_SHIFT (m) and turned less than BLOCKED_TURN (rad) over BLOCKED_TICKS
+#: ticks before the move settled has stopped on something: the script stops the arm where it stands. Within
+#: BLOCKED_DISTANCE (m) of the step's end the step is done (a link rests on something the map does not show, and
+#: pressing on only strikes it again: stress soft_cover 778, the upper arm on a box beside the base no frame had seen,
+#: 0.01 rad short of the view, pressed for 400 ticks on each of three tries, 21 contacts); farther from it the step
+#: fails at once.
+BLOCKED_TICKS = 10
+BLOCKED_SHIFT = 0.001
+BLOCKED_TURN = 0.005
+BLOCKED_DISTANCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -80,6 +103,7 @@ class MotionScript:
         self.slipped_during: str | None = None
         self._started = False
         self._ticks = 0
+        self._tool_poses: list[np.ndarray] = []  # the tool's pose at each tick of the current tool move
         self._held_opening = held_opening
         labels = [step.label for step in self.steps]
         self._holding_steps = labels.index(holding_until) if holding_until in labels else 0
@@ -100,12 +124,23 @@ class MotionScript:
                 if not self._start(step):
                     return Status.FAILURE
                 self._started, self._ticks = True, 0
+                self._tool_poses.clear()
                 return Status.RUNNING
             self._ticks += 1
             done = self._ticks >= step.ticks if isinstance(step, Pause) else self.robot.motion_done()
             give_up = None if isinstance(step, Pause) else step.give_up_ticks
             if not done and give_up is not None and self._ticks >= give_up:
                 self.robot.stop()
+                done = True
+            if not done and isinstance(step, ToolMove) and give_up is None and self._stopped():
+                self.robot.stop()
+                short = float(np.linalg.norm(self.robot.tool_pose()[:3, 3] - np.asarray(step.position)))
+                if short > BLOCKED_DISTANCE:
+                    self.error = (
+                        f"step '{step.label}' blocked {100 * short:.0f} cm short of its end: the arm stopped "
+                        "moving (a link on something the map does not show)"
+                    )
+                    return Status.FAILURE
                 done = True
             if not done:
                 if self._ticks > MAX_STEP_TICKS:
@@ -115,6 +150,22 @@ class MotionScript:
             self.index += 1
             self._started = False
         return Status.SUCCESS
+
+    def _stopped(self) -> bool:
+        """Whether the tool has stood still (within :data:`BLOCKED_SHIFT` and :data:`BLOCKED_TURN`) for
+        :data:`BLOCKED_TICKS` ticks."""
+        self._tool_poses.append(np.array(self.robot.tool_pose(), dtype=float))
+        if len(self._tool_poses) <= BLOCKED_TICKS:
+            return False
+        window = self._tool_poses[-1 - BLOCKED_TICKS :]
+        first = window[0]
+        for pose in window[1:]:
+            if float(np.linalg.norm(pose[:3, 3] - first[:3, 3])) >= BLOCKED_SHIFT:
+                return False
+            cosine = (float(np.trace(first[:3, :3].T @ pose[:3, :3])) - 1.0) / 2.0
+            if math.acos(min(1.0, max(-1.0, cosine))) >= BLOCKED_TURN:
+                return False
+        return True
 
     def _start(self, step: Step) -> bool:
         if isinstance(step, ToolMove):
