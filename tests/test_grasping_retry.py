@@ -586,7 +586,7 @@ def test_a_descent_pushed_aside_stops_there_and_fails_without_closing() -> None:
     assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected"
     assert "pushed 15 mm aside" in primitive.outcome.reason
     assert pushed.stops == 1 and pushed.gripper_commands == [GRIPPER_OPEN], "stopped there, the jaws never closed"
-    slight = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.003)  # within the arm's tracking: the grasp goes on
+    slight = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.008)  # a finger pushing clutter aside: the grasp goes on
     primitive = GraspPrimitive(slight, grasp, 0.0, 0.05)  # type: ignore[arg-type]
     while primitive.phase != "descend":
         primitive.tick()

@@ -64,9 +64,11 @@ MAX_DESCEND_JOINT_STEP = 1.0
 #: a divider under a finger): closing there grasps nothing and pressing on strikes it again.
 DESCENT_BLOCKED = 0.03
 #: A straight descent whose tool is pushed this far (m) off its line has a finger on something that does not give
-#: way: the arm yields sideways, toward whatever stands beside the grasp (stress single_target 769: a finger on an
-#: item beside a divider pushed the tool 2 cm, into the divider). A UR arm would stop on the force; so does this.
-DESCENT_DEFLECTION = 0.006
+#: way: the arm yields sideways, toward whatever stands beside the grasp (stress single_target 769, 761, multi_pile
+#: 776: a finger on an item beside a divider or an open box pushed the tool 12-21 mm, into the wall). A UR arm would
+#: stop on the force; so does this. A finger that lands on loose clutter and pushes it aside moves the tool 6-10 mm,
+#: on grasps that then lift the target (the grasp environment's search scenes): 6 mm aborted those too.
+DESCENT_DEFLECTION = 0.012
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
