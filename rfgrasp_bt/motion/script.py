@@ -7,6 +7,7 @@ settled, so a skill's ``update()`` calls :meth:`MotionScript.advance` once per t
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,7 +104,7 @@ class MotionScript:
         self.slipped_during: str | None = None
         self._started = False
         self._ticks = 0
-        self._tool_poses: list[np.ndarray] = []  # the tool's pose at each tick of the current tool move
+        self._tool_poses: deque[np.ndarray] = deque(maxlen=BLOCKED_TICKS + 1)  # the current tool move's last poses
         self._held_opening = held_opening
         labels = [step.label for step in self.steps]
         self._holding_steps = labels.index(holding_until) if holding_until in labels else 0
@@ -157,9 +158,8 @@ class MotionScript:
         self._tool_poses.append(np.array(self.robot.tool_pose(), dtype=float))
         if len(self._tool_poses) <= BLOCKED_TICKS:
             return False
-        window = self._tool_poses[-1 - BLOCKED_TICKS :]
-        first = window[0]
-        for pose in window[1:]:
+        first, *rest = self._tool_poses
+        for pose in rest:
             if float(np.linalg.norm(pose[:3, 3] - first[:3, 3])) >= BLOCKED_SHIFT:
                 return False
             cosine = (float(np.trace(first[:3, :3].T @ pose[:3, :3])) - 1.0) / 2.0
