@@ -14,16 +14,25 @@ from py_trees.common import Status
 from scipy.spatial import cKDTree
 from ticking import tick_until_done
 
-from rfgrasp_bt.grasping.clearance import closes_on_item, feasibility, fingers_clear, jaws_span, palm_clears
+from rfgrasp_bt.grasping.clearance import (
+    closes_on_item,
+    feasibility,
+    fingers_clear,
+    fingers_land_free,
+    jaws_span,
+    palm_clears,
+    pushed_grasp_clear,
+    steady_grasp,
+)
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import GRIPPER, UR5E
 from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
-from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, wrist_points
+from rfgrasp_bt.motion.grasp import DESCENT_DEFLECTION_LIMIT, PHASE_TIMEOUTS, wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import GRASP_REPORT, WRIST_CLEAR_Q_FRACTION, AttemptGrasp
+from rfgrasp_bt.skills.grasping import GRASP_REPORT, STEADY_Q_FRACTION, WRIST_CLEAR_Q_FRACTION, AttemptGrasp
 
 torch.set_num_threads(1)
 
@@ -314,6 +323,58 @@ def test_a_grasp_whose_wrist_clears_the_map_is_taken_over_the_best_only_if_the_n
         assert ctx.metrics.as_dict()["grasp_wrist_over_edge"] == 1
 
 
+@pytest.mark.parametrize("fraction", [0.0, STEADY_Q_FRACTION])
+def test_where_a_push_would_take_the_best_grasp_toward_a_wall_a_steady_one_is_taken_if_nearly_as_good(
+    world: object, monkeypatch: pytest.MonkeyPatch, fraction: float
+) -> None:
+    """Stress multi_pile 803: three descents in a heap pushed toward an open box's rim and stopped. Only the
+    network's best is unsteady here: with no floor on Q the skill grasps at the next best and counts it; with the
+    default floor it keeps the best (the heuristic's next candidates are worth far less)."""
+    import rfgrasp_bt.skills.grasping as grasping_skills
+
+    checked: list[GraspDecision] = []
+
+    def steady_grasp(heightmaps: HeightMaps, seen: HeightMaps | None = None) -> Callable[[GraspDecision], bool]:
+        def steady(decision: GraspDecision) -> bool:
+            checked.append(decision)
+            return not _same(checked[0], decision)
+
+        return steady
+
+    monkeypatch.setattr(grasping_skills, "steady_grasp", steady_grasp)
+    monkeypatch.setattr(grasping_skills, "STEADY_Q_FRACTION", fraction)
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.SUCCESS
+    best, taken = checked[0], skill._decision  # type: ignore[union-attr]
+    assert taken is not None
+    if fraction == 0.0:
+        assert not _same(best, taken) and ctx.metrics.as_dict()["grasp_steadier"] == 1
+    else:
+        assert _same(best, taken) and "grasp_steadier" not in ctx.metrics.as_dict()
+
+
+def test_a_finger_on_clutter_beside_a_rim_makes_a_grasp_unsteady_and_on_open_table_does_not() -> None:
+    """Loose clutter under a finger may push the descent aside: steady where the grasp pushed each way still clears
+    (:func:`pushed_grasp_clear`), not beside an open box's 10 cm rim that the push would take the palm onto."""
+    grasp = np.array([0.2, 0.0, 0.02])
+
+    def decision(maps: HeightMaps) -> bool:
+        return steady_grasp(maps)(GraspDecision(0, 0, 0, 1.0, np.zeros((1, 1)), grasp, 0.0))
+
+    assert fingers_land_free(_scene_maps(), grasp, 0.0) and decision(_scene_maps()), "nothing under the fingers"
+    maps = _scene_maps()
+    rows, cols = np.indices(maps.shape)
+    x = maps.origin[0] + (rows + 0.5) * maps.resolution
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(np.abs(x - 0.2475) < 0.01) & (np.abs(y) < 0.01)] = 0.03  # an item under the +x finger
+    assert not fingers_land_free(maps, grasp, 0.0) and decision(maps), "clutter in the open: a push is harmless"
+    maps.height[(y > 0.05) & (y < 0.06) & (np.abs(x - 0.2) < 0.2)] = 0.10  # an open box's rim 5 cm off
+    assert pushed_grasp_clear(maps)(grasp, 0.0), "aimed where it is, the grasp clears the rim"
+    assert not decision(maps), "pushed 22 mm across, the palm comes down on the rim"
+
+
 def test_without_a_look_down_the_skill_refuses_at_once_and_the_arm_stays(
     world: object, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -593,6 +654,39 @@ def test_a_descent_pushed_aside_stops_there_and_fails_without_closing() -> None:
     for _ in range(5):
         primitive.tick()
     assert primitive.phase == "descend" and primitive.outcome is None and slight.stops == 0
+
+
+def _descent_after(robot: _PushedAside, primitive: GraspPrimitive, ticks: int) -> None:
+    while primitive.phase != "descend":
+        primitive.tick()
+    for _ in range(ticks):
+        primitive.tick()
+
+
+def test_a_descent_pushed_aside_goes_on_where_the_pushed_grasp_still_clears_the_map() -> None:
+    """Clutter under a finger slides aside and the grasp then lifts the target; a wall beside the grasp does not
+    give way: pushed toward a 22 cm wall 6 cm off, the palm would meet it and the descent stops."""
+    grasp = np.array([0.2, 0.0, 0.02])
+    open_table = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.015)
+    primitive = GraspPrimitive(open_table, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(_scene_maps()))  # type: ignore[arg-type]
+    _descent_after(open_table, primitive, 5)
+    assert primitive.phase == "descend" and primitive.outcome is None and open_table.stops == 0
+    maps = _scene_maps()
+    cols = np.indices(maps.shape)[1]
+    y = maps.origin[1] + (cols + 0.5) * maps.resolution
+    maps.height[(y > 0.06) & (y < 0.08)] = 0.22
+    assert pushed_grasp_clear(maps)(grasp, 0.0), "aimed where it was, the grasp clears the wall"
+    toward_wall = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.015)
+    primitive = GraspPrimitive(toward_wall, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(maps))  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected"
+    assert toward_wall.stops == 1 and toward_wall.gripper_commands == [GRIPPER_OPEN]
+    far = _PushedAside(np.array([0.2, 0.0, 0.3]), push=DESCENT_DEFLECTION_LIMIT + 0.005)
+    primitive = GraspPrimitive(far, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(_scene_maps()))  # type: ignore[arg-type]
+    while primitive.tick():
+        pass
+    assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected", "pushed too far"
 
 
 def _maps_with_wall() -> HeightMaps:

@@ -30,7 +30,7 @@ from ..interfaces import TagEstimate
 from ..motion import GRIPPER_OPEN, GraspOutcome, GraspPrimitive, top_down_pose
 from ..motion.links import without_arm
 from ..perception.heightmap import HeightMapFusion, HeightMaps
-from .clearance import feasibility, transit_height
+from .clearance import feasibility, pushed_grasp_clear, transit_height
 from .observation import AttentionCrop, color_attention, rf_attention
 from .policy import GraspDecision
 from .rewards import grasp_reward
@@ -212,6 +212,7 @@ class GraspEnvironment:
             decision.yaw,
             world.control_period,
             transit_height=transit_height(self.clearance_maps, tool_xy, decision.position),
+            pushed_clear=pushed_grasp_clear(self.clearance_maps, seen=self.heightmaps),
         )
         while primitive.tick():
             world.step()

@@ -6,7 +6,8 @@ descent can use) -> turn (only where the grasp needs the other wrist configurati
 move into it above the grasp) -> descend (straight line) -> close -> lift (straight line) -> done. The
 transit height clears what the map shows between the tool and the grasp, so the arm never sweeps through an
 occluder on the way in; an approach that still ends short of the grasp (stopped by something the map missed)
-ends the attempt there, as does a straight descent that something pushes off its line (:data:`DESCENT_DEFLECTION`).
+ends the attempt there, as does a straight descent that something pushes off its line (:data:`DESCENT_DEFLECTION`),
+unless the grasp, pushed on that way, still clears the map (loose clutter sliding aside, no wall beside it).
 Everything goes through :class:`rfgrasp_bt.interfaces.Robot`;
 :meth:`GraspPrimitive.tick` never blocks: it issues the next command once the previous motion has
 settled and returns whether the primitive is still running. A phase that does not settle within its
@@ -45,6 +46,8 @@ __all__ = [
     "APPROACH_HEIGHT",
     "DESCENT_BLOCKED",
     "DESCENT_DEFLECTION",
+    "DESCENT_DEFLECTION_LIMIT",
+    "PUSH_MARGIN",
     "JAWS_FORCED",
     "MAX_DESCEND_JOINT_STEP",
     "PHASE_TIMEOUTS",
@@ -69,6 +72,15 @@ DESCENT_BLOCKED = 0.03
 #: stop on the force; so does this. A finger that lands on loose clutter and pushes it aside moves the tool 6-10 mm,
 #: on grasps that then lift the target (the grasp environment's search scenes): 6 mm aborted those too.
 DESCENT_DEFLECTION = 0.012
+#: Given a ``pushed_clear`` check, a descent pushed past :data:`DESCENT_DEFLECTION` goes on while the grasp pushed
+#: :data:`PUSH_MARGIN` (m) farther along the same direction still clears the map (clutter sliding aside, no wall beside
+#: it: stress single_target 818, soft_cover 783, grasps that then lifted the target), checked again each time the
+#: push grows by half the margin or turns by more than :data:`PUSH_TURN` (rad); and stops once pushed farther than
+#: DESCENT_DEFLECTION_LIMIT (m), where the fingers no longer straddle what the grasp was aimed at (single_target 806,
+#: multi_pile 800: pushed 27-29 mm, then lifted the target).
+PUSH_MARGIN = 0.01
+PUSH_TURN = math.pi / 6
+DESCENT_DEFLECTION_LIMIT = 0.05
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
@@ -129,6 +141,7 @@ class GraspPrimitive:
         opening: float = GRIPPER_OPEN,
         wrist_turn: Callable[[np.ndarray, float, float], WristTurn | None] | None = None,
         half_turns: tuple[float, ...] = (0.0, math.pi),
+        pushed_clear: Callable[[np.ndarray, float], bool] | None = None,
     ) -> None:
         """``transit_height``: the world z the tool keeps while it moves across to the grasp (at least
         ``approach_height`` above the grasp point); None for just that. ``opening``: the jaw opening on the
@@ -137,7 +150,10 @@ class GraspPrimitive:
         (:func:`.wrist.wrist_turn` over the map); asked once the half turn and the approach height are set.
         ``half_turns``: the turns of ``yaw`` (0, pi) the grasp may take, the others left out by a check the
         primitive cannot make (:func:`~rfgrasp_bt.grasping.clearance.clear_half_turns`: the wrist camera over a box
-        whose top the height map shows and no voxel does; stress single_target seed 483)."""
+        whose top the height map shows and no voxel does; stress single_target seed 483). ``pushed_clear``:
+        (grasp position, yaw) -> whether the palm and the open fingers clear the map there
+        (:func:`~rfgrasp_bt.grasping.clearance.pushed_grasp_clear`), asked where a descent is pushed aside; without
+        it every push past :data:`DESCENT_DEFLECTION` stops the descent."""
         self.robot = robot
         self._decided_at = robot.joint_positions()  # where a grasp check solved the grasp's IK from (see _approach)
         self.position = np.asarray(position, dtype=float)
@@ -160,6 +176,8 @@ class GraspPrimitive:
         self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
         self._heights: list[float] = []  # tool heights of the current descent, one per tick
         self._descent_line: tuple[np.ndarray, np.ndarray] | None = None  # tool xy at its ends; None: a joint move
+        self._pushed_clear = pushed_clear
+        self._cleared_push: np.ndarray | None = None  # the farthest push (m, xy) last found clear
         self.phase = "open"
         self._phase_ticks = 0
         self._commanded = False
@@ -181,15 +199,38 @@ class GraspPrimitive:
         start, goal = float(self._lift_start[2]), float(self.position[2]) + self.lift_height
         return float(self.robot.tool_pose()[2, 3]) < start + 0.5 * (goal - start)
 
-    def _pushed_aside(self) -> float:
-        """How far (m) the tool stands off the straight descent's line, in xy (0 outside a straight descent)."""
+    def _push(self) -> np.ndarray:
+        """The tool's xy offset (m) from the straight descent's line (zero outside a straight descent)."""
         if self.phase != "descend" or self._descent_line is None:
-            return 0.0
+            return np.zeros(2)
         start, end = self._descent_line
         tool = self.robot.tool_pose()[:2, 3]
         span = end - start
         along = float(np.clip(np.dot(tool - start, span) / max(float(np.dot(span, span)), 1e-12), 0.0, 1.0))
-        return float(np.linalg.norm(tool - (start + along * span)))
+        return tool - (start + along * span)
+
+    def _push_stops(self, push: np.ndarray) -> bool:
+        """Whether a descent pushed by ``push`` (m, xy) must stop: past :data:`DESCENT_DEFLECTION` with no
+        ``pushed_clear`` check, past :data:`DESCENT_DEFLECTION_LIMIT`, or where the grasp pushed
+        :data:`PUSH_MARGIN` farther along the push no longer clears the map."""
+        aside = float(np.linalg.norm(push))
+        if aside <= DESCENT_DEFLECTION:
+            return False
+        if self._pushed_clear is None or aside > DESCENT_DEFLECTION_LIMIT:
+            return True
+        direction = push / aside
+        if self._cleared_push is not None:
+            cleared = float(np.linalg.norm(self._cleared_push))
+            turn = float(np.dot(direction, self._cleared_push)) / cleared
+            if aside + PUSH_MARGIN / 2 <= cleared and turn >= math.cos(PUSH_TURN):
+                return False
+        reach = (aside + PUSH_MARGIN) * direction
+        pushed = self.position.copy()
+        pushed[:2] += reach
+        if not self._pushed_clear(pushed, self.yaw):
+            return True
+        self._cleared_push = reach
+        return False
 
     def _descent_stalled(self) -> bool:
         """Whether a descent has stopped going down (a finger on a box top): over the last
@@ -323,10 +364,11 @@ class GraspPrimitive:
             self._heights.clear()
             return True
         self._phase_ticks += 1
-        if (aside := self._pushed_aside()) > DESCENT_DEFLECTION:
+        if self._push_stops(push := self._push()):
             self.robot.stop()
             self._finish(
-                f"the descent was pushed {1000 * aside:.0f} mm aside: a finger came down on something that holds",
+                f"the descent was pushed {1000 * float(np.linalg.norm(push)):.0f} mm aside: a finger came down on "
+                "something that holds",
                 "descent_deflected",
             )
             return False
