@@ -49,6 +49,7 @@ from rfgrasp_bt.skills.grasping import GRASP_FAILURES_METRIC, remember_tried
 from rfgrasp_bt.skills.rfid import ON_TABLE
 
 if TYPE_CHECKING:
+    from rfgrasp_bt.perception.heightmap import HeightMaps
     from rfgrasp_bt.perception.workspace_map import WorkspaceMap
 
 __all__ = ["LOOK_BACK_HEIGHT", "MoveHome", "SetAside", "PlaceInBin", "RemoveCover", "DragCover"]
@@ -631,13 +632,15 @@ class DragCover(Skill):
         self._map.integrate(frame)
         robot = self.ctx.robot
         reaches = arm_reaches(robot, self._map.obstacle_distance, seed=robot.joint_positions())
-        self._job = self.ctx.compute(self._find, frame, reaches)
+        self._job = self.ctx.compute(self._find, frame, self._map.heightmaps(), reaches)
         self._phase = "plan"
         return self._plan()
 
-    def _find(self, frame: CameraFrame, reaches: Callable[[np.ndarray], bool]) -> CoverDrag | str:
-        """The drag in the look-down frame, or why there is none (in the worker)."""
-        heightmaps = local_heightmaps(frame, self._target.position, DRAG_MAP_HALF_SIZE)
+    def _find(self, frame: CameraFrame, fused: HeightMaps, reaches: Callable[[np.ndarray], bool]) -> CoverDrag | str:
+        """The drag in the look-down frame, or why there is none (in the worker). Where that frame did not see the
+        way (the table beyond the cover, behind the box it leans on or outside the view), the fused map's earlier
+        frames tell (stress soft_cover seed 816: no drag, every grasp refused under the cover)."""
+        heightmaps = local_heightmaps(frame, self._target.position, DRAG_MAP_HALF_SIZE).filled_from(fused)
         return find_cover_drag(heightmaps, self._target.position[:2], reaches, float(self.get("length")))
 
     def _plan(self) -> Status:

@@ -71,6 +71,31 @@ def test_no_drag_without_something_taller_behind_or_over_unseen_table() -> None:
     assert find_cover_drag(blind, TARGET_XY) == "no frame saw the way the fingertips would take"
 
 
+def test_the_way_a_look_down_frame_did_not_see_is_read_from_the_fused_map() -> None:
+    """Stress soft_cover seed 816: the look down over the target did not see the table the drag would end on, and
+    every later grasp under the cover was refused. Filled from a coarser fused map whose earlier frames saw it (and
+    nothing where neither saw), the drag is found; what the frame saw is kept."""
+    maps = _leaning_cover()
+    unseen = maps.observed.copy()
+    beyond = maps.world_to_pixel(np.array([0.0, 0.27]))[1]
+    unseen[:, beyond::-1] = False
+    blind = HeightMaps(maps.color, maps.height, unseen, maps.origin, maps.resolution)
+    coarse = 0.005
+    n = int(round(0.6 / coarse))
+    origin = TARGET_XY - np.array([0.3, 0.5])
+    fused_height = np.zeros((n, n), dtype=np.float32)  # the table's cells; its cover cells are older, lower
+    fused_seen = np.ones((n, n), dtype=bool)
+    fused_seen[: n // 4] = False  # x below TARGET_XY[0] - 0.15: no frame saw there either
+    fused = HeightMaps(np.zeros((n, n, 3), np.uint8), fused_height, fused_seen, origin, coarse)
+    filled = blind.filled_from(fused)
+    assert np.array_equal(filled.height[unseen], maps.height[unseen]), "what the frame saw is kept"
+    far_corner = filled.world_to_pixel(np.array([TARGET_XY[0] - 0.2, 0.2]))
+    assert not filled.observed[far_corner[0], far_corner[1]], "unseen on both stays unseen"
+    drag = find_cover_drag(filled, TARGET_XY)
+    assert isinstance(drag, CoverDrag), drag
+    assert drag.end[1] < 0.285, "ends over the table the fused map saw"
+
+
 def test_no_drag_where_the_palm_would_sweep_through_a_box_on_the_way() -> None:
     maps = _leaning_cover()
     height = maps.height.copy()

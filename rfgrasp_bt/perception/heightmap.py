@@ -56,6 +56,20 @@ class HeightMaps:
         rc = np.asarray(rc)
         return np.all((rc >= 0) & (rc < np.array(self.shape)), axis=-1)
 
+    def filled_from(self, other: HeightMaps) -> HeightMaps:
+        """These maps with each cell no frame of theirs saw taken from ``other`` where ``other`` saw it (read at the
+        cell's centre): a one-frame map completed by a fused one."""
+        rows, cols = np.indices(self.shape)
+        cells = other.world_to_pixel(self.pixel_to_world(np.stack([rows, cols], axis=-1)))
+        inside = other.contains(cells)
+        cells = np.where(inside[..., None], cells, 0)
+        seen_there = inside & other.observed[cells[..., 0], cells[..., 1]]
+        fill = ~self.observed & seen_there
+        height, color = self.height.copy(), self.color.copy()
+        height[fill] = other.height[cells[..., 0], cells[..., 1]][fill]
+        color[fill] = other.color[cells[..., 0], cells[..., 1]][fill]
+        return HeightMaps(color, height, self.observed | fill, self.origin, self.resolution)
+
     def highest_along(self, start_xy: np.ndarray, end_xy: np.ndarray, half_width: float) -> float:
         """The greatest mapped height in the corridor ``half_width`` either side of the segment start-end; for a
         point (start = end), in the disc of radius ``half_width`` about it.
