@@ -45,7 +45,6 @@ from rfgrasp_bt.grasping.clearance import (
     clear_half_turns,
     feasibility,
     pushed_grasp_clear,
-    steady_grasp,
     transit_height,
 )
 from rfgrasp_bt.grasping.report import GraspReport
@@ -79,7 +78,6 @@ __all__ = [
     "GRASP_REPORT",
     "GRASP_FAILURES_METRIC",
     "WRIST_CLEAR_Q_FRACTION",
-    "STEADY_Q_FRACTION",
     "remember_tried",
     "tried_key",
 ]
@@ -106,9 +104,6 @@ def remember_tried(skill: Skill, epc: str | None, grasp: TriedGrasp) -> None:
 #: A grasp whose wrist clears the map is taken over the network's best (whose wrist would graze a box's edge)
 #: when its Q value is at least this fraction of the best's.
 WRIST_CLEAR_Q_FRACTION = 0.8
-#: A steady grasp (:func:`~rfgrasp_bt.grasping.clearance.steady_grasp`) is taken over the network's best (whose
-#: descent a push aside would take toward a wall) when its Q value is at least this fraction of the best's.
-STEADY_Q_FRACTION = 0.8
 
 
 @register_skill
@@ -281,8 +276,7 @@ class AttemptGrasp(Skill):
         a box as tall as the wrist above it: top-down, every yaw puts the wrist in the same place), the best
         whose wrist clears too, if the network values it at least :data:`WRIST_CLEAR_Q_FRACTION` as much.
         Otherwise the wrist grazes the box's edge (better than a grasp the network thinks worse, or none), but
-        once per target: after such a grasp failed, only grasps whose wrist clears are taken. Each choice then gives
-        way to a steady one nearly as good (:meth:`_steadier`)."""
+        once per target: after such a grasp failed, only grasps whose wrist clears are taken."""
         assert self._map is not None
         robot, obstacle_distance, tried = self.ctx.robot, self._map.obstacle_distance, self._tried()
         self._wrist_over_edge = False
@@ -298,54 +292,21 @@ class AttemptGrasp(Skill):
         def wrist_clear(decision: GraspDecision) -> bool:
             return low_enough(decision) and wrist_only(decision)
 
-        def steadier(chosen: GraspDecision, accept: Callable[[GraspDecision], bool]) -> GraspDecision:
-            return self._steadier(chosen, accept, policy, attention, q_maps, heightmaps)
-
-        if not best.feasible:
+        if not best.feasible or wrist_clear(best):
             return best
-        if wrist_clear(best):
-            return steadier(best, wrist_clear)
         grazed_before = any(grasp.wrist_over_edge for grasp in tried)
         floor = -np.inf if grazed_before else WRIST_CLEAR_Q_FRACTION * best.q_value
-
-        def clear_enough(decision: GraspDecision) -> bool:
-            return decision.q_value >= floor and wrist_clear(decision)
-
-        clear = policy.decide(attention, tried=tried, feasible=clear_enough, q_maps=q_maps)
-        if clear.feasible:
-            return steadier(clear, clear_enough)
-        if grazed_before:
+        clear = policy.decide(
+            attention,
+            tried=tried,
+            feasible=lambda decision: decision.q_value >= floor and wrist_clear(decision),
+            q_maps=q_maps,
+        )
+        if clear.feasible or grazed_before:
             return clear
         self.ctx.metrics.add("grasp_wrist_over_edge")
         self._wrist_over_edge = True
-        return steadier(best, lambda grasp: low_enough(grasp) and arm_clear(grasp))
-
-    def _steadier(
-        self,
-        chosen: GraspDecision,
-        accept: Callable[[GraspDecision], bool],
-        policy: GraspPolicy,
-        attention: AttentionCrop,
-        q_maps: np.ndarray,
-        heightmaps: HeightMaps,
-    ) -> GraspDecision:
-        """``chosen``, or where a push aside would take its descent toward a wall (:func:`steady_grasp`), the best
-        steady grasp that ``accept`` takes too, if the network values it at least :data:`STEADY_Q_FRACTION` as much
-        (stress multi_pile 803: three descents in a heap in an open box pushed toward its rim and stopped)."""
-        steady = steady_grasp(heightmaps, seen=self._heightmaps)
-        if steady(chosen):
-            return chosen
-        floor = STEADY_Q_FRACTION * chosen.q_value
-        steadier = policy.decide(
-            attention,
-            tried=self._tried(),
-            feasible=lambda grasp: grasp.q_value >= floor and steady(grasp) and accept(grasp),
-            q_maps=q_maps,
-        )
-        if not steadier.feasible:
-            return chosen
-        self.ctx.metrics.add("grasp_steadier")
-        return steadier
+        return best
 
     def _max_rise(self) -> float | None:
         """The ``max_rise`` limit in force: None without a target estimate or with the port at 0."""

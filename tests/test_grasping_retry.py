@@ -18,11 +18,9 @@ from rfgrasp_bt.grasping.clearance import (
     closes_on_item,
     feasibility,
     fingers_clear,
-    fingers_land_free,
     jaws_span,
     palm_clears,
     pushed_grasp_clear,
-    steady_grasp,
 )
 from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
@@ -32,7 +30,7 @@ from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, t
 from rfgrasp_bt.motion.grasp import DESCENT_DEFLECTION_LIMIT, PHASE_TIMEOUTS, wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
-from rfgrasp_bt.skills.grasping import GRASP_REPORT, STEADY_Q_FRACTION, WRIST_CLEAR_Q_FRACTION, AttemptGrasp
+from rfgrasp_bt.skills.grasping import GRASP_REPORT, WRIST_CLEAR_Q_FRACTION, AttemptGrasp
 
 torch.set_num_threads(1)
 
@@ -321,58 +319,6 @@ def test_a_grasp_whose_wrist_clears_the_map_is_taken_over_the_best_only_if_the_n
         assert all(_same(best, d) for _, d in seen), "no other candidate was worth checking"
         assert _same(best, taken)
         assert ctx.metrics.as_dict()["grasp_wrist_over_edge"] == 1
-
-
-@pytest.mark.parametrize("fraction", [0.0, STEADY_Q_FRACTION])
-def test_where_a_push_would_take_the_best_grasp_toward_a_wall_a_steady_one_is_taken_if_nearly_as_good(
-    world: object, monkeypatch: pytest.MonkeyPatch, fraction: float
-) -> None:
-    """Stress multi_pile 803: three descents in a heap pushed toward an open box's rim and stopped. Only the
-    network's best is unsteady here: with no floor on Q the skill grasps at the next best and counts it; with the
-    default floor it keeps the best (the heuristic's next candidates are worth far less)."""
-    import rfgrasp_bt.skills.grasping as grasping_skills
-
-    checked: list[GraspDecision] = []
-
-    def steady_grasp(heightmaps: HeightMaps, seen: HeightMaps | None = None) -> Callable[[GraspDecision], bool]:
-        def steady(decision: GraspDecision) -> bool:
-            checked.append(decision)
-            return not _same(checked[0], decision)
-
-        return steady
-
-    monkeypatch.setattr(grasping_skills, "steady_grasp", steady_grasp)
-    monkeypatch.setattr(grasping_skills, "STEADY_Q_FRACTION", fraction)
-    ctx = SkillContext(world)  # type: ignore[arg-type]
-    skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
-    skill.setup(context=ctx)
-    assert tick_until_done(skill, world) == Status.SUCCESS
-    best, taken = checked[0], skill._decision  # type: ignore[union-attr]
-    assert taken is not None
-    if fraction == 0.0:
-        assert not _same(best, taken) and ctx.metrics.as_dict()["grasp_steadier"] == 1
-    else:
-        assert _same(best, taken) and "grasp_steadier" not in ctx.metrics.as_dict()
-
-
-def test_a_finger_on_clutter_beside_a_rim_makes_a_grasp_unsteady_and_on_open_table_does_not() -> None:
-    """Loose clutter under a finger may push the descent aside: steady where the grasp pushed each way still clears
-    (:func:`pushed_grasp_clear`), not beside an open box's 10 cm rim that the push would take the palm onto."""
-    grasp = np.array([0.2, 0.0, 0.02])
-
-    def decision(maps: HeightMaps) -> bool:
-        return steady_grasp(maps)(GraspDecision(0, 0, 0, 1.0, np.zeros((1, 1)), grasp, 0.0))
-
-    assert fingers_land_free(_scene_maps(), grasp, 0.0) and decision(_scene_maps()), "nothing under the fingers"
-    maps = _scene_maps()
-    rows, cols = np.indices(maps.shape)
-    x = maps.origin[0] + (rows + 0.5) * maps.resolution
-    y = maps.origin[1] + (cols + 0.5) * maps.resolution
-    maps.height[(np.abs(x - 0.2475) < 0.01) & (np.abs(y) < 0.01)] = 0.03  # an item under the +x finger
-    assert not fingers_land_free(maps, grasp, 0.0) and decision(maps), "clutter in the open: a push is harmless"
-    maps.height[(y > 0.05) & (y < 0.06) & (np.abs(x - 0.2) < 0.2)] = 0.10  # an open box's rim 5 cm off
-    assert pushed_grasp_clear(maps)(grasp, 0.0), "aimed where it is, the grasp clears the rim"
-    assert not decision(maps), "pushed 22 mm across, the palm comes down on the rim"
 
 
 def test_without_a_look_down_the_skill_refuses_at_once_and_the_arm_stays(

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..interfaces import Robot
 from ..kinematics import CAMERA_BODY_SIZE, GRIPPER, UR5E, ArmModel, GripperGeometry, tips_below_tool
-from ..motion.grasp import APPROACH_HEIGHT, DESCENT_DEFLECTION, PUSH_MARGIN, camera_body_ends, wrist_points
+from ..motion.grasp import APPROACH_HEIGHT, camera_body_ends, wrist_points
 from ..motion.links import link_clearances, way_clear
 from ..motion.poses import tool_yaw, top_down_pose
 from ..motion.wrist import wrist_turn
@@ -36,9 +36,6 @@ __all__ = [
     "fingers_clear",
     "fingers_off_fixtures",
     "pushed_grasp_clear",
-    "fingers_land_free",
-    "steady_grasp",
-    "PUSH_REACH",
     "fixture_tops",
     "jaws_span",
     "closes_on_item",
@@ -93,8 +90,6 @@ FIXTURE_EXTENT = 0.12
 #: An open finger's tips stay this far (m) above a fixture's top under them: a rim read level with the tips is one
 #: the finger lands on (stress multi_pile 743: a rim 1 mm over the tips, 18 contacts in one grasp).
 FIXTURE_GAP = 0.005
-#: How far (m) :func:`steady_grasp` pushes a grasp each way: where the grasp primitive first checks a push.
-PUSH_REACH = DESCENT_DEFLECTION + PUSH_MARGIN
 #: Directions (rad) along which a patch's reach is measured for :data:`FIXTURE_EXTENT`.
 _FIXTURE_YAWS = (0.0, math.pi / 4, math.pi / 2, 3 * math.pi / 4)
 
@@ -159,21 +154,9 @@ def fingers_off_fixtures(
     cautious map's 1 cm steps join patches. ``fixtures``: :func:`fixture_tops` of the map, to share its work over
     many checks.
     """
+    center = np.asarray(position, dtype=float)[:2]
     tips = float(position[2]) - tips_below_tool(gripper, arm)
     is_fixture = fixtures or fixture_tops(heightmaps)
-    for cells in _finger_cells(heightmaps, position, yaw, gripper):
-        heights = heightmaps.height[cells[:, 0], cells[:, 1]]
-        pushed = cells[(heights > max(tips - FIXTURE_GAP, TABLE_LEVEL)) & heightmaps.observed[cells[:, 0], cells[:, 1]]]
-        if len(pushed) and bool(np.any(is_fixture(pushed))):
-            return False
-    return True
-
-
-def _finger_cells(
-    heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER
-) -> list[np.ndarray]:
-    """The map cells (N, 2) under each open finger's footprint (as :func:`fingers_clear` draws it), in the map."""
-    center = np.asarray(position, dtype=float)[:2]
     closing = np.array([math.cos(yaw), math.sin(yaw)])
     across = np.array([-closing[1], closing[0]])
     offset = gripper.stroke / 2 + gripper.finger_size[0] / 2
@@ -182,13 +165,16 @@ def _finger_cells(
     step = heightmaps.resolution / 2
     along_steps = np.arange(-half_along, half_along + 1e-9, step)
     across_steps = np.arange(-half_across, half_across + 1e-9, step)
-    footprints = []
     for side in (1.0, -1.0):
         finger = center + side * offset * closing
         points = finger + along_steps[:, None, None] * closing + across_steps[None, :, None] * across
         cells = heightmaps.world_to_pixel(points.reshape(-1, 2))  # a cell read twice is judged alike
-        footprints.append(cells[heightmaps.contains(cells)])
-    return footprints
+        cells = cells[heightmaps.contains(cells)]
+        heights = heightmaps.height[cells[:, 0], cells[:, 1]]
+        pushed = cells[(heights > max(tips - FIXTURE_GAP, TABLE_LEVEL)) & heightmaps.observed[cells[:, 0], cells[:, 1]]]
+        if len(pushed) and bool(np.any(is_fixture(pushed))):
+            return False
+    return True
 
 
 def pushed_grasp_clear(heightmaps: HeightMaps, seen: HeightMaps | None = None) -> Callable[[np.ndarray, float], bool]:
@@ -205,37 +191,6 @@ def pushed_grasp_clear(heightmaps: HeightMaps, seen: HeightMaps | None = None) -
         return palm_clears(heightmaps, position, yaw) and fingers_off_fixtures(plain, position, yaw, fixtures=fixtures)
 
     return clear
-
-
-def fingers_land_free(
-    heightmaps: HeightMaps, position: np.ndarray, yaw: float, gripper: GripperGeometry = GRIPPER, arm: ArmModel = UR5E
-) -> bool:
-    """Whether both open fingers come down to the grasp's depth over nothing higher than their tips: nothing under
-    them to push the descent aside."""
-    tips = float(position[2]) - tips_below_tool(gripper, arm)
-    for cells in _finger_cells(heightmaps, position, yaw, gripper):
-        rows, cols = cells[:, 0], cells[:, 1]
-        if bool(np.any((heightmaps.height[rows, cols] > tips) & heightmaps.observed[rows, cols])):
-            return False
-    return True
-
-
-def steady_grasp(heightmaps: HeightMaps, seen: HeightMaps | None = None) -> Callable[[GraspDecision], bool]:
-    """Whether a grasp's descent stays clear if something under a finger pushes it aside: its fingers land free
-    (:func:`fingers_land_free`), or the grasp pushed :data:`PUSH_REACH` each way along and across its closing axis
-    still clears the map (:func:`pushed_grasp_clear`). A grasp that is not steady is stopped mid-descent where the
-    push takes it toward a wall (``GraspPrimitive``'s ``pushed_clear``): an attempt spent."""
-    pushed_clear = pushed_grasp_clear(heightmaps, seen)
-
-    def steady(decision: GraspDecision) -> bool:
-        position, yaw = decision.position, decision.yaw
-        if fingers_land_free(heightmaps, position, yaw):
-            return True
-        closing = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-        across = np.array([-closing[1], closing[0], 0.0])
-        return all(pushed_clear(position + PUSH_REACH * way, yaw) for way in (closing, -closing, across, -across))
-
-    return steady
 
 
 class TopPatches:
