@@ -26,7 +26,7 @@ from rfgrasp_bt.grasping.observation import rf_attention
 from rfgrasp_bt.grasping.policy import GraspDecision, GraspPolicy, TriedGrasp, load_policy, suppress_tried
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.kinematics import GRIPPER, UR5E
-from rfgrasp_bt.motion import GRIPPER_OPEN, GraspPrimitive, clearer_half_turn, top_down_pose
+from rfgrasp_bt.motion import GRIPPER_OPEN, GraspOutcome, GraspPrimitive, clearer_half_turn, top_down_pose
 from rfgrasp_bt.motion.grasp import DESCENT_DEFLECTION_LIMIT, PHASE_TIMEOUTS, wrist_points
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext
@@ -438,12 +438,18 @@ def _pose_joints(pose: np.ndarray, branch: float = 0.0) -> np.ndarray:
     return np.array([branch, *pose[:3, 3], math.atan2(pose[1, 0], pose[0, 0]), 0.0])
 
 
-def _run_to_the_end(primitive: GraspPrimitive, max_ticks: int = 1000) -> None:
-    """Tick the primitive until it finishes; it must hold something (the double's jaws stay apart)."""
+def _outcome(primitive: GraspPrimitive, max_ticks: int = 1000) -> GraspOutcome:
+    """Tick the primitive until it finishes: what it did."""
     for _ in range(max_ticks):
         if not primitive.tick():
             break
-    assert primitive.outcome is not None and primitive.outcome.holding
+    assert primitive.outcome is not None, f"still running after {max_ticks} ticks"
+    return primitive.outcome
+
+
+def _run_to_the_end(primitive: GraspPrimitive, max_ticks: int = 1000) -> None:
+    """Tick the primitive until it finishes; it must hold something (the double's jaws stay apart)."""
+    assert _outcome(primitive, max_ticks).holding
 
 
 def test_the_grasp_rises_and_crosses_above_the_obstacles_before_descending() -> None:
@@ -549,12 +555,10 @@ def test_a_descent_with_no_straight_line_takes_a_short_joint_move_but_never_a_sw
     _run_to_the_end(GraspPrimitive(short, grasp, 0.0, 0.05))  # type: ignore[arg-type]
     assert len(short.joint_commands) == 1, "the descent went in joint space"
     sweep = _NoStraightDescent(np.array([0.05, 0.0, 0.45]), joint_step=1.5)
-    primitive = GraspPrimitive(sweep, grasp, 0.0, 0.05)  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
-    assert primitive.outcome is not None and not primitive.outcome.holding
-    assert primitive.outcome.reason == "no IK solution for the descend pose" and not sweep.joint_commands
-    assert not primitive.outcome.reached and not primitive.outcome.holding
+    outcome = _outcome(GraspPrimitive(sweep, grasp, 0.0, 0.05))  # type: ignore[arg-type]
+    assert not outcome.holding
+    assert outcome.reason == "no IK solution for the descend pose" and not sweep.joint_commands
+    assert not outcome.reached
 
 
 class _PushedAside(_RecordingRobot):
@@ -587,22 +591,17 @@ def test_a_descent_pushed_aside_stops_there_and_fails_without_closing() -> None:
     descent and the palm struck the divider; the descent now stops once the tool leaves its line."""
     grasp = np.array([0.2, 0.0, 0.02])
     pushed = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.015)
-    primitive = GraspPrimitive(pushed, grasp, 0.0, 0.05)  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
-    assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected"
-    assert "pushed 15 mm aside" in primitive.outcome.reason
+    outcome = _outcome(GraspPrimitive(pushed, grasp, 0.0, 0.05))  # type: ignore[arg-type]
+    assert outcome.failure == "descent_deflected" and "pushed 15 mm aside" in outcome.reason
     assert pushed.stops == 1 and pushed.gripper_commands == [GRIPPER_OPEN], "stopped there, the jaws never closed"
     slight = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.008)  # a finger pushing clutter aside: the grasp goes on
     primitive = GraspPrimitive(slight, grasp, 0.0, 0.05)  # type: ignore[arg-type]
-    while primitive.phase != "descend":
-        primitive.tick()
-    for _ in range(5):
-        primitive.tick()
+    _descent_after(primitive, 5)
     assert primitive.phase == "descend" and primitive.outcome is None and slight.stops == 0
 
 
-def _descent_after(robot: _PushedAside, primitive: GraspPrimitive, ticks: int) -> None:
+def _descent_after(primitive: GraspPrimitive, ticks: int) -> None:
+    """Tick the primitive into its descent, then ``ticks`` more."""
     while primitive.phase != "descend":
         primitive.tick()
     for _ in range(ticks):
@@ -615,7 +614,7 @@ def test_a_descent_pushed_aside_goes_on_where_the_pushed_grasp_still_clears_the_
     grasp = np.array([0.2, 0.0, 0.02])
     open_table = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.015)
     primitive = GraspPrimitive(open_table, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(_scene_maps()))  # type: ignore[arg-type]
-    _descent_after(open_table, primitive, 5)
+    _descent_after(primitive, 5)
     assert primitive.phase == "descend" and primitive.outcome is None and open_table.stops == 0
     maps = _scene_maps()
     cols = np.indices(maps.shape)[1]
@@ -623,16 +622,12 @@ def test_a_descent_pushed_aside_goes_on_where_the_pushed_grasp_still_clears_the_
     maps.height[(y > 0.06) & (y < 0.08)] = 0.22
     assert pushed_grasp_clear(maps)(grasp, 0.0), "aimed where it was, the grasp clears the wall"
     toward_wall = _PushedAside(np.array([0.2, 0.0, 0.3]), push=0.015)
-    primitive = GraspPrimitive(toward_wall, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(maps))  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
-    assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected"
+    outcome = _outcome(GraspPrimitive(toward_wall, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(maps)))  # type: ignore[arg-type]
+    assert outcome.failure == "descent_deflected"
     assert toward_wall.stops == 1 and toward_wall.gripper_commands == [GRIPPER_OPEN]
     far = _PushedAside(np.array([0.2, 0.0, 0.3]), push=DESCENT_DEFLECTION_LIMIT + 0.005)
-    primitive = GraspPrimitive(far, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(_scene_maps()))  # type: ignore[arg-type]
-    while primitive.tick():
-        pass
-    assert primitive.outcome is not None and primitive.outcome.failure == "descent_deflected", "pushed too far"
+    outcome = _outcome(GraspPrimitive(far, grasp, 0.0, 0.05, pushed_clear=pushed_grasp_clear(_scene_maps())))  # type: ignore[arg-type]
+    assert outcome.failure == "descent_deflected", "pushed too far"
 
 
 def _maps_with_wall() -> HeightMaps:

@@ -76,8 +76,8 @@ DESCENT_DEFLECTION = 0.012
 #: :data:`PUSH_MARGIN` (m) farther along the same direction still clears the map (clutter sliding aside, no wall beside
 #: it: stress single_target 818, soft_cover 783, grasps that then lifted the target), checked again each time the
 #: push grows by half the margin or turns by more than :data:`PUSH_TURN` (rad); and stops once pushed farther than
-#: DESCENT_DEFLECTION_LIMIT (m), where the fingers no longer straddle what the grasp was aimed at (single_target 806,
-#: multi_pile 800: pushed 27-29 mm, then lifted the target).
+#: :data:`DESCENT_DEFLECTION_LIMIT` (m), where the fingers no longer straddle what the grasp was aimed at
+#: (single_target 806, multi_pile 800: pushed 27-29 mm, then lifted the target).
 PUSH_MARGIN = 0.01
 PUSH_TURN = math.pi / 6
 DESCENT_DEFLECTION_LIMIT = 0.05
