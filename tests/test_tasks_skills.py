@@ -479,6 +479,48 @@ def test_the_sorting_tree_does_not_retrieve_an_item_that_reads_in_the_bin() -> N
     assert ran == {"select_targets", "tag_in_place", "tags_in_place"}
 
 
+def test_the_soft_cover_tree_sets_the_cover_aside_when_the_target_did_not_come_up_with_it() -> None:
+    """Stress soft_cover seed 863: the reads on the lift put the target in the jaws, the reads after on the table;
+    the next try opened the jaws over the target and dropped the cover on it, crumpled, and every grasp after was
+    refused. What the jaws hold then is the cover: it goes to the set-aside place before the next try."""
+    from rfgrasp_bt.runtime import RunLimits, run_tree
+
+    target = _block("target", (0.1, 0.0), epc="E200-0000-0001")
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
+    true_reads, misled = world.rfid.locate, [0]
+
+    def locate(epc: str) -> TagEstimate | None:
+        """The first five reads with the cover in the jaws put the tag 3 cm under the tool (remove_cover's check)."""
+        if world.robot.held is cover and misled[0] < 5:
+            misled[0] += 1
+            return TagEstimate(epc, world.robot.pose[:3, 3] - (0.0, 0.0, 0.03), np.eye(3) * 1e-4, antennas_used=4)
+        return true_reads(epc)
+
+    world.rfid.locate = locate  # type: ignore[method-assign]
+    ended: list[tuple[str, str]] = []
+    last: dict[int, Status] = {}
+
+    def note_leaves(root: py_trees.behaviour.Behaviour, tick: int) -> None:
+        for node in (node for node in root.iterate() if not node.children):
+            if node.status in (Status.SUCCESS, Status.FAILURE) and last.get(id(node)) != node.status:
+                ended.append((node.name, node.status.value))
+            last[id(node)] = node.status
+
+    result = run_tree(
+        project_path("trees/soft_cover.yaml"), world, limits=RunLimits(max_ticks=3000), on_tick=note_leaves
+    )
+    assert result.status == "SUCCESS"
+    assert ended[2:6] == [
+        ("remove_cover", "FAILURE"),
+        ("condition", "SUCCESS"),
+        ("tag_in_gripper", "FAILURE"),
+        ("set_aside", "SUCCESS"),
+    ]
+    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05, "the cover went to the set-aside place"
+    assert world.robot.held is target
+
+
 def _two_ridges() -> tuple[BoxWorld, Box, list[Box]]:
     """Two cover ridges 8 cm apart on a plate over the target, seen from above."""
     target = _block("target", (0.1, 0.0), epc="t")

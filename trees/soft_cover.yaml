@@ -2,7 +2,9 @@ tree: soft_cover
 description: >
   Retrieve a tagged item hidden under a soft cover (the paper's scenario 1): go to the tag, take the
   cover off and set it aside, then retrieve the item from the clutter that was under it. A cover grasp
-  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts. A cover
+  that missed (or a retrieval that gave up) leads to another try, up to max_cover_attempts. Where the RF reads of
+  the lift said the target came up with the cover and the reads after say it did not, what the jaws hold is
+  the cover after all: it is set aside before the next try, not dropped back on the target. A cover
   leaning steep on a box shows nothing the jaws can pinch: the closed jaws drag it off the box, and
   the next try pinches it where it fell. When no cover grasp works, the grasping network takes what
   lies there, setting aside whatever is not the target, as in the paper. The first
@@ -48,7 +50,15 @@ root:
                           memory: true
                           children:
                             - condition: {key: "{cover_lifted_target}", equals: true}
-                            - tag_in_gripper: {tag: "{target}", before: "{target_estimate}"}
+                            - fallback:
+                                name: the target, or the cover after all
+                                memory: true
+                                children:
+                                  - tag_in_gripper: {tag: "{target}", before: "{target_estimate}"}
+                                  - success_is_failure:
+                                      name: set the cover aside, then try again
+                                      child:
+                                        set_aside: {away_from: "{target_estimate}", items_set_aside: "{items_set_aside}"}
                       - success_is_failure:
                           name: then pinch it again
                           child:
