@@ -293,8 +293,8 @@ class PlaceInBin(Skill):
         )
 
 
-#: A cover that slipped out of the jaws while being lowered at the set-aside place, at least this far (m,
-#: in xy) from the target's estimate, is off the target: it fell where it was being put.
+#: A cover that slipped out of the jaws while being carried to the set-aside place or lowered there, at least this
+#: far (m, in xy) from the target's estimate, is off the target: it fell on the way or where it was being put.
 COVER_CLEAR_DISTANCE = 0.25
 #: Tool height (m) over the set-aside spot at which a removed cover is let go.
 _COVER_RELEASE = 0.12
@@ -308,14 +308,15 @@ class RemoveCover(Skill):
     near it (within ``radius``, else ``wider_radius``) that the fingers can come down beside (a cover's fold, an
     item; not a box's flat top: :func:`~rfgrasp_bt.grasping.top_surface.find_top_surface_grasp`), leaving out
     what lies within 3 cm of where earlier cover grasps of this target held nothing (``tried``); lifts, and asks the RF
-    reader whether the target came up too. If the target tag follows the gripper, what was grasped is the target
-    itself, not a cover: FAILURE, still holding it, so a tree can fall back to ``tag_in_gripper``. Otherwise the
-    item goes to the set-aside place, the arm looks back down at the target's region (:func:`_look_back`) and
-    the skill succeeds. Jaws that read empty after the lift ask the wrist camera whether the cover hangs from them
-    (a thin fold: :mod:`rfgrasp_bt.perception.hanging`). FAILURE too when the jaws close on nothing or a
-    motion fails. Counts a grasp attempt. Only the first failure sets ``lifted_target``: a tree checks it before
-    asking whether the target is held, so a failed motion never leads to a "held" verdict read off a stray RF
-    estimate.
+    reader whether the target came up too. If the target tag follows the gripper with the jaws at least
+    ``item_opening`` apart, what was grasped is the target itself, not a cover: FAILURE, still holding it, so a tree
+    can fall back to ``tag_in_gripper``; with the jaws narrower (on a fold) the target came up in the cover, and both
+    go to the set-aside place, where a retrieval finds the target by RF. Otherwise the item goes to the set-aside
+    place, the arm looks back down at the target's region (:func:`_look_back`) and the skill succeeds. Jaws that
+    read empty after the lift ask the wrist camera whether the cover hangs from them (a thin fold:
+    :mod:`rfgrasp_bt.perception.hanging`). FAILURE too when the jaws close on nothing or a motion fails. Counts a
+    grasp attempt. Only the first failure sets ``lifted_target``: a tree checks it before asking whether the target
+    is held, so a failed motion never leads to a "held" verdict read off a stray RF estimate.
     """
 
     NAME = "remove_cover"
@@ -335,6 +336,12 @@ class RemoveCover(Skill):
         ),
         "place": InputPort(str, "set_aside", doc="where the cover goes: a place name, or 'nearby' (free table)"),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view (m)"),
+        "item_opening": InputPort(
+            float,
+            0.015,
+            doc="jaw opening (m) below which the jaws hold a fold of the cover, not an item: a target that comes up "
+            "with them this narrow came up in the cover, and goes to the set-aside place with it",
+        ),
         "tried": OutputPort(
             dict,
             doc="cover grasps that held nothing, per target EPC (xy): a retry grasps the cover elsewhere",
@@ -369,6 +376,7 @@ class RemoveCover(Skill):
         self._job: Future[TopSurfaceGrasp | None] | None = None
         self._map: WorkspaceMap | None = None
         self._by_a_fold = False  # the pinch holds the cover by a fold the jaw opening cannot tell from nothing
+        self._in_the_cover = False  # the target came up in the cover, which the jaws hold by a fold
         self._removed = ""  # how the cover came off, once it has
 
     def update(self) -> Status:
@@ -401,7 +409,8 @@ class RemoveCover(Skill):
             return self._plan_grasp()
         else:
             fold = " (held by a fold: the jaws read empty, the camera saw it hang)" if self._by_a_fold else ""
-            return self._removed_look_back(f"cover removed and set aside{fold}")
+            wrapped = " with the target in it (the jaws held a fold, the RF reads the target came up)"
+            return self._removed_look_back(f"cover removed and set aside{fold}{wrapped if self._in_the_cover else ''}")
         return status
 
     def _removed_look_back(self, removed: str) -> Status:
@@ -413,18 +422,22 @@ class RemoveCover(Skill):
         return Status.RUNNING
 
     def _dropped_away(self) -> str:
-        """Where the cover fell, when it slipped out of the jaws as it was lowered at the set-aside place
-        ('' otherwise): it came off the target, so the task can go on to the target.
+        """Where the cover fell, when it slipped out of the jaws as it was carried or lowered at the set-aside place,
+        :data:`COVER_CLEAR_DISTANCE` or farther from the target ('' otherwise): it came off the target, so the task
+        can go on to the target.
 
-        A pinched cover keeps the jaws only a few mm apart and may slide out on the way down; failing
-        there would send the next cover grasp to whatever now stands highest near the target.
+        A pinched cover keeps the jaws only a few mm apart and may slide out on the way; failing there would send
+        the next cover grasp to whatever now stands highest near the target (stress soft_cover 829: it found nothing
+        to pinch there, and the tries left went to drags of a cover no longer on the target).
         """
-        if self._script.slipped_during != "lower":
+        steps = {"carry": "while being carried", "lower": "while being lowered at the set-aside place"}
+        during = steps.get(self._script.slipped_during or "")
+        if during is None:
             return ""
         away = float(np.linalg.norm(self.ctx.robot.tool_pose()[:2, 3] - self._target.position[:2]))
         if away < COVER_CLEAR_DISTANCE:
             return ""
-        return f"while being lowered at the set-aside place, {away:.2f} m from the target"
+        return f"{during}, {away:.2f} m from the target"
 
     def _find(
         self, frame: CameraFrame, missed: list[np.ndarray], reaches: Callable[[np.ndarray], bool]
@@ -541,12 +554,16 @@ class RemoveCover(Skill):
             return Status.RUNNING
         fused = self._readings.fused()
         robot = self.ctx.robot
-        if fused is not None and tag_follows_tool(
+        came_up = fused is not None and tag_follows_tool(
             fused, robot.tool_pose()[:3, 3], reach=0.12, min_lift=0.08, before=self._target
-        ):
-            self.feedback_message = f"the grasped item is the target '{fused.epc}' itself, not a cover"
+        )
+        if came_up and not self._by_a_fold and robot.gripper_opening() >= float(self.get("item_opening")):
+            self.feedback_message = f"the grasped item is the target '{self._target.epc}' itself, not a cover"
             self.set("lifted_target", True)
             return Status.FAILURE
+        self._in_the_cover = came_up  # on a fold: the target hangs in the cover (stress soft_cover 917)
+        if came_up:
+            self.ctx.metrics.add("targets_lifted_in_cover")
         count = _count(self, "items_set_aside")
         spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position, count, _COVER_RELEASE)
         settle = settle_ticks(self.ctx.world.control_period)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -379,6 +380,66 @@ def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:
     assert py_trees.blackboard.Blackboard.get("/cover_lifted_target") is True
     assert world.robot.held is target
     assert run_skill(TagInGripper("held", {"tag": "t"}), world) == Status.SUCCESS
+
+
+def test_a_target_that_came_up_in_the_cover_goes_to_the_set_aside_place_with_it() -> None:
+    """Stress soft_cover seed 917: the jaws held the cover by a fold 4.7 mm thick and the target hung in it, 15 cm
+    up; the tree took that for the target in the jaws and ended. Jaws that narrow hold no item: both are set aside."""
+    target = _block("target", (0.1, 0.0), epc="t")
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.005, 0.01]))  # the jaws close to 10 mm
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
+    true_reads = world.rfid.locate
+
+    def locate(epc: str) -> TagEstimate | None:
+        """With the cover in the jaws the tag reads 3 cm under the tool: it came up in the cover."""
+        if world.robot.held is cover:
+            return TagEstimate(epc, world.robot.pose[:3, 3] - (0.0, 0.0, 0.03), np.eye(3) * 1e-4, antennas_used=4)
+        return true_reads(epc)
+
+    world.rfid.locate = locate  # type: ignore[method-assign]
+    blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
+    skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
+    assert run_skill(skill, world) == Status.SUCCESS, skill.feedback_message
+    assert skill.feedback_message.startswith("cover removed and set aside with the target in it")
+    assert py_trees.blackboard.Blackboard.get("/cover_lifted_target") is False
+    assert world.robot.held is None
+    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05
+
+
+def _cover_slips_in_the_carry(away: float) -> RemoveCover:
+    """remove_cover on a cover over the target whose jaws lose it in the carry, once the tool is ``away`` (m, xy)
+    from the target."""
+    target = _block("target", (0.1, 0.0), epc="t")
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
+    blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
+    skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
+    skill.setup(context=SkillContext(world))
+    for _ in range(2000):
+        skill.tick_once()
+        if skill.status != Status.RUNNING:
+            break
+        tool_away = float(np.linalg.norm(world.robot.pose[:2, 3] - target.center[:2]))
+        if world.robot.held is cover and skill.feedback_message == "set aside: carry" and tool_away >= away:
+            world.robot.held, world.robot.opening, world.robot.opening_target = None, 0.0, 0.0  # the jaws lose it
+            world.drop(cover)
+        world.step()
+    return skill
+
+
+def test_a_cover_that_slips_out_in_the_carry_far_from_the_target_is_off_it() -> None:
+    """Stress soft_cover seed 829: the cover slipped out on the way to the set-aside place; the next cover try found
+    nothing on the target to pinch, and the tries left went to drags."""
+    skill = _cover_slips_in_the_carry(0.3)
+    assert skill.status == Status.SUCCESS, skill.feedback_message
+    removed = r"cover removed: it slipped out of the jaws while being carried, 0\.3\d m from the target"
+    assert re.fullmatch(removed, skill.feedback_message)
+
+
+def test_a_cover_that_slips_out_in_the_carry_near_the_target_fails_the_try() -> None:
+    skill = _cover_slips_in_the_carry(0.1)
+    assert skill.status == Status.FAILURE
+    assert skill.feedback_message == "set aside: the held item slipped out of the jaws during 'carry'"
 
 
 def test_remove_cover_that_fails_otherwise_does_not_say_it_lifted_the_target() -> None:
