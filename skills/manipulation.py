@@ -311,7 +311,7 @@ class RemoveCover(Skill):
     reader whether the target came up too. If the target tag follows the gripper with the jaws at least
     ``item_opening`` apart, what was grasped is the target itself, not a cover: FAILURE, still holding it, so a tree
     can fall back to ``tag_in_gripper``; with the jaws narrower (on a fold) the target came up in the cover, and both
-    go to the set-aside place, where a retrieval finds the target by RF. Otherwise the item goes to the set-aside
+    go down on free table nearby, where a retrieval finds the target by RF. Otherwise the item goes to the set-aside
     place, the arm looks back down at the target's region (:func:`_look_back`) and the skill succeeds. Jaws that
     read empty after the lift ask the wrist camera whether the cover hangs from them (a thin fold:
     :mod:`rfgrasp_bt.perception.hanging`). FAILURE too when the jaws close on nothing or a motion fails. Counts a
@@ -340,7 +340,7 @@ class RemoveCover(Skill):
             float,
             0.015,
             doc="jaw opening (m) below which the jaws hold a fold of the cover, not an item: a target that comes up "
-            "with them this narrow came up in the cover, and goes to the set-aside place with it",
+            "with them this narrow came up in the cover, and goes down with it on free table nearby",
         ),
         "tried": OutputPort(
             dict,
@@ -409,7 +409,7 @@ class RemoveCover(Skill):
             return self._plan_grasp()
         else:
             fold = " (held by a fold: the jaws read empty, the camera saw it hang)" if self._by_a_fold else ""
-            wrapped = " with the target in it (the jaws held a fold, the RF reads the target came up)"
+            wrapped = " nearby with the target in it (the jaws held a fold, the RF reads the target came up)"
             return self._removed_look_back(f"cover removed and set aside{fold}{wrapped if self._in_the_cover else ''}")
         return status
 
@@ -565,7 +565,10 @@ class RemoveCover(Skill):
         if came_up:
             self.ctx.metrics.add("targets_lifted_in_cover")
         count = _count(self, "items_set_aside")
-        spot = choose_set_aside_spot(self.ctx, str(self.get("place")), self._target.position, count, _COVER_RELEASE)
+        # The target in the cover goes down on free table nearby, in the workspace: the set-aside place may lie off
+        # the table, where the retrieval cannot follow it (917: it fell there in the carry).
+        place = "nearby" if came_up else str(self.get("place"))
+        spot = choose_set_aside_spot(self.ctx, place, self._target.position, count, _COVER_RELEASE)
         settle = settle_ticks(self.ctx.world.control_period)
         steps = release_steps(robot, spot, float(spot[2]) + _COVER_RELEASE, settle)
         self._script = MotionScript(

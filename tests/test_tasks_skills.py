@@ -12,6 +12,7 @@ from fakes import Box, BoxWorld
 from py_trees.blackboard import Blackboard
 from ticking import tick_until_done
 
+from rfgrasp_bt.config import WORKSPACE
 from rfgrasp_bt.eval.suite import project_path
 from rfgrasp_bt.grasping.policy import GraspDecision, TriedGrasp
 from rfgrasp_bt.grasping.report import GraspReport
@@ -382,9 +383,10 @@ def test_remove_cover_fails_when_it_lifted_the_target_itself() -> None:
     assert run_skill(TagInGripper("held", {"tag": "t"}), world) == Status.SUCCESS
 
 
-def test_a_target_that_came_up_in_the_cover_goes_to_the_set_aside_place_with_it() -> None:
+def test_a_target_that_came_up_in_the_cover_goes_down_with_it_on_free_table_nearby() -> None:
     """Stress soft_cover seed 917: the jaws held the cover by a fold 4.7 mm thick and the target hung in it, 15 cm
-    up; the tree took that for the target in the jaws and ended. Jaws that narrow hold no item: both are set aside."""
+    up; the tree took that for the target in the jaws and ended. Jaws that narrow hold no item: both go down on free
+    table nearby (not to the set-aside place, which may lie off the table, where no retrieval follows)."""
     target = _block("target", (0.1, 0.0), epc="t")
     cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.005, 0.01]))  # the jaws close to 10 mm
     world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
@@ -400,10 +402,13 @@ def test_a_target_that_came_up_in_the_cover_goes_to_the_set_aside_place_with_it(
     blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
     skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
     assert run_skill(skill, world) == Status.SUCCESS, skill.feedback_message
-    assert skill.feedback_message.startswith("cover removed and set aside with the target in it")
+    assert skill.feedback_message.startswith("cover removed and set aside nearby with the target in it")
     assert py_trees.blackboard.Blackboard.get("/cover_lifted_target") is False
     assert world.robot.held is None
-    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05
+    assert np.linalg.norm(cover.center[:2] - target.center[:2]) >= 0.16, "off where it came from"
+    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) > 0.2, "not at the set-aside place"
+    (x_low, x_high), (y_low, y_high) = WORKSPACE.x_range, WORKSPACE.y_range
+    assert x_low <= cover.center[0] <= x_high and y_low <= cover.center[1] <= y_high, "on the table"
 
 
 def _cover_slips_in_the_carry(away: float) -> RemoveCover:
