@@ -252,6 +252,14 @@ class Skill(py_trees.behaviour.Behaviour):
         if self.context is not None:
             self.context.metrics.add("skill_exceptions")
 
+    def halted(self, new_status: Status) -> bool:
+        """Whether ``terminate(new_status)`` comes from the tree halting this skill while it runs: the one time a
+        skill stops the motion it started. py_trees calls ``terminate`` before it sets ``status``, so ``status``
+        is still what the last tick returned. A skill that ended is reset to INVALID later, when whatever the arm
+        does belongs to another skill (stress soft_cover 1013: a drag that had ended stopped the arm on its reset,
+        which let go of the squeeze on the target another skill had lifted, and the target fell)."""
+        return new_status == Status.INVALID and self.status == Status.RUNNING
+
     def setup(self, **kwargs: Any) -> None:
         context = kwargs.get("context")
         if context is not None:

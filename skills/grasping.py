@@ -414,7 +414,7 @@ class AttemptGrasp(Skill):
             self._job = None
         primitive = getattr(self, "_primitive", None)
         moving = getattr(self, "_look", None) is not None or (primitive is not None and primitive.running)
-        if new_status == Status.INVALID and moving:
+        if self.halted(new_status) and moving:
             self.ctx.robot.stop()
 
 

@@ -584,7 +584,7 @@ class RemoveCover(Skill):
         if job is not None:  # halted while the worker searches: its result is dropped
             job.cancel()
             self._job = None
-        if new_status == Status.INVALID and self._grasp is not None and self._grasp.running:
+        if self.halted(new_status) and self._grasp is not None and self._grasp.running:
             self.ctx.robot.stop()
 
 
@@ -724,5 +724,5 @@ class DragCover(Skill):
         if job is not None:  # halted while the worker plans: its result is dropped
             job.cancel()
             self._job = None
-        if new_status == Status.INVALID and getattr(self, "_phase", "plan") in ("look down", "down", "pull"):
+        if self.halted(new_status) and getattr(self, "_phase", "plan") in ("look down", "down", "pull"):
             self.ctx.robot.stop()

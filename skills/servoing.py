@@ -564,7 +564,7 @@ class RFVisualServo(Skill):
         if job is not None:  # halted while the worker plans: its plan is dropped
             job.cancel()
             self._job = None
-        if new_status == Status.INVALID and getattr(self, "_phase", None) in ("move", "retreat", "reseed", "planning"):
+        if self.halted(new_status) and getattr(self, "_phase", None) in ("move", "retreat", "reseed", "planning"):
             self.ctx.robot.stop()
 
 

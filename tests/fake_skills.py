@@ -121,7 +121,7 @@ class WaitSim(Skill):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
+        if self.halted(new_status):
             self.ctx.world.records.append(("stopped", self.name))
 
 

@@ -134,6 +134,11 @@ def test_in_the_simulator_the_dragged_cover_comes_off_the_box_and_is_then_pinche
         drag = DragCover("drag", {"target": estimate})
         assert run(drag) == Status.SUCCESS, drag.feedback_message
         assert highest_plate() < 0.1, "the cover came down off the box"
+        stops: list[None] = []
+        forward_stop, world.robot.stop = world.robot.stop, lambda: stops.append(None)  # type: ignore[method-assign]
+        drag.stop(Status.INVALID)  # its sequence resets it (stress soft_cover 1013: the jaws held the target then)
+        world.robot.stop = forward_stop  # type: ignore[method-assign]
+        assert not stops, "the drag had ended: its reset leaves the arm to whichever skill moves it now"
         assert world.metrics()["collisions"] == 0
         again = RemoveCover("remove again", {"target": estimate})
         assert run(again) == Status.SUCCESS, again.feedback_message

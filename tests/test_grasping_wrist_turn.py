@@ -128,3 +128,66 @@ def test_a_joint_move_is_clear_only_where_no_link_sweeps_through_the_map(world: 
     assert not joint_move_clear(robot, voxel_cube(forearm[len(forearm) // 2]), goal)
     assert joint_move_clear(robot, voxel_cube(np.array([0.3, 0.5, -0.2])), goal)
     assert joint_move_clear(robot, voxel_cube(forearm[len(forearm) // 2]), start - (goal - start)), "swinging away"
+
+
+def test_the_turn_is_checked_between_a_dozen_samples(world: object) -> None:
+    """Stress soft_cover seed 1007: the wrist joints turn about 3 rad, and the spheres came within 1.6 cm of a box
+    between a dozen evenly spaced samples of the turn that cleared it by 2 cm. A map point beside the fingertips
+    halfway between the first two such samples, which all of them clear, moves the turn elsewhere."""
+    robot = world.robot  # type: ignore[attr-defined]
+    near, box = _box_under_the_wrist(robot)
+    first = wrist_turn(robot, box, GRASP, YAW, lowest=0.12)
+    assert first is not None
+    above = top_down_pose(GRASP + [0.0, 0.0, first.height], YAW)
+    start, end = robot.solve_ik(above, near), robot.solve_ik(above, first.joints)
+    dozen = [start + f * (end - start) for f in np.linspace(0.0, 1.0, 13)]
+    tips = next(s for s in arm_spheres() if s.name == "fingertips")
+    centre = sphere_centres(start + (end - start) / 24, WORKSPACE.base_pose(), spheres=(tips,))[0]
+
+    def with_point(point: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+        return lambda query: np.minimum(box(query), np.linalg.norm(np.atleast_2d(query) - point, axis=1))
+
+    beside = (centre + (tips.radius + 0.012) * np.array(d) for d in np.vstack([np.eye(3), -np.eye(3)]))
+    point = next(
+        p for p in beside if all(np.all(link_clearances(with_point(p), ALL_SPHERES)(q) >= ARM_CLEARANCE) for q in dozen)
+    )
+    turn = wrist_turn(robot, with_point(point), GRASP, YAW, lowest=0.12)
+    assert turn is None or turn.height > first.height
+    if turn is not None:
+        above = top_down_pose(GRASP + [0.0, 0.0, turn.height], YAW)
+        start, end = robot.solve_ik(above, near), robot.solve_ik(above, turn.joints)
+        whole_arm = link_clearances(with_point(point), ALL_SPHERES)
+        along = (start + f * (end - start) for f in np.linspace(0.0, 1.0, 201))
+        assert all(np.all(whole_arm(q) >= ARM_CLEARANCE - 0.003) for q in along)
+
+
+def test_a_turn_held_by_something_the_map_missed_stops_there(world: object) -> None:
+    """Stress soft_cover seed 1007: a finger met a box's side the map put 2 cm off, and the turn pressed on for 80
+    ticks until its phase's timeout. A block the map does not show, in the turn's way, stops it within half a
+    second of the wrist's creep, short of the grasp (``approach_blocked``)."""
+    import pybullet as p
+
+    from rfgrasp_bt.motion.grasp import PHASE_TIMEOUTS, STALL_SECONDS
+
+    robot = world.robot  # type: ignore[attr-defined]
+    _, box = _box_under_the_wrist(robot)
+    primitive = GraspPrimitive(robot, GRASP, YAW, world.control_period, wrist_turn=partial(wrist_turn, robot, box))  # type: ignore[attr-defined]
+    while primitive.tick() and primitive.phase != "turn":
+        world.step()  # type: ignore[attr-defined]
+    assert primitive.phase == "turn"
+    primitive.tick()  # commands the turn
+    start, goal = robot.joint_positions(), primitive._turn_goal
+    assert goal is not None
+    tips = next(s for s in arm_spheres() if s.name == "fingertips")
+    in_the_way = sphere_centres(start + 0.4 * (goal - start), WORKSPACE.base_pose(), spheres=(tips,))[0]
+    client = world.client  # type: ignore[attr-defined]
+    shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.03, 0.03, 0.03], physicsClientId=client)
+    p.createMultiBody(0.0, shape, basePosition=in_the_way.tolist(), physicsClientId=client)
+    turn_ticks = 0
+    while primitive.phase == "turn" and primitive.tick():
+        turn_ticks += 1
+        world.step()  # type: ignore[attr-defined]
+    assert primitive.outcome is not None and primitive.outcome.failure == "approach_blocked"
+    assert joint_step(robot.joint_positions(), goal) > 0.5, "held well short of the turn's end"
+    timeout_ticks = round(PHASE_TIMEOUTS["turn"] / world.control_period)  # type: ignore[attr-defined]
+    assert turn_ticks < timeout_ticks / 2, f"pressed on for {turn_ticks} ticks ({STALL_SECONDS} s of creep stops it)"

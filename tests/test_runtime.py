@@ -57,6 +57,25 @@ def test_limits_end_the_run_and_stop_the_running_skill(write_tree, registry, lim
     assert world.records == [("stopped", "forever")]
 
 
+def test_a_skill_that_ended_is_not_halted_when_its_tree_resets_it(write_tree, registry) -> None:
+    """Stress soft_cover 1013: a drag that had ended stopped the arm when its sequence reset it, which let go of the
+    squeeze on the target a later skill had lifted. A skill stops its motion only when halted while RUNNING; the
+    sequence's end resets its finished children to INVALID without that."""
+    text = (
+        "tree: t\nroot:\n  sequence:\n    memory: true\n    children:\n"
+        "      - wait_sim: {name: done first, seconds: 0.2}\n"
+        "      - wait_sim: {name: then halted, seconds: 1000000.0}\n"
+    )
+    world = ClockWorld()
+    result = run_tree(load_tree(write_tree(text), registry), world, limits=RunLimits(max_ticks=10))
+    assert result.status == "LIMIT"
+    assert world.records == [("stopped", "then halted")]
+    world = ClockWorld()
+    ended = run_tree(load_tree(write_tree(text.replace("1000000.0", "0.2")), registry), world)
+    assert ended.status == "SUCCESS"
+    assert world.records == [], "the sequence's reset of its ended children halts nothing"
+
+
 def test_ctrl_c_stops_cleanly_with_status_interrupted(write_tree, registry) -> None:
     document = load_tree(write_tree("tree: t\nroot:\n  wait_sim: {name: forever, seconds: 1000000.0}\n"), registry)
     world = ClockWorld(interrupt_at_tick=3)

@@ -84,6 +84,11 @@ DESCENT_DEFLECTION_LIMIT = 0.05
 #: A descent that fell less than STALL_DROP (m) over STALL_SECONDS has stopped on something.
 STALL_DROP = 0.002
 STALL_SECONDS = 0.4
+#: A wrist turn whose joints turned less than TURN_STALL (rad, the largest joint's turn) over STALL_SECONDS, more than
+#: twice that short of its end, is held by something: the arm turns about 0.4 rad in that time from rest (stress
+#: soft_cover 1007: a finger on a box's side the map put 2 cm off, the wrist creeping 0.02 rad per 0.4 s, pressed
+#: on for 80 ticks until the phase's timeout).
+TURN_STALL = 0.05
 #: An approach that ends this far (m) from the pose above the grasp was stopped on the way (a wall the
 #: map put lower than it is): descending from there would come down on it.
 APPROACH_BLOCKED = 0.02
@@ -175,6 +180,8 @@ class GraspPrimitive:
         self.max_phase_ticks = {phase: max(1, round(t / control_period)) for phase, t in PHASE_TIMEOUTS.items()}
         self._stall_ticks = max(1, round(STALL_SECONDS / control_period))
         self._heights: list[float] = []  # tool heights of the current descent, one per tick
+        self._turn_joints: list[np.ndarray] = []  # joints during the wrist turn, one per tick
+        self._turn_goal: np.ndarray | None = None
         self._descent_line: tuple[np.ndarray, np.ndarray] | None = None  # tool xy at its ends; None: a joint move
         self._pushed_clear = pushed_clear
         self._cleared_push: np.ndarray | None = None  # the farthest push (m, xy) last found clear
@@ -242,6 +249,18 @@ class GraspPrimitive:
         window = self._stall_ticks
         return len(self._heights) > window and self._heights[-1 - window] - self._heights[-1] < STALL_DROP
 
+    def _turn_stalled(self) -> bool:
+        """Whether the wrist turn is held short of its end: over the last :data:`STALL_SECONDS` its joints turned
+        less than :data:`TURN_STALL`, more than twice that from the end. Pressing on only pushes harder."""
+        if self.phase != "turn" or self._turn_goal is None:
+            return False
+        q = self.robot.joint_positions()
+        self._turn_joints.append(q)
+        window = self._stall_ticks
+        if len(self._turn_joints) <= window or joint_step(q, self._turn_goal) <= 2 * TURN_STALL:
+            return False
+        return joint_step(q, self._turn_joints[-1 - window]) < TURN_STALL
+
     def _finish(self, reason: str, failure: str = "", reached: bool = True) -> None:
         """End the attempt; ``failure`` (one of :data:`GRASP_FAILURES`) for a grasp that ended before its lift."""
         opening = float(self.robot.gripper_opening())
@@ -281,6 +300,7 @@ class GraspPrimitive:
             if q is None:
                 return False
             self.robot.command_joints(q)
+            self._turn_goal = q
         elif self.phase == "descend":
             return self._descend()
         elif self.phase == "close":
@@ -362,6 +382,7 @@ class GraspPrimitive:
             self._commanded = True
             self._phase_ticks = 0
             self._heights.clear()
+            self._turn_joints.clear()
             return True
         self._phase_ticks += 1
         if self._push_stops(push := self._push()):
@@ -373,7 +394,8 @@ class GraspPrimitive:
             )
             return False
         settled = self.robot.motion_done()
-        if not settled and self._phase_ticks < self.max_phase_ticks[self.phase] and not self._descent_stalled():
+        in_time = self._phase_ticks < self.max_phase_ticks[self.phase]
+        if not settled and in_time and not (self._descent_stalled() or self._turn_stalled()):
             return True
         if not settled and self.phase in ("open", "rise", "approach", "turn", "descend"):
             # Carry on from where the arm is. Not once the jaws have closed: Robot.stop() also holds

@@ -6,7 +6,11 @@ wrist above the grasp, every grasp there hangs the wrist over the box's edge (st
 234: one grasp grazed it and lifted nothing, then every decision was refused). The IK branch of the opposite
 wrist-2 sign, shoulder and elbow kept, puts that joint on the far side. The arm turns into it above the grasp
 (a joint move in which mostly the wrist turns) at the lowest height where the whole arm keeps
-:data:`~rfgrasp_bt.motion.links.ARM_CLEARANCE` from the map all through the turn, then descends in it.
+:data:`~rfgrasp_bt.motion.links.ARM_CLEARANCE` from the map all through the turn, then descends in it. The turn is
+checked as any joint move is, every :data:`~rfgrasp_bt.motion.links.JOINT_MOVE_STEP` of its largest joint turn: the
+wrist joints turn about 3 rad, and at a dozen evenly spaced samples the open fingers moved 7 cm between two (stress
+soft_cover seed 1007: the spheres came within 1.6 cm of a box between samples that cleared it by 2, and a finger
+pressed on the box's side for 80 ticks).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import numpy as np
 
 from ..interfaces import Robot
 from ..kinematics import UR5E, ArmModel
-from .links import ALL_SPHERES, ARM_CLEARANCE, LINKS, link_clearances
+from .links import ALL_SPHERES, ARM_CLEARANCE, LINKS, joint_move_samples, link_clearances
 from .poses import top_down_pose
 
 __all__ = ["WRIST_TURN_CEILING", "WristTurn", "other_wrist_seed", "wrist_turn"]
@@ -27,8 +31,6 @@ __all__ = ["WRIST_TURN_CEILING", "WristTurn", "other_wrist_seed", "wrist_turn"]
 #: Heights (m above the grasp point) the turn is tried at: from the caller's lowest up in WRIST_TURN_STEP steps.
 WRIST_TURN_STEP = 0.05
 WRIST_TURN_CEILING = 0.45
-#: Joint configurations checked along the turn (a straight line in joint space, as the robot moves it).
-WRIST_TURN_SAMPLES = 12
 
 
 @dataclass(frozen=True)
@@ -85,9 +87,12 @@ def wrist_turn(
     while height <= WRIST_TURN_CEILING + 1e-9:
         above = top_down_pose(position + np.array([0.0, 0.0, height]), yaw)
         start, end = robot.solve_ik(above, near), robot.solve_ik(above, other)
-        if start is not None and end is not None and _wrist_side(end) != _wrist_side(start):
-            turn = (start + f * (end - start) for f in np.linspace(0.0, 1.0, WRIST_TURN_SAMPLES + 1))
-            if all(np.all(whole_arm(q) >= ARM_CLEARANCE) for q in turn):
-                return WristTurn(other, height)
+        if (
+            start is not None
+            and end is not None
+            and _wrist_side(end) != _wrist_side(start)
+            and all(np.all(whole_arm(q) >= ARM_CLEARANCE) for q in (start, *joint_move_samples(start, end)))
+        ):
+            return WristTurn(other, height)
         height += WRIST_TURN_STEP
     return None
