@@ -425,9 +425,9 @@ class VerifyRFIDMoved(Skill):
 
     The test takes the reads after the lift that agree with each other (:func:`agreeing_reads`), reading on
     while fewer than ``agreeing`` do: under multipath most reads can be biased, each its own way. It reads on
-    too while the reads fit both a lift with the tool and a tag at rest (up to ``max_reads``): more reads
-    narrow the fused estimate (stress soft_cover seed 331: the target lifted 15 cm read 10 cm up from four
-    reads, as likely at rest, and was set aside).
+    too while the reads fit both a lift with the tool and a tag at rest (up to ``max_reads``), or favour the lift by
+    less than :data:`~rfgrasp_bt.grasping.verification.DECISIVE_ODDS`: more reads narrow the fused estimate (stress
+    soft_cover seed 331: the target lifted 15 cm read 10 cm up from four reads, as likely at rest, and was set aside).
     """
 
     NAME = "verify_rfid_moved"

@@ -6,8 +6,10 @@ the test over-confident); the reads before are joined by the estimate the grasp 
 agree (:func:`with_prior`). With ``d`` the tag's displacement, ``t`` the tool's and ``S`` the sum of
 the two fused covariances, the tag moved with the tool when ``(d - t)^T S^-1 (d - t)`` is within the
 chi-square(3) quantile at ``confidence`` *and* ``d^T S^-1 d`` is beyond it (it did move, so a lift
-too short to tell apart from noise is not counted as a success). The follow test adds ``slack``
-(m, isotropic std) to ``S``: a held object may slip or swing a little in the jaws.
+too short to tell apart from noise is not counted as a success), *and* the reads favour the lift over rest by
+:data:`DECISIVE_ODDS` (two Gaussians about ``t`` and about 0: the log of their likelihood ratio is half the
+difference of the two squared distances). The follow test adds ``slack`` (m, isotropic std) to ``S``: a held
+object may slip or swing a little in the jaws.
 """
 
 from __future__ import annotations
@@ -20,8 +22,21 @@ from scipy.stats import chi2
 from ..interfaces import TagEstimate
 from ..perception.rf_reads import OUTLIER_GATE, fuse_reads
 
-__all__ = ["FusedEstimate", "agreeing_reads", "fuse_with_scatter", "with_prior", "MoveTest", "moved_with_tool"]
+__all__ = [
+    "DECISIVE_ODDS",
+    "FusedEstimate",
+    "agreeing_reads",
+    "fuse_with_scatter",
+    "with_prior",
+    "MoveTest",
+    "moved_with_tool",
+]
 
+#: How much likelier (likelihood ratio) the reads after a lift must make a tag that moved with the tool than one at
+#: rest. Just inside one chi-square band and just outside the other is no verdict: stress multi_pile seed 1089, three
+#: of five reads put the tag 8 cm up and 6 cm aside (3.2 from the tool's displacement, 3.5 from rest, band 3.4), the
+#: jaws held a heap item beside the target at rest, and the tree ended as if it held the target.
+DECISIVE_ODDS = 100.0
 #: Isotropic std (m) added to each read's covariance when two reads are compared: a reader's covariance
 #: leaves out model error (antenna calibration, the tag's orientation), and honest reads must still agree.
 AGREEMENT_SLACK = 0.02
@@ -139,4 +154,5 @@ def moved_with_tool(
     follow = float(np.sqrt((d - t) @ follow_information @ (d - t)))
     static = float(np.sqrt(d @ np.linalg.inv(noise) @ d))
     threshold = float(np.sqrt(chi2.ppf(confidence, df=3)))
-    return MoveTest(follow <= threshold and static > threshold, follow, static, threshold, d, t)
+    decisive = (static**2 - follow**2) / 2 >= np.log(DECISIVE_ODDS)
+    return MoveTest(follow <= threshold and static > threshold and decisive, follow, static, threshold, d, t)
