@@ -425,9 +425,11 @@ class VerifyRFIDMoved(Skill):
 
     The test takes the reads after the lift that agree with each other (:func:`agreeing_reads`), reading on
     while fewer than ``agreeing`` do: under multipath most reads can be biased, each its own way. It reads on
-    too while the reads fit both a lift with the tool and a tag at rest (up to ``max_reads``), or favour the lift by
-    less than :data:`~rfgrasp_bt.grasping.verification.DECISIVE_ODDS`: more reads narrow the fused estimate (stress
-    soft_cover seed 331: the target lifted 15 cm read 10 cm up from four reads, as likely at rest, and was set aside).
+    too while the reads fit both a lift with the tool and a tag at rest, or favour one by less than
+    :data:`~rfgrasp_bt.grasping.verification.DECISIVE_ODDS`, up to ``max_reads``, and then takes the chi-square
+    verdict: more reads narrow the fused estimate (stress soft_cover seed 331: the target lifted 15 cm read 10 cm up
+    from four reads, as likely at rest, and was set aside; multi_pile 1089: a heap item lifted beside the target at
+    rest read as a lift from three biased reads).
     """
 
     NAME = "verify_rfid_moved"
@@ -490,7 +492,7 @@ class VerifyRFIDMoved(Skill):
         left_out = len(agreeing) < len(self._reads)
         agreement = f" ({len(agreeing)} of {len(self._reads)} reads after the lift agree)" if left_out else ""
         self.feedback_message = test.describe() + agreement
-        undecided = not test.moved_with_tool and test.follow_distance <= test.threshold
+        undecided = not test.decisive or (not test.moved_with_tool and test.follow_distance <= test.threshold)
         if undecided and len(self._reads) < int(self.get("max_reads")):
             self.feedback_message = f"reading {epc}: a lift and rest both fit {len(self._reads)} reads"
             return Status.RUNNING

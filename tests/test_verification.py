@@ -53,18 +53,20 @@ def test_a_tag_at_rest_still_did_not_move_with_the_estimate_aimed_at() -> None:
     assert not moved_with_tool(with_prior(before, _prior()), after, LIFT).moved_with_tool
 
 
-def test_reads_just_inside_one_band_and_just_outside_the_other_are_no_lift() -> None:
+def test_reads_just_inside_one_band_and_just_outside_the_other_are_no_decisive_lift() -> None:
     """Stress multi_pile seed 1089: three of five reads after the lift put the tag 8 cm up and 6 cm aside, 3.2 from
     the tool's displacement and 3.5 from rest (band 3.4), while the jaws held a heap item beside the target at rest.
-    Both bands' verdicts nearly fit: that is no lift (the skill reads on), where a clear lift still is one."""
+    Both bands' verdicts nearly fit: the verdict is no decisive lift (the skill reads on), where a clear lift is."""
     spread = (0.029**2 / 2) * np.eye(3)
     before = FusedEstimate(REST, spread, 5)
     lift = np.array([0.0, 0.0, 0.15])
     marginal = moved_with_tool(before, FusedEstimate(REST + np.array([0.062, -0.006, 0.08]), spread, 5), lift)
     assert marginal.follow_distance <= marginal.threshold < marginal.static_distance, marginal.describe()
-    assert not marginal.moved_with_tool
+    assert marginal.moved_with_tool and not marginal.decisive
     clear = moved_with_tool(before, FusedEstimate(REST + np.array([0.01, -0.01, 0.135]), spread, 5), lift)
-    assert clear.moved_with_tool, clear.describe()
+    assert clear.moved_with_tool and clear.decisive, clear.describe()
+    at_rest = moved_with_tool(before, FusedEstimate(REST + np.array([0.01, -0.01, 0.0]), spread, 5), lift)
+    assert not at_rest.moved_with_tool and at_rest.decisive, at_rest.describe()
 
 
 def test_an_estimate_the_grasp_moved_away_from_is_left_out() -> None:

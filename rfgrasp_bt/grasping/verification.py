@@ -6,10 +6,10 @@ the test over-confident); the reads before are joined by the estimate the grasp 
 agree (:func:`with_prior`). With ``d`` the tag's displacement, ``t`` the tool's and ``S`` the sum of
 the two fused covariances, the tag moved with the tool when ``(d - t)^T S^-1 (d - t)`` is within the
 chi-square(3) quantile at ``confidence`` *and* ``d^T S^-1 d`` is beyond it (it did move, so a lift
-too short to tell apart from noise is not counted as a success), *and* the reads favour the lift over rest by
-:data:`DECISIVE_ODDS` (two Gaussians about ``t`` and about 0: the log of their likelihood ratio is half the
-difference of the two squared distances). The follow test adds ``slack`` (m, isotropic std) to ``S``: a held
-object may slip or swing a little in the jaws.
+too short to tell apart from noise is not counted as a success). The verdict is ``decisive`` when the reads also
+favour it over the other by :data:`DECISIVE_ODDS` (two Gaussians about ``t`` and about 0: the log of their
+likelihood ratio is half the difference of the two squared distances). The follow test adds ``slack`` (m,
+isotropic std) to ``S``: a held object may slip or swing a little in the jaws.
 """
 
 from __future__ import annotations
@@ -32,10 +32,13 @@ __all__ = [
     "moved_with_tool",
 ]
 
-#: How much likelier (likelihood ratio) the reads after a lift must make a tag that moved with the tool than one at
-#: rest. Just inside one chi-square band and just outside the other is no verdict: stress multi_pile seed 1089, three
-#: of five reads put the tag 8 cm up and 6 cm aside (3.2 from the tool's displacement, 3.5 from rest, band 3.4), the
-#: jaws held a heap item beside the target at rest, and the tree ended as if it held the target.
+#: How much likelier (likelihood ratio) the reads after a lift must make one verdict than the other for it to be
+#: decisive. Just inside one chi-square band and just outside the other is not: stress multi_pile seed 1089, three of
+#: five reads put the tag 8 cm up and 6 cm aside (3.2 from the tool's displacement, 3.5 from rest, band 3.4; odds
+#: 2.7), the jaws held a heap item beside the target at rest, and the tree ended as if it held the target; read on,
+#: eight reads said rest. The same odds came of 16 reads of a target the jaws did hold, 7.5 cm up after a 15 cm lift
+#: (multi_pile 1106: the reader's height is its weakest axis), so reading on ends, at its limit, with the bands'
+#: verdict.
 DECISIVE_ODDS = 100.0
 #: Isotropic std (m) added to each read's covariance when two reads are compared: a reader's covariance
 #: leaves out model error (antenna calibration, the tag's orientation), and honest reads must still agree.
@@ -128,6 +131,7 @@ class MoveTest:
     follow_distance: float  # Mahalanobis distance of (tag displacement - tool displacement)
     static_distance: float  # Mahalanobis distance of the tag displacement from zero
     threshold: float  # the distance (sqrt of the chi-square quantile) both are compared with
+    decisive: bool  # the reads favour the verdict over the other by DECISIVE_ODDS
     tag_displacement: np.ndarray
     tool_displacement: np.ndarray
 
@@ -154,5 +158,7 @@ def moved_with_tool(
     follow = float(np.sqrt((d - t) @ follow_information @ (d - t)))
     static = float(np.sqrt(d @ np.linalg.inv(noise) @ d))
     threshold = float(np.sqrt(chi2.ppf(confidence, df=3)))
-    decisive = (static**2 - follow**2) / 2 >= np.log(DECISIVE_ODDS)
-    return MoveTest(follow <= threshold and static > threshold and decisive, follow, static, threshold, d, t)
+    moved = follow <= threshold and static > threshold
+    odds = (static**2 - follow**2) / 2  # log-likelihood ratio of moved with the tool over at rest
+    decisive = bool((odds if moved else -odds) >= np.log(DECISIVE_ODDS))
+    return MoveTest(moved, follow, static, threshold, decisive, d, t)
