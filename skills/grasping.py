@@ -494,6 +494,6 @@ class VerifyRFIDMoved(Skill):
         self.feedback_message = test.describe() + agreement
         undecided = not test.decisive or (not test.moved_with_tool and test.follow_distance <= test.threshold)
         if undecided and len(self._reads) < int(self.get("max_reads")):
-            self.feedback_message = f"reading {epc}: a lift and rest both fit {len(self._reads)} reads"
+            self.feedback_message = f"reading {epc}: {len(self._reads)} reads do not decide between a lift and rest"
             return Status.RUNNING
         return Status.SUCCESS if test.moved_with_tool else Status.FAILURE
