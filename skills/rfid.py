@@ -89,15 +89,17 @@ class SelectTargets(Skill):
     have found no tag the earlier ones had not (``max_rounds`` at most), then writes the matching EPCs,
     sorted, to a blackboard list. A fixed count of rounds under-counts when the reader misses often (stress
     suite, prioritized_sorting seed 303: three rounds at a 19 % miss rate never saw one of four items, which
-    stayed on the table). Numbers and dimension lists match within ``tolerance``. FAILURE when fewer than
-    ``min_count`` tags match, listing what the inventory saw.
+    stayed on the table), and so do three quiet rounds (1106: at a 28 % miss rate one of five tags was missed four
+    rounds in a row, and the tree ended SUCCESS with that item on the table); eight make such a run of misses a
+    1-in-100,000 event at that rate, for 0.25 s more of reading. Numbers and dimension lists match within
+    ``tolerance``. FAILURE when fewer than ``min_count`` tags match, listing what the inventory saw.
     """
 
     NAME = "select_targets"
     PORTS = {
         "query": InputPort(dict[str, Any], doc="attribute name -> wanted value; every entry must match"),
         "targets": OutputPort(list[str], doc="EPCs of the matching tags, sorted"),
-        "quiet_rounds": InputPort(int, 3, doc="rounds in a row that find no new tag before the list counts as whole"),
+        "quiet_rounds": InputPort(int, 8, doc="rounds in a row that find no new tag before the list counts as whole"),
         "max_rounds": InputPort(int, 30, doc="inventory rounds at most"),
         "tolerance": InputPort(float, 0.005, doc="allowed difference for numeric attributes (m for dimensions)"),
         "min_count": InputPort(int, 1, doc="fewest matches that count as success"),

@@ -111,7 +111,8 @@ def test_select_targets_lists_matching_tags_sorted() -> None:
 
 
 def test_select_targets_reads_on_until_rounds_in_a_row_find_no_new_tag() -> None:
-    """The reader misses ``b-1`` in its first three rounds (a 19 % miss rate does that now and then)."""
+    """The reader misses ``b-1`` in its first seven rounds (stress prioritized_sorting 1106: at a 28 % miss rate one of
+    five tags was missed in four rounds in a row, after which three quiet rounds ended the inventory)."""
     boxes = [
         _block("a", (0.0, 0.1), epc="b-2", attributes={"category": "bottle"}),
         _block("c", (0.2, 0.1), epc="b-1", attributes={"category": "bottle"}),
@@ -124,7 +125,7 @@ def test_select_targets_reads_on_until_rounds_in_a_row_find_no_new_tag() -> None
     def inventory() -> list:
         nonlocal rounds
         rounds += 1
-        if rounds == 4:
+        if rounds == 8:
             world.rfid.silent.discard("b-1")
         return heard()
 
@@ -132,7 +133,7 @@ def test_select_targets_reads_on_until_rounds_in_a_row_find_no_new_tag() -> None
     skill = SelectTargets("select", {"query": {"category": "bottle"}, "targets": BlackboardRef("/targets")})
     assert run_skill(skill, world) == Status.SUCCESS
     assert blackboard().get("targets") == ["b-1", "b-2"]
-    assert rounds == 7, "three quiet rounds after the last new tag"
+    assert rounds == 16, "eight quiet rounds after the last new tag"
 
 
 def test_select_targets_fails_when_nothing_matches() -> None:
