@@ -96,6 +96,28 @@ def _advance_look_back(skill: Skill, script: MotionScript, done: str) -> Status:
     return Status.SUCCESS
 
 
+def _hangs_from_the_jaws(skill: Skill) -> bool:
+    """Whether the wrist camera sees something hanging below jaws that read empty (a thin fold or edge held)."""
+    from rfgrasp_bt.perception.hanging import something_hangs
+    from rfgrasp_bt.perception.workspace_map import WorkspaceMap
+
+    frame = skill.ctx.capture()  # not fused: what hangs from the jaws is no obstacle where it hangs
+    cautious = skill.ctx.resource("workspace_map", WorkspaceMap).cautious_heightmaps()
+    return something_hangs(frame, skill.ctx.robot.tool_pose()[:3, 3], cautious)
+
+
+def _carry_on_if_hanging(skill: Skill, script: MotionScript) -> MotionScript | None:
+    """The rest of a carry whose slip check fired, with no slip check, where the wrist camera sees the item still
+    hang from the jaws; None where it does not. A thin fold or edge held in the jaws can close them below
+    :data:`STILL_HOLDING` on the way (stress soft_cover 1153: a cover's fold from 4 to 2.9 mm; multi_pile 1157: a
+    heap item's edge): the skill failed with the item in the jaws, and it fell where the next grasp opened them,
+    beside the target (1157: every later grasp refused) or kept hanging under the camera (1153)."""
+    if script.slipped_during is None or not _hangs_from_the_jaws(skill):
+        return None
+    skill.ctx.metrics.add("carries_held_thin")
+    return MotionScript(skill.ctx.robot, script.steps[script.index :], holding_until="release", held_opening=0.0)
+
+
 @register_skill
 class MoveHome(Skill):
     """Move the tool to a home pose above the table (top-down), from where the camera overlooks the workspace."""
@@ -169,6 +191,8 @@ class SetAside(Skill):
         if self._looking:
             return _advance_look_back(self, self._script, "set aside")
         status = self._script.advance()
+        if status == Status.FAILURE and (carry_on := _carry_on_if_hanging(self, self._script)) is not None:
+            self._script, status = carry_on, Status.RUNNING
         self.feedback_message = self._script.error or f"setting aside: {self._script.current}"
         if status == Status.SUCCESS:
             self.ctx.metrics.add("items_set_aside")
@@ -391,6 +415,13 @@ class RemoveCover(Skill):
         status = self._script.advance()
         if status == Status.FAILURE and self._phase == "set aside" and (away := self._dropped_away()):
             return self._removed_look_back(f"cover removed: it slipped out of the jaws {away}")
+        if (
+            status == Status.FAILURE
+            and self._phase == "set aside"
+            and (carry_on := _carry_on_if_hanging(self, self._script)) is not None
+        ):
+            self._script, self._by_a_fold = carry_on, True
+            return Status.RUNNING
         if status == Status.FAILURE:
             self.feedback_message = f"{self._phase}: {self._script.error}"
         elif status == Status.RUNNING:
@@ -514,7 +545,7 @@ class RemoveCover(Skill):
             self.feedback_message = f"grasp: {outcome.reason}"
             return Status.FAILURE
         self.ctx.metrics.add("grasp_attempts")
-        self._by_a_fold = not outcome.holding and outcome.failure == "nothing_held" and self._hangs_from_the_jaws()
+        self._by_a_fold = not outcome.holding and outcome.failure == "nothing_held" and _hangs_from_the_jaws(self)
         if not outcome.holding and not self._by_a_fold:
             self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
             self._remember_miss()
@@ -526,14 +557,6 @@ class RemoveCover(Skill):
         self._phase = "check"
         self._readings = TagReadings(self._target.epc, 5, 15)
         return Status.RUNNING
-
-    def _hangs_from_the_jaws(self) -> bool:
-        """Whether the wrist camera sees something hanging below the jaws that read empty (a thin fold)."""
-        from rfgrasp_bt.perception.hanging import something_hangs
-
-        assert self._map is not None
-        frame = self.ctx.capture()  # not fused: what hangs from the jaws is no obstacle where it hangs
-        return something_hangs(frame, self.ctx.robot.tool_pose()[:3, 3], self._map.cautious_heightmaps())
 
     def _missed(self) -> list[np.ndarray]:
         """Where this target's earlier cover grasps held nothing (the ``tried`` port, read back)."""

@@ -448,6 +448,63 @@ def test_a_cover_that_slips_out_in_the_carry_near_the_target_fails_the_try() -> 
     assert skill.feedback_message == "set aside: the held item slipped out of the jaws during 'carry'"
 
 
+def _fold_thins_in_the_carry(monkeypatch: pytest.MonkeyPatch, skill: RemoveCover | SetAside, world: BoxWorld) -> None:
+    """Run ``skill`` while the jaws, still holding, read 2.9 mm apart once the tool is 10 cm from (0.1, 0), where
+    the item was lifted (a thin fold or edge in the jaws); the wrist camera sees what the jaws hold hang below them."""
+    opening = world.robot.gripper_opening
+
+    def thinned() -> float:
+        away = float(np.linalg.norm(world.robot.pose[:2, 3] - (0.1, 0.0)))
+        return 0.0029 if world.robot.held is not None and away >= 0.1 else opening()
+
+    monkeypatch.setattr(world.robot, "gripper_opening", thinned)
+    monkeypatch.setattr("rfgrasp_bt.perception.hanging.something_hangs", lambda *_: world.robot.held is not None)
+    run_skill(skill, world)
+
+
+def test_a_cover_whose_fold_thins_in_the_carry_and_still_hangs_is_carried_on(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Stress soft_cover 1153: a pinched fold thinned from 4 to 2.9 mm in the carry; the skill failed with the cover
+    in the jaws, and every grasp after it was refused with the cover hanging under the camera."""
+    target = _block("target", (0.1, 0.0), epc="t")
+    cover = Box("cover", np.array([0.1, 0.0, 0.06]), np.array([0.10, 0.01, 0.01]))
+    world = BoxWorld([target, cover], {"set_aside": SET_ASIDE})
+    blackboard().set("estimate", TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4))
+    skill = RemoveCover("remove", {"target": BlackboardRef("/estimate")})
+    _fold_thins_in_the_carry(monkeypatch, skill, world)
+    assert skill.status == Status.SUCCESS, skill.feedback_message
+    assert world.robot.held is None
+    assert np.linalg.norm(cover.center[:2] - SET_ASIDE.center[:2]) < 0.05, "carried on to the set-aside place"
+
+
+def test_an_item_whose_edge_thins_in_the_jaws_and_still_hangs_is_set_aside(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Stress multi_pile 1157's kind: an item held by its edge reads as slipped while it is still in the jaws."""
+    item = _block("item", (0.1, 0.0), epc="b-1")
+    world = BoxWorld([item], {"set_aside": SET_ASIDE})
+    _holding(world, item)
+    skill = SetAside("aside", {})
+    _fold_thins_in_the_carry(monkeypatch, skill, world)
+    assert skill.status == Status.SUCCESS, skill.feedback_message
+    assert world.robot.held is None
+    assert np.linalg.norm(item.center[:2] - SET_ASIDE.center[:2]) < 0.05
+
+
+def test_jaws_that_read_empty_in_a_carry_with_nothing_seen_hanging_fail_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    item = _block("item", (0.1, 0.0), epc="b-1")
+    world = BoxWorld([item], {"set_aside": SET_ASIDE})
+    _holding(world, item)
+    monkeypatch.setattr("rfgrasp_bt.perception.hanging.something_hangs", lambda *_: False)
+    skill = SetAside("aside", {})
+    skill.setup(context=SkillContext(world))
+    for _ in range(15):
+        skill.tick_once()
+        world.step()
+    world.robot.held, world.robot.opening, world.robot.opening_target = None, 0.0, 0.0  # the jaws lose it
+    world.drop(item)
+    skill.tick_once()
+    assert skill.status == Status.FAILURE
+    assert skill.feedback_message.startswith("the held item slipped out of the jaws during '")
+
+
 def test_remove_cover_that_fails_otherwise_does_not_say_it_lifted_the_target() -> None:
     target = _block("target", (0.1, 0.0), epc="t")
     world = BoxWorld([target], {"set_aside": SET_ASIDE})
