@@ -50,6 +50,7 @@ from rfgrasp_bt.grasping.clearance import (
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.motion import (
+    GRIPPER_OPEN,
     GraspPrimitive,
     MotionScript,
     Step,
@@ -402,6 +403,10 @@ class AttemptGrasp(Skill):
         from rfgrasp_bt.grasping.policy import TriedGrasp
 
         self.ctx.metrics.add(f"{GRASP_FAILURES_METRIC}/{outcome.failure}")
+        if outcome.failure == "nothing_held":
+            # Jaws that read empty may still pinch a thin fold of a cover, which would hang from them into every
+            # later view and grasp (stress soft_cover 1165: ten grasps refused with the cover in the jaws).
+            self.ctx.robot.command_gripper(GRIPPER_OPEN)
         failed = TriedGrasp(self._decision.position[:2].copy(), self._decision.rotation, self._wrist_over_edge)
         remember_tried(self, self._epc, failed)
         self.feedback_message = f"grasp failed: {outcome.reason}"

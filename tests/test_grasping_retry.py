@@ -132,6 +132,22 @@ def test_a_retry_after_a_failed_grasp_aims_elsewhere(world: object) -> None:
     assert (first.rotation, first.row, first.col) != (second.rotation, second.row, second.col)
 
 
+def test_jaws_that_held_nothing_open_again(world: object) -> None:
+    """A thin fold of a cover can keep the jaws under a millimetre apart, read as empty: they let go, or the cover
+    hangs from them into every later view and grasp (stress soft_cover 1165)."""
+    ctx = SkillContext(world)  # type: ignore[arg-type]
+    read = world.rfid.locate(TARGET)  # type: ignore[attr-defined]
+    assert read is not None
+    empty_table = TagEstimate(TARGET, np.array([0.05, -0.15, 0.02]), read.covariance, read.time, read.antennas_used)
+    skill = AttemptGrasp("grasp", {"target": empty_table, "policy": "heuristic"})
+    skill.setup(context=ctx)
+    assert tick_until_done(skill, world) == Status.FAILURE
+    assert skill.feedback_message == "grasp failed: nothing held"
+    for _ in range(20):
+        world.step()  # type: ignore[attr-defined]
+    assert world.robot.gripper_opening() == pytest.approx(GRIPPER_OPEN, abs=0.005)  # type: ignore[attr-defined]
+
+
 def _nothing_clears(monkeypatch: pytest.MonkeyPatch, world: object, until_call: int | None = None) -> list[np.ndarray]:
     """Make every grasp check reject all candidates (up to the ``until_call``-th check, which accepts them all);
     returns the camera position at each check."""
