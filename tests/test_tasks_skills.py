@@ -735,6 +735,21 @@ def test_a_carry_fails_as_soon_as_the_item_slips_out() -> None:
     assert skill.feedback_message.startswith("the held item slipped out of the jaws during '")
 
 
+def test_a_carry_with_no_held_opening_checks_nothing_even_with_jaws_a_hair_below_zero() -> None:
+    """Closed jaws read -1e-8 m in the simulator: ``held_opening`` 0 must still check nothing (stress multi_pile
+    1180: a carry resumed with no slip check failed on it each tick and started again, for ever)."""
+    world = BoxWorld([])
+    world.robot.gripper_opening = lambda: -1e-8  # type: ignore[method-assign]
+    steps = [ToolMove((0.2, -0.2, 0.3), label="carry"), ToolMove((0.2, -0.2, 0.2), label="release")]
+    script = MotionScript(world.robot, steps, holding_until="release", held_opening=0.0)
+    for _ in range(3 * MAX_STEP_TICKS):
+        status = script.advance()
+        if status != Status.RUNNING:
+            break
+        world.step()
+    assert status == Status.SUCCESS, script.error
+
+
 def _report(epc: str, xy: tuple[float, float], rotation: int) -> GraspReport:
     position = np.array([*xy, 0.02])
     decision = GraspDecision(rotation, 0, 0, 0.5, np.zeros((1, 1)), position, 0.0)

@@ -117,7 +117,9 @@ class MotionScript:
         """RUNNING while steps remain, SUCCESS when all are done, FAILURE (with :attr:`error`) when one fails."""
         while self.index < len(self.steps):
             step = self.steps[self.index]
-            if self.index < self._holding_steps and self.robot.gripper_opening() < self._held_opening:
+            # held_opening 0 checks nothing: closed jaws read a hair below 0 (-1e-8 m in the simulator)
+            holding = self._held_opening > 0.0 and self.index < self._holding_steps
+            if holding and self.robot.gripper_opening() < self._held_opening:
                 self.slipped_during = step.label
                 self.error = f"the held item slipped out of the jaws during '{step.label}'"
                 return Status.FAILURE
