@@ -15,13 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rfgrasp_bt.grasping.clearance import arm_reaches, arm_transit_height, camera_clearance, transit_height
-from rfgrasp_bt.grasping.cover_drag import (
-    DRAG_LENGTH,
-    OVER_TOP_LENGTH,
-    CoverDrag,
-    find_cover_drag,
-    find_drag_over_the_top,
-)
+from rfgrasp_bt.grasping.cover_drag import DRAG_LENGTH, CoverDrag, find_cover_drag
 from rfgrasp_bt.grasping.report import GraspReport
 from rfgrasp_bt.grasping.top_surface import TopSurfaceGrasp, find_top_surface_grasp, local_heightmaps
 from rfgrasp_bt.interfaces import CameraFrame, TagEstimate
@@ -631,20 +625,14 @@ class DragCover(Skill):
     target (:func:`~rfgrasp_bt.grasping.cover_drag.find_cover_drag`): the fingertips come down behind one of the
     cover's folds, on the near side of the target, and move ``length`` level over the table; the cover slides
     off the box, away from the target, where it lies flatter (a tree then pinches it with ``remove_cover``, or
-    the target lies bare). Where there is no such drag, a cover draped over a tall box beside the target is pulled
-    ``over_top_length`` up over the box's top, away from the target
-    (:func:`~rfgrasp_bt.grasping.cover_drag.find_drag_over_the_top`). Goes across at a height that clears the map,
-    then straight down; FAILURE with the reasons when no drag clears the map or the descent stops short of the
-    fold. Not a grasp attempt.
+    the target lies bare). Goes across at a height that clears the map, then straight down; FAILURE with the
+    reason when no drag clears the map or the descent stops short of the fold. Not a grasp attempt.
     """
 
     NAME = "drag_cover"
     PORTS = {
         "target": InputPort(TagEstimate, doc="the target tag's estimate (from locate_rfid)"),
         "length": InputPort(float, DRAG_LENGTH, doc="how far the fingertips pull the cover (m)"),
-        "over_top_length": InputPort(
-            float, OVER_TOP_LENGTH, doc="how far (m) they pull a cover draped over a tall box over its top"
-        ),
         "view_height": InputPort(float, 0.42, doc="tool height for the look-down view the drag is planned in (m)"),
     }
     PRELOAD = ("rfgrasp_bt.perception.heightmap",)
@@ -674,8 +662,9 @@ class DragCover(Skill):
             return self._pull()
         assert self._drag is not None
         self.ctx.metrics.add("covers_dragged")
-        how = "over the top of what it drapes" if self._drag.over_top else "off what it leans on"
-        self.feedback_message = f"pulled the cover {self._drag.length:.2f} m {how} ({self._drag.anchor:.2f} m high)"
+        self.feedback_message = (
+            f"pulled the cover {float(self.get('length')):.2f} m off what it leans on ({self._drag.anchor:.2f} m high)"
+        )
         return Status.SUCCESS
 
     def _start_plan(self) -> Status:
@@ -695,11 +684,7 @@ class DragCover(Skill):
         way (the table beyond the cover, behind the box it leans on or outside the view), the fused map's earlier
         frames tell (stress soft_cover seed 816: no drag, every grasp refused under the cover)."""
         heightmaps = local_heightmaps(frame, self._target.position, DRAG_MAP_HALF_SIZE).filled_from(fused)
-        drag = find_cover_drag(heightmaps, self._target.position[:2], reaches, float(self.get("length")))
-        if isinstance(drag, CoverDrag):
-            return drag
-        over = find_drag_over_the_top(heightmaps, self._target.position, reaches, float(self.get("over_top_length")))
-        return over if isinstance(over, CoverDrag) else f"{drag}; none over the top: {over}"
+        return find_cover_drag(heightmaps, self._target.position[:2], reaches, float(self.get("length")))
 
     def _plan(self) -> Status:
         """RUNNING until the drag is planned; then the jaws close, the tool goes across above the start (at a

@@ -10,18 +10,7 @@ import pytest
 from fakes import Box, BoxWorld
 from ticking import tick_until_done
 
-from rfgrasp_bt.grasping.cover_drag import (
-    DRAG_LENGTH,
-    NO_DRAG,
-    NO_DRAG_OVER_TOP,
-    OVER_TOP_LENGTH,
-    PRESS_DEPTH,
-    START_RANGE,
-    TOP_INSET,
-    CoverDrag,
-    find_cover_drag,
-    find_drag_over_the_top,
-)
+from rfgrasp_bt.grasping.cover_drag import DRAG_LENGTH, NO_DRAG, PRESS_DEPTH, START_RANGE, CoverDrag, find_cover_drag
 from rfgrasp_bt.interfaces import TagEstimate
 from rfgrasp_bt.perception.heightmap import HeightMaps
 from rfgrasp_bt.skill import SkillContext, Status
@@ -117,46 +106,6 @@ def test_no_drag_where_the_palm_would_sweep_through_a_box_on_the_way() -> None:
     assert drag == "the palm or the wrist camera would meet the map on the way", "the drags past the wall cross it"
 
 
-def _draped_cover() -> HeightMaps:
-    """Stress soft_cover seed 1166's kind, drawn: a 20 cm box (y 0.40-0.47) with a cover on its top, 21 cm, whose
-    plates hang down the face at y = 0.40 onto the target, 4.5 cm high at ``TARGET_XY`` (3 cm before the face)."""
-    origin = TARGET_XY - 0.4
-    n = int(round(0.8 / RES))
-    xy = origin + (np.stack(np.indices((n, n)), axis=-1) + 0.5) * RES
-    x, y = xy[..., 0], xy[..., 1]
-    height = np.zeros((n, n), dtype=np.float32)
-    across = (x > 0.02) & (x < 0.26)
-    height[across & (y > 0.35) & (y < 0.40)] = 0.045  # the cover hanging onto the target
-    height[(x > 0.0) & (x < 0.28) & (y >= 0.40) & (y < 0.47)] = 0.20
-    height[across & (y >= 0.40) & (y < 0.47)] = 0.21
-    color = np.zeros((n, n, 3), dtype=np.uint8)
-    return HeightMaps(color=color, height=height, observed=np.ones((n, n), dtype=bool), origin=origin, resolution=RES)
-
-
-def test_a_cover_draped_over_a_box_is_dragged_over_its_top_away_from_the_target() -> None:
-    maps = _draped_cover()
-    assert isinstance(find_cover_drag(maps, TARGET_XY), str), "no fold on a near side to push"
-    drag = find_drag_over_the_top(maps, np.array([*TARGET_XY, 0.03]))
-    assert isinstance(drag, CoverDrag), drag
-    assert drag.over_top and drag.length == pytest.approx(OVER_TOP_LENGTH, abs=1e-6)
-    heading = (drag.end[:2] - drag.start[:2]) / drag.length
-    assert math.atan2(heading[1], heading[0]) == pytest.approx(math.pi / 2, abs=math.pi / 8), "over the box"
-    assert 0.40 + TOP_INSET - 0.005 <= drag.start[1] <= 0.40 + TOP_INSET + 0.01, "just in from the near edge"
-    tips = float(drag.start[2]) - 0.01
-    assert tips == pytest.approx(0.21 - PRESS_DEPTH, abs=0.003), "pressed on the cover on the top"
-    assert drag.anchor == pytest.approx(0.21)
-
-
-def test_no_drag_over_the_top_beside_nothing_tall_or_under_a_wall() -> None:
-    assert find_drag_over_the_top(_leaning_cover(leaning=False), np.array([*TARGET_XY, 0.03])) == NO_DRAG_OVER_TOP[0]
-    maps = _draped_cover()
-    height = maps.height.copy()
-    xy = maps.pixel_to_world(np.stack(np.indices(maps.shape), axis=-1).astype(np.float64))
-    height[(xy[..., 1] > 0.50) & (xy[..., 1] < 0.52)] = 0.35  # a wall beyond the box, higher than the fingertips
-    walled = HeightMaps(maps.color, height, maps.observed, maps.origin, maps.resolution)
-    assert find_drag_over_the_top(walled, np.array([*TARGET_XY, 0.03])) in NO_DRAG_OVER_TOP[2:4]
-
-
 def test_in_the_simulator_the_dragged_cover_comes_off_the_box_and_is_then_pinched_off() -> None:
     """Stress soft_cover seed 568: the cover leans on a 23.5 cm box over the target; its plates stand steep and
     ``remove_cover`` finds nothing to pinch. ``drag_cover`` pulls it off the box (no contact but the fingers'),
@@ -197,19 +146,6 @@ def test_in_the_simulator_the_dragged_cover_comes_off_the_box_and_is_then_pinche
         assert py_trees.blackboard.Blackboard.get("/cover_nothing_to_pinch") is False
 
 
-@pytest.mark.slow
-def test_the_soft_cover_tree_drags_a_cover_draped_over_a_box_over_it_and_retrieves_the_target() -> None:
-    """Stress soft_cover seed 1166: the cover lies on a 20 cm box and hangs down its face onto the target; nothing on
-    it can be pinched and no fold faces a drag away from the box, and every grasp was refused. ``drag_cover`` pulls
-    it 30 cm over the box's top, ``remove_cover`` then pinches it off, and the target is grasped, with no contact."""
-    from rfgrasp_bt.eval import load_suite, run_trial
-
-    (spec,) = [s for s in load_suite("stress").trials(seeds=1167) if (s.scenario_name, s.seed) == ("soft_cover", 1166)]
-    result = run_trial(spec)
-    assert result.completed, result.failure
-    assert result.collisions == 0
-
-
 def test_the_skill_says_why_it_found_no_drag() -> None:
     """A cover lying flat over the target, nothing taller beside it: ``drag_cover`` fails and says why (the tree's
     next try pinches the cover instead), with the look down done and no contact."""
@@ -220,7 +156,5 @@ def test_the_skill_says_why_it_found_no_drag() -> None:
     skill = DragCover("drag", {"target": TagEstimate("t", target.center.copy(), np.eye(3) * 1e-4)})
     skill.setup(context=SkillContext(world))
     assert tick_until_done(skill, world) == Status.FAILURE
-    assert (
-        skill.feedback_message == f"no drag pulls the cover off: {NO_DRAG[0]}; none over the top: {NO_DRAG_OVER_TOP[0]}"
-    )
+    assert skill.feedback_message == f"no drag pulls the cover off: {NO_DRAG[0]}"
     np.testing.assert_allclose(world.robot.pose[:3, 3], (0.1, 0.0, 0.42), atol=1e-6), "looked down first"

@@ -5,12 +5,6 @@ no top-down pinch closes on it (stress soft_cover seeds 562-590: every cover gra
 refused). A hand pulls such a sheet away instead. The closed jaws come down behind one of the cover's folds, on
 the near side of the target, and move level away from the box: the fingertips push the fold, the cover slides
 off the box, down and away from the target, where it lies flatter and can be pinched (or the target is bare).
-
-A cover draped over a tall box beside the target, its top on the box and the rest hanging down the face onto the
-target, has neither (stress soft_cover 1166, 1031). :func:`find_drag_over_the_top` pulls that one the other way: the
-closed fingertips come down on the cover where it lies on the box's top, just in from the edge over the target, and
-move level away from the target, over the top; the hanging part comes up off the target, where the cover can be
-pinched from the top or has come off.
 """
 
 from __future__ import annotations
@@ -29,15 +23,7 @@ from .clearance import TABLE_LEVEL, camera_clears, palm_clears
 if TYPE_CHECKING:
     from ..perception.heightmap import HeightMaps
 
-__all__ = [
-    "CoverDrag",
-    "find_cover_drag",
-    "find_drag_over_the_top",
-    "DRAG_LENGTH",
-    "OVER_TOP_LENGTH",
-    "NO_DRAG",
-    "NO_DRAG_OVER_TOP",
-]
+__all__ = ["CoverDrag", "find_cover_drag", "DRAG_LENGTH", "NO_DRAG"]
 
 #: Drag directions tried over a full turn (a drag has a sense).
 DRAG_YAWS = 16
@@ -73,30 +59,6 @@ NO_DRAG = (
 )
 _NO_FOLD, _UNSEEN, _NO_TABLE, _PALM_OR_CAMERA, _OUT_OF_REACH = range(1, len(NO_DRAG))
 
-#: A drag over the top: what the cover drapes stands at least this much (m) above the target's estimate.
-OVER_TOP_RISE = 0.10
-#: How far (m) the fingertips move over the top: the part hanging down the face comes up about as far, and the
-#: cover hung 15-20 cm down the boxes of the stress scenes (soft_cover 1166: 18 cm lifted its edge 4 cm off the
-#: target, 30 cm pulled it off).
-OVER_TOP_LENGTH = 0.30
-#: Where the whole length is out of reach, unseen or blocked, shorter drags over the top: these shares of it.
-OVER_TOP_SHORTER = (1.0, 0.8, 0.6)
-#: The fingertips come down this far (m) in from the top's near edge, on the cover that lies on the top.
-TOP_INSET = 0.02
-#: Cells at most this much (m) below the highest along the line, within ANCHOR_REACH of the target, are the top.
-TOP_BAND = 0.015
-#: On the way the map may rise this much (m) above the fingertips: the cover's ridges, which they push.
-OVER_TOP_RIDGE = 0.03
-#: Why no drag over the top was found: the check the direction that got furthest failed, in the order made.
-NO_DRAG_OVER_TOP = (
-    f"nothing stands {100 * OVER_TOP_RISE:.0f} cm above the target within {100 * ANCHOR_REACH:.0f} cm for the cover "
-    "to drape",
-    NO_DRAG[_UNSEEN],
-    f"something stands over {100 * OVER_TOP_RIDGE:.0f} cm above the fingertips on the way",
-    NO_DRAG[_PALM_OR_CAMERA],
-    NO_DRAG[_OUT_OF_REACH],
-)
-
 
 @dataclass(frozen=True)
 class CoverDrag:
@@ -105,26 +67,16 @@ class CoverDrag:
     start: np.ndarray  # (3,) tool point at the start of the drag (the fingertips PRESS_DEPTH into the cover)
     end: np.ndarray  # (3,) tool point at its end, as high
     yaw: float  # tool yaw: the closing axis along the drag or across it, whichever palm and camera clear the map
-    anchor: float  # height (m) of the highest thing behind the target along the drag's line (over the top: ahead)
-    over_top: bool = False  # a drag over the top of what the cover drapes (:func:`find_drag_over_the_top`)
-
-    @property
-    def length(self) -> float:
-        """How far (m) the fingertips move."""
-        return float(np.linalg.norm(self.end[:2] - self.start[:2]))
+    anchor: float  # height (m) of the highest thing behind the target along the drag's line
 
 
 def _profile(
-    heightmaps: HeightMaps,
-    origin: np.ndarray,
-    direction: np.ndarray,
-    t: np.ndarray,
-    half_width: float = FINGER_HALF_WIDTH,
+    heightmaps: HeightMaps, origin: np.ndarray, direction: np.ndarray, t: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """At each distance ``t`` along ``direction`` from ``origin``: the highest seen cell across ``half_width`` either
-    side (the closed fingers' width; -inf where no frame saw any), and whether a frame saw all of them."""
+    """At each distance ``t`` along ``direction`` from ``origin``: the highest seen cell across the closed fingers'
+    width (-inf where no frame saw any), and whether a frame saw all of them."""
     across = np.array([-direction[1], direction[0]])
-    w = np.arange(-half_width, half_width + 1e-9, heightmaps.resolution)
+    w = np.arange(-FINGER_HALF_WIDTH, FINGER_HALF_WIDTH + 1e-9, heightmaps.resolution)
     points = origin + t[:, None, None] * direction + w[None, :, None] * across
     cells = heightmaps.world_to_pixel(points.reshape(-1, 2))
     inside = heightmaps.contains(cells)
@@ -182,69 +134,6 @@ def find_cover_drag(
             best = ((anchor, -float(t[i])), CoverDrag(drag[0], drag[1], drag[2], anchor))
             break
     return NO_DRAG[furthest] if best is None else best[1]
-
-
-def find_drag_over_the_top(
-    heightmaps: HeightMaps,
-    target: np.ndarray,
-    reaches: Callable[[np.ndarray], bool] | None = None,
-    length: float = OVER_TOP_LENGTH,
-    gripper: GripperGeometry = GRIPPER,
-) -> CoverDrag | str:
-    """The drag that pulls a cover draped over the tallest thing beside ``target`` (x, y, z: the tag's estimate) up
-    over its top, away from the target; where there is none, why (of :data:`NO_DRAG_OVER_TOP`).
-
-    Along each of :data:`DRAG_YAWS` directions from the target: within :data:`ANCHOR_REACH` something stands
-    :data:`OVER_TOP_RISE` above the estimate; the fingertips come down :data:`TOP_INSET` in from the near edge of
-    its top (the cells within :data:`TOP_BAND` of the highest), :data:`PRESS_DEPTH` into what lies there, and move
-    ``length`` on (or :data:`OVER_TOP_SHORTER` of it); a frame saw the whole way, which rises at most
-    :data:`OVER_TOP_RIDGE` above them; the palm and the wrist camera clear the map all along it and the arm
-    ``reaches`` both ends. Of those over a top within
-    :data:`TOP_BAND` of the tallest, the one whose centre line meets the top's edge nearest the target (square to it).
-    Whether what lies on the top is the cover the map cannot tell: on a bare top the fingertips slide over it.
-    """
-    res = heightmaps.resolution
-    target = np.asarray(target, dtype=float)
-    xy, rise = target[:2], float(target[2]) + OVER_TOP_RISE
-    t = np.arange(0.0, ANCHOR_REACH + length + res, res)
-    near = t <= ANCHOR_REACH
-    inset = int(round(TOP_INSET / res))
-    found: list[tuple[float, float, CoverDrag]] = []  # (top, distance to its edge on the centre line, drag)
-    furthest = 0
-    for k in range(DRAG_YAWS):
-        yaw = 2 * math.pi * k / DRAG_YAWS
-        direction = np.array([math.cos(yaw), math.sin(yaw)])
-        profile, seen = _profile(heightmaps, xy, direction, t)
-        top = float(profile[near].max())
-        if top < rise:
-            continue
-        i = int(np.flatnonzero(near & (profile >= top - TOP_BAND))[0]) + inset
-        if i >= len(t) or profile[i] < top - TOP_BAND:
-            continue  # the top is narrower than the inset: a wall, no top to press the cover on
-        tips = float(profile[i]) - PRESS_DEPTH
-        for pull in (length * share for share in OVER_TOP_SHORTER):
-            way = (t >= t[i]) & (t <= t[i] + pull)
-            if not seen[way].all():
-                furthest = max(furthest, 1)
-                continue
-            if float(profile[way].max()) > tips + OVER_TOP_RIDGE:
-                furthest = max(furthest, 2)
-                continue
-            start = xy + t[i] * direction
-            drag = _feasible_drag(heightmaps, start, direction, tips + tips_below_tool(gripper), pull, reaches, gripper)
-            if not isinstance(drag, int):
-                break
-            furthest = max(furthest, 3 if drag == _PALM_OR_CAMERA else 4)
-        else:
-            continue
-        centre = _profile(heightmaps, xy, direction, t, half_width=0.0)[0]
-        on_top = np.flatnonzero(near & (centre >= top - TOP_BAND))
-        edge = float(t[on_top[0]]) if len(on_top) else math.inf
-        found.append((top, edge, CoverDrag(drag[0], drag[1], drag[2], top, over_top=True)))
-    if not found:
-        return NO_DRAG_OVER_TOP[furthest]
-    tallest = max(top for top, _, _ in found)
-    return min((edge, k, drag) for k, (top, edge, drag) in enumerate(found) if top >= tallest - TOP_BAND)[2]
 
 
 def _way_fails(
