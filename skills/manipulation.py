@@ -109,9 +109,11 @@ def _hangs_from_the_jaws(skill: Skill) -> bool:
 def _carry_on_if_hanging(skill: Skill, script: MotionScript) -> MotionScript | None:
     """The rest of a carry whose slip check fired, with no slip check, where the wrist camera sees the item still
     hang from the jaws; None where it does not. A thin fold or edge held in the jaws can close them below
-    :data:`STILL_HOLDING` on the way (stress soft_cover 1153: a cover's fold from 4 to 2.9 mm; multi_pile 1157: a
-    heap item's edge): the skill failed with the item in the jaws, and it fell where the next grasp opened them,
-    beside the target (1157: every later grasp refused) or kept hanging under the camera (1153)."""
+    :data:`STILL_HOLDING` on the way (stress soft_cover 1153: a cover's fold from 4 to 2.9 mm): the skill failed with
+    the item in the jaws, which kept it hanging under the camera through every later grasp. An item held by its
+    edge as the lift starts still rests on the pile, hangs from nothing and fails as before (multi_pile 1157: it fell
+    beside the target where the next grasp opened the jaws). One that has just fallen below the jaws at the set-aside
+    place can read as hanging: the carry then only goes on to the release there."""
     if script.slipped_during is None or not _hangs_from_the_jaws(skill):
         return None
     skill.ctx.metrics.add("carries_held_thin")

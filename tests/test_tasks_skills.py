@@ -477,7 +477,7 @@ def test_a_cover_whose_fold_thins_in_the_carry_and_still_hangs_is_carried_on(mon
 
 
 def test_an_item_whose_edge_thins_in_the_jaws_and_still_hangs_is_set_aside(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Stress multi_pile 1157's kind: an item held by its edge reads as slipped while it is still in the jaws."""
+    """An item held by its edge that reads as slipped on the way while it still hangs in the jaws."""
     item = _block("item", (0.1, 0.0), epc="b-1")
     world = BoxWorld([item], {"set_aside": SET_ASIDE})
     _holding(world, item)
