@@ -497,8 +497,7 @@ class VerifyRFIDMoved(Skill):
         left_out = len(agreeing) < len(self._reads)
         agreement = f" ({len(agreeing)} of {len(self._reads)} reads after the lift agree)" if left_out else ""
         self.feedback_message = test.describe() + agreement
-        undecided = not test.decisive or (not test.moved_with_tool and test.follow_distance <= test.threshold)
-        if undecided and len(self._reads) < int(self.get("max_reads")):
+        if not test.settled and len(self._reads) < int(self.get("max_reads")):
             self.feedback_message = f"reading {epc}: {len(self._reads)} reads do not decide between a lift and rest"
             return Status.RUNNING
         return Status.SUCCESS if test.moved_with_tool else Status.FAILURE

@@ -117,7 +117,7 @@ def _carry_on_if_hanging(skill: Skill, script: MotionScript) -> MotionScript | N
     if script.slipped_during is None or not _hangs_from_the_jaws(skill):
         return None
     skill.ctx.metrics.add("carries_held_thin")
-    return MotionScript(skill.ctx.robot, script.steps[script.index :], holding_until="release", held_opening=0.0)
+    return MotionScript(skill.ctx.robot, script.steps[script.index :])
 
 
 @register_skill

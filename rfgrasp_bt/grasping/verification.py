@@ -135,6 +135,13 @@ class MoveTest:
     tag_displacement: np.ndarray
     tool_displacement: np.ndarray
 
+    @property
+    def settled(self) -> bool:
+        """Whether more reads are not worth taking: the verdict is decisive, and "no lift" does not come with the
+        reads inside the tool's band too (both bands fit)."""
+        both_fit = not self.moved_with_tool and self.follow_distance <= self.threshold
+        return self.decisive and not both_fit
+
     def describe(self) -> str:
         verdict = "moved with the gripper" if self.moved_with_tool else "did not move with the gripper"
         return (
