@@ -19,7 +19,9 @@ view is no table); where nothing passes it, the arm looks straight down over the
 tall box, or the box's top, may have been seen only from the side, or not at all) and decides again on the
 new frame, then, where nothing passes still, on what the camera saw; where no grasp passes that either, the
 skill fails without grasping: an arm that drives the network's best pixel into a box beside the target only
-collides.
+collides. The wrist, above the grasp, must clear the voxels and the wall map (a box seen from the side stands as
+high as the free space seen above it); where every grasp the network values puts it over a box's edge, the arm looks
+down the same way first, since that box's top may be out of every frame so far.
 
 A retry in an unchanged scene would repeat the same argmax, so every grasp that lifts nothing is
 remembered in the ``tried`` port (grasps per target EPC; the colour baseline's under ``color``), read
@@ -156,6 +158,7 @@ class AttemptGrasp(Skill):
         self._map: WorkspaceMap | None = None
         self._heightmaps: HeightMaps | None = None
         self._look: MotionScript | None = None
+        self._look_reason = ""
         self._looked = False
         self._wrist_over_edge = False
         self._decided_on: HeightMaps | None = None  # the maps _decide checked the grasp on
@@ -222,10 +225,17 @@ class AttemptGrasp(Skill):
         heightmaps = self._heightmaps
         cautious = self._map.cautious_heightmaps()
         self._decision = self._decide(policy, attention, q_maps, cautious)
-        if not self._decision.feasible and not self._looked and float(self.get("look_height")) > 0:
+        # A wrist over a box's edge may be over a top that no frame saw (the cautious map raises it): look first.
+        in_doubt = not self._decision.feasible or self._wrist_over_edge
+        if in_doubt and not self._looked and float(self.get("look_height")) > 0:
             look = self._look_down_steps()
             if look is not None:
-                return self._look_down(look)
+                return self._look_down(
+                    look,
+                    "the best grasp's wrist would pass over a box's edge"
+                    if self._decision.feasible
+                    else "no grasp clears the map as seen so far",
+                )
             self._looked = True
             self.ctx.metrics.add("grasp_look_downs_blocked")
         if not self._decision.feasible:
@@ -243,6 +253,8 @@ class AttemptGrasp(Skill):
             if (rise := self._max_rise()) is not None:
                 self.feedback_message += f", or it closes over {rise:g} m above the target"
             return Status.FAILURE
+        if self._wrist_over_edge:
+            self.ctx.metrics.add("grasp_wrist_over_edge")
         robot, decision = self.ctx.robot, self._decision
         transit = transit_height(cautious, robot.tool_pose()[:2, 3], decision.position)
         assert self._decided_on is not None
@@ -288,7 +300,8 @@ class AttemptGrasp(Skill):
         best = policy.decide(
             attention, tried=tried, feasible=lambda grasp: low_enough(grasp) and arm_clear(grasp), q_maps=q_maps
         )
-        wrist_only = feasibility(heightmaps, robot, obstacle_distance, wrist=True, seen=seen)
+        walls = self._map.wall_heightmaps()
+        wrist_only = feasibility(heightmaps, robot, obstacle_distance, wrist=True, seen=seen, wrist_heightmaps=walls)
 
         def wrist_clear(decision: GraspDecision) -> bool:
             return low_enough(decision) and wrist_only(decision)
@@ -305,7 +318,6 @@ class AttemptGrasp(Skill):
         )
         if clear.feasible or grazed_before:
             return clear
-        self.ctx.metrics.add("grasp_wrist_over_edge")
         self._wrist_over_edge = True
         return best
 
@@ -342,12 +354,14 @@ class AttemptGrasp(Skill):
         assert start is not None and q is not None
         return steps if joint_move_clear(robot, distance, q, q_from=start) else None
 
-    def _look_down(self, steps: list[Step]) -> Status:
-        """Lift and look straight down over the target before refusing: the gap between a target and the box
-        beside it, or a box's top, may only have been seen from the side (the look down is not an attempt)."""
+    def _look_down(self, steps: list[Step], why: str) -> Status:
+        """Lift and look straight down over the target before refusing, or before a grasp whose wrist passes over
+        a box's edge: the gap between a target and the box beside it, or a box's top, may only have been seen from
+        the side (the look down is not an attempt)."""
         self._look = MotionScript(self.ctx.robot, steps)
+        self._look_reason = why
         self.ctx.metrics.add("grasp_look_downs")
-        self.feedback_message = "no grasp clears the map as seen so far: looking down over the target"
+        self.feedback_message = f"{why}: looking down over the target"
         return Status.RUNNING
 
     def _advance_look(self) -> Status:
@@ -356,7 +370,7 @@ class AttemptGrasp(Skill):
         assert self._look is not None
         status = self._look.advance()
         if status == Status.RUNNING:
-            self.feedback_message = f"no grasp clears the map as seen so far: {self._look.current}"
+            self.feedback_message = f"{self._look_reason}: {self._look.current}"
             return status
         if status == Status.FAILURE:  # out of reach there (near the base axis): decide from where the arm is
             self.ctx.metrics.add("grasp_look_downs_failed")

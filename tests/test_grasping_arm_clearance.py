@@ -53,6 +53,29 @@ def test_a_box_edge_under_the_wrist_counts_only_where_the_wrist_is_checked(robot
     assert links_clear(lower, wrist=True)(q), "a box 9 cm under the wrist does not count"
 
 
+def test_a_box_top_under_the_wrist_that_only_the_height_map_shows_counts_where_it_is_passed(robot: object) -> None:
+    """Stress single_target 1186: the wrist came down on a box top that no frame saw (no voxel within 5 cm); the
+    wall map stands the box as high as the free space seen above it."""
+    from dataclasses import replace
+
+    from rfgrasp_bt.perception import WorkspaceMap
+
+    q = robot.solve_ik(top_down_pose(GRASP, YAW))  # type: ignore[attr-defined]
+    assert q is not None
+    wrist = tuple(s for s in arm_spheres() if s.name == "wrist2")
+    centre = sphere_centres(q, WORKSPACE.base_pose(), spheres=wrist)[0]
+    nothing_near = voxel_cube(np.array([-0.3, -0.5, 0.05]))
+    maps = WorkspaceMap().heightmaps()
+    box = maps.world_to_pixel(np.array([centre[:2] - 0.02, centre[:2] + 0.02]))
+    under = replace(maps, height=np.zeros_like(maps.height))
+    under.height[box[0, 0] : box[1, 0], box[0, 1] : box[1, 1]] = centre[2] - 0.03  # inside the 5 cm sphere
+    assert links_clear(nothing_near, wrist=True)(q), "the voxels show nothing there"
+    assert not links_clear(nothing_near, wrist=True, heightmaps=under)(q)
+    lower = replace(under, height=np.where(under.height > 0, centre[2] - 0.06, 0.0).astype(np.float32))
+    assert links_clear(nothing_near, wrist=True, heightmaps=lower)(q), "a top 6 cm under it does not count"
+    assert links_clear(nothing_near, heightmaps=under)(q), "without the wrist, the height map is not read"
+
+
 def test_the_way_across_rises_until_the_forearm_clears_a_wall_below_it(robot: object) -> None:
     low = 0.20
     above = top_down_pose(GRASP + [0.0, 0.0, low - GRASP[2]], YAW)

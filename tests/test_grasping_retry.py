@@ -161,6 +161,7 @@ def _nothing_clears(monkeypatch: pytest.MonkeyPatch, world: object, until_call: 
         obstacle_distance: object = None,
         wrist: bool = False,
         seen: HeightMaps | None = None,
+        wrist_heightmaps: HeightMaps | None = None,
     ) -> object:
         if not wrist:  # each decision checks without the wrist first
             cameras.append(world.robot.camera_pose()[:3, 3].copy())  # type: ignore[attr-defined]
@@ -241,7 +242,7 @@ def test_where_no_grasp_clears_the_map_even_from_above_the_skill_fails_without_g
 
 def _wrist_grazes(monkeypatch: pytest.MonkeyPatch, grazing: Callable[[GraspDecision, GraspDecision], bool]) -> list:
     """Every grasp clears the map below the wrist; ``grazing(best, decision)`` says whose wrist would not (``best``:
-    the first decision checked, the network's best). Returns the decisions checked with the wrist."""
+    the first decision checked, the network's best). Returns the decisions the last decision checked."""
     import rfgrasp_bt.skills.grasping as grasping_skills
 
     checked: list = []
@@ -252,7 +253,11 @@ def _wrist_grazes(monkeypatch: pytest.MonkeyPatch, grazing: Callable[[GraspDecis
         obstacle_distance: object = None,
         wrist: bool = False,
         seen: HeightMaps | None = None,
+        wrist_heightmaps: HeightMaps | None = None,
     ) -> object:
+        if not wrist:
+            checked.clear()  # a new decision (after a look down): its own best first
+
         def check(decision: GraspDecision) -> bool:
             if not wrist:
                 checked.append(("arm", decision))
@@ -274,7 +279,8 @@ def test_where_no_good_grasp_keeps_the_wrist_off_the_map_the_best_grasp_is_taken
     world: object, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Paper M5N15/24: every grasp of a small item beside a tall box puts the wrist over the box's edge. The skill
-    takes the network's best (its arm below the wrist clear) rather than refusing, and says so in its metrics."""
+    first looks down over the target (the box's top may be out of every frame so far: stress single_target 1186),
+    then takes the network's best (its arm below the wrist clear) rather than refusing, and says so in its metrics."""
     seen = _wrist_grazes(monkeypatch, lambda best, decision: True)
     ctx = SkillContext(world)  # type: ignore[arg-type]
     skill = AttemptGrasp("grasp", {"target": world.rfid.locate(TARGET), "policy": "heuristic"})  # type: ignore[attr-defined]
@@ -282,7 +288,7 @@ def test_where_no_good_grasp_keeps_the_wrist_off_the_map_the_best_grasp_is_taken
     assert tick_until_done(skill, world) == Status.SUCCESS
     metrics = ctx.metrics.as_dict()
     assert metrics["grasp_wrist_over_edge"] == 1 and metrics["grasp_attempts"] == 1
-    assert "grasp_look_downs" not in metrics, "a grasp that clears below the wrist needs no look down"
+    assert metrics["grasp_look_downs"] == 1, "one look down before the wrist passes over an edge, not one per check"
     best = seen[0][1]
     assert np.allclose(skill._decision.position, best.position), "the network's best"  # type: ignore[union-attr]
 

@@ -161,3 +161,29 @@ def test_highest_along_a_point_reads_the_disc_round_it() -> None:
     assert flat.highest_along(point, point, 0.03) == pytest.approx(0.3), "the whole disc, not a line along x"
     assert flat.highest_along(point, point, 0.026) == pytest.approx(0.2), "the disc's corners left out"
     assert flat.highest_along(point, point, 0.02) == 0.0
+
+
+def test_surface_distance_is_the_distance_to_the_nearest_column_top_or_face() -> None:
+    """What a wrist sphere must keep from a height map: straight down to a top, sideways to a face, capped."""
+    from dataclasses import replace
+
+    maps = _fused_map(Scene(BLOCKS)).heightmaps()
+    flat = replace(maps, height=np.zeros_like(maps.height))
+    box = flat.world_to_pixel(np.array([[0.10, 0.10], [0.15, 0.15]]))
+    flat.height[box[0, 0] : box[1, 0], box[0, 1] : box[1, 1]] = 0.20  # a 5 cm box top, 20 cm over the table
+    points = np.array(
+        [
+            [0.125, 0.125, 0.25],  # 5 cm over the top's middle
+            [0.125, 0.03, 0.10],  # 7 cm beside a face, below the top
+            [0.125, 0.07, 0.23],  # 3 cm out from the top's edge and 3 cm over it
+            [-0.20, -0.20, 0.04],  # over bare table
+            [0.125, 0.125, 0.15],  # inside the box
+        ]
+    )
+    distance = flat.surface_distance(points, 0.08)
+    assert distance[0] == pytest.approx(0.05, abs=0.003)
+    assert distance[1] == pytest.approx(0.07, abs=0.003)
+    assert distance[2] == pytest.approx(np.hypot(0.03, 0.03), abs=0.003)
+    assert distance[3] == pytest.approx(0.04, abs=1e-9), "the table top under it"
+    assert distance[4] == 0.0
+    assert flat.surface_distance(np.array([[0.125, 0.125, 0.5]]), 0.08)[0] == 0.08, "no nearer than the reach"

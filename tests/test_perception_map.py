@@ -287,6 +287,20 @@ def test_a_wall_seen_only_from_the_side_may_reach_above_what_the_height_maps_sho
     assert seen_from_above == pytest.approx(0.25, abs=0.021), "seen from above, the top is where the camera saw it"
 
 
+def test_the_wall_map_raises_a_wall_seen_from_the_side_but_not_the_space_no_frame_saw_into() -> None:
+    """What the wrist above a grasp must clear (stress single_target 1186: it came down on a box top no frame saw;
+    the cautious map's unseen columns, by the arm's base, stand at the map's top and would block every grasp)."""
+    wall = Box.on_table((0.10, 0.0), (0.03, 0.20, 0.25))
+    world_map = WorkspaceMap()
+    world_map.integrate(view(Scene([wall]), np.array([-0.20, 0.0, 0.08]), (0.10, 0.0, 0.0)))
+    walls, cautious = world_map.wall_heightmaps(), world_map.cautious_heightmaps()
+    along = (np.array([0.10, -0.05]), np.array([0.10, 0.05]), 0.01)
+    assert walls.highest_along(*along) == cautious.highest_along(*along) >= 0.25, "the wall may go on up"
+    behind = np.array([0.2, 0.0])
+    assert cautious.highest_along(behind, behind, 0.01) >= WORKSPACE.z_range[1] - 0.01
+    assert walls.highest_along(behind, behind, 0.01) < 0.005, "nothing occupied there: as the height map has it"
+
+
 def test_a_sphere_reaches_into_unseen_space_only_where_no_frame_saw_down_to_it() -> None:
     """The servo's check before each waypoint (paper M4N13/25: a box no frame had seen, the palm into it)."""
     wall = Box.on_table((0.10, 0.0), (0.03, 0.20, 0.25))

@@ -62,6 +62,8 @@ ARM_TRANSIT_CEILING = 0.55
 _GRASP_LINKS = ("upper_arm", "forearm")
 #: The wrist's spheres, which a grasp beside a tall box may only graze (see :func:`links_clear`).
 _WRIST_LINKS = ("wrist1", "wrist2")
+#: How far (m) a wrist sphere looks for the height map's surface: beyond its largest radius, nothing it can touch.
+_WRIST_REACH = 0.07
 #: The palm must stay this far (m) above what the map shows under it at the grasp.
 PALM_CLEARANCE = 0.01
 #: The wrist camera's housing, as a sphere (m) about its optical centre (the planner's camera sphere).
@@ -399,15 +401,26 @@ def camera_clearance(heightmaps: HeightMaps) -> Callable[[np.ndarray], np.ndarra
 
 
 def links_clear(
-    obstacle_distance: Callable[[np.ndarray], np.ndarray], arm: ArmModel = UR5E, wrist: bool = False
+    obstacle_distance: Callable[[np.ndarray], np.ndarray],
+    arm: ArmModel = UR5E,
+    wrist: bool = False,
+    heightmaps: HeightMaps | None = None,
 ) -> Callable[[np.ndarray], bool]:
     """Whether the upper arm and forearm at joints ``q`` stay out of the map (their collision spheres touch no
     mapped voxel): at a grasp beyond a tall divider the upper arm comes down on it before the fingers reach the
     grasp (stress multi_pile seed 142). With ``wrist``, the first two wrist links too: beside a box as tall as
     the wrist above the grasp, the wrist hangs over its top edge and grazes it (paper M1N1/27, M5N15/24). No
-    margin: the spheres already bound the links, and the wrist passes within millimetres of a box it clears."""
+    margin: the spheres already bound the links, and the wrist passes within millimetres of a box it clears.
+
+    With ``heightmaps`` (:meth:`WorkspaceMap.wall_heightmaps`), the wrist's spheres must clear it too: a box top
+    that no frame saw has no voxels, and the wrist came down on it (stress single_target 1186, sorting 1184: 4-10 cm
+    from the nearest voxel, on the top's edge)."""
     clearances = link_clearances(obstacle_distance, _GRASP_LINKS + (_WRIST_LINKS if wrist else ()), arm)
-    return lambda q: bool(np.all(clearances(q) >= 0.0))
+    if not wrist or heightmaps is None:
+        return lambda q: bool(np.all(clearances(q) >= 0.0))
+    reach = _WRIST_REACH
+    on_map = link_clearances(lambda points: heightmaps.surface_distance(points, reach), _WRIST_LINKS, arm)
+    return lambda q: bool(np.all(clearances(q) >= 0.0) and np.all(on_map(q) >= 0.0))
 
 
 def arm_reaches(
@@ -416,6 +429,7 @@ def arm_reaches(
     wrist: bool = False,
     seed: np.ndarray | None = None,
     other_wrist: bool = False,
+    heightmaps: HeightMaps | None = None,
 ) -> Callable[[np.ndarray], bool]:
     """Whether the arm reaches a tool pose (IK from ``seed``, else from where it stands) with its upper arm and
     forearm (and, with ``wrist``, its wrist) out of ``obstacle_distance``'s obstacles (:func:`links_clear`).
@@ -423,8 +437,12 @@ def arm_reaches(
     configuration's clear it, turned into above the grasp (:func:`~rfgrasp_bt.motion.wrist.wrist_turn`, from
     the grasp primitive's lowest approach): the primitive then grasps so.
 
+    With ``wrist`` and ``heightmaps``, the wrist's spheres clear the height map too (:func:`links_clear`).
+
     Pass ``seed`` to call it off the control thread: IK from an explicit seed reads no robot state."""
-    arm_clear = None if obstacle_distance is None else links_clear(obstacle_distance, wrist=wrist)
+    arm_clear = (
+        None if obstacle_distance is None else links_clear(obstacle_distance, wrist=wrist, heightmaps=heightmaps)
+    )
 
     def reaches(pose: np.ndarray) -> bool:
         q = robot.solve_ik(pose, seed)
@@ -446,6 +464,7 @@ def feasibility(
     obstacle_distance: Callable[[np.ndarray], np.ndarray] | None = None,
     wrist: bool = False,
     seen: HeightMaps | None = None,
+    wrist_heightmaps: HeightMaps | None = None,
 ) -> Callable[[GraspDecision], bool]:
     """The check :meth:`GraspPolicy.decide` applies to its candidates: palm and fingers clear (no finger through
     a fixture's top on the seen map), what the jaws close on fits between them and is no fixture's edge, and at
@@ -457,13 +476,15 @@ def feasibility(
     the plain :meth:`WorkspaceMap.heightmaps` as ``seen``: what the jaws close on must be an item on both. The
     cautious map raises cells to voxel boundaries, 1 cm steps that break a box's top into patches the jaws span
     (stress single_target seed 471: the jaws closed on the corner of an 18.5 cm box the seen map called a 1 m top).
+    With ``wrist``, pass :meth:`WorkspaceMap.wall_heightmaps` as ``wrist_heightmaps``: the wrist's spheres must clear
+    it too (:func:`links_clear`).
     """
 
     maps = [heightmaps] if seen is None or seen is heightmaps else [heightmaps, seen]
     patches = [TopPatches(m) for m in maps]
     extents = [top_patch_extent(m, p) for m, p in zip(maps, patches, strict=True)]
     fixtures = fixture_tops(maps[-1], patches[-1])
-    reaches = arm_reaches(robot, obstacle_distance, wrist=wrist, other_wrist=True)
+    reaches = arm_reaches(robot, obstacle_distance, wrist=wrist, other_wrist=True, heightmaps=wrist_heightmaps)
 
     def an_item(decision: GraspDecision) -> bool:
         return all(

@@ -91,6 +91,24 @@ class HeightMaps:
         cells = cells[self.contains(cells)]
         return float(self.height[cells[:, 0], cells[:, 1]].max()) if len(cells) else 0.0
 
+    def surface_distance(self, points: np.ndarray, reach: float) -> np.ndarray:
+        """Distance (m) from each world point (N, 3) to what the map shows within ``reach`` of it (each cell a column
+        from the table up to its height at the cell's centre; the table top at 0 counts), at most ``reach``.
+
+        What a sphere must keep from a height map: a box top no frame saw stands, on a cautious map, as high as the
+        free space seen above it, where the voxels' obstacle distance has nothing."""
+        offsets = _disc_offsets(float(reach), float(self.resolution))
+        horizontal = np.linalg.norm(offsets, axis=1)
+        out = np.empty(len(points))
+        for i, point in enumerate(np.atleast_2d(np.asarray(points, dtype=float))):
+            cells = self.world_to_pixel(point[:2] + offsets)
+            inside = self.contains(cells)
+            tops = np.zeros(len(cells))
+            tops[inside] = self.height[cells[inside, 0], cells[inside, 1]]
+            above = np.maximum(point[2] - tops, 0.0)
+            out[i] = min(float(np.sqrt(horizontal**2 + above**2).min()), max(float(point[2]), 0.0), reach)
+        return out
+
 
 @functools.lru_cache(maxsize=64)
 def _disc_offsets(radius: float, resolution: float) -> np.ndarray:

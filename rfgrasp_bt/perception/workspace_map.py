@@ -260,6 +260,23 @@ class WorkspaceMap:
             self._cache["cautious_heightmaps"] = replace(maps, height=np.maximum(maps.height, tops.astype(np.float32)))
         return self._cache["cautious_heightmaps"]  # type: ignore[return-value]
 
+    def wall_heightmaps(self) -> HeightMaps:
+        """:meth:`heightmaps` with the cells over a voxel column that holds something raised to its
+        :meth:`possible_tops`; the others as seen.
+
+        What the wrist, above the grasp, must clear: a box whose side a frame saw stands as high as the free space
+        seen above it (its top may be out of every frame), while a column no frame saw into stays as the height map
+        has it, not at the map's top: the table by the arm's base is out of most views, and the wrist passes over it.
+        """
+        if "wall_heightmaps" not in self._cache:
+            maps = self.cautious_heightmaps()  # fills the cell-to-column table too
+            assert self._cell_columns is not None
+            walls = self.grid.occupied.any(axis=2)[self._cell_columns]
+            self._cache["wall_heightmaps"] = replace(
+                maps, height=np.where(walls, maps.height, self.heightmaps().height)
+            )
+        return self._cache["wall_heightmaps"]  # type: ignore[return-value]
+
     # Visualisation ------------------------------------------------------------------------------
 
     def log(
