@@ -7,8 +7,8 @@ Part 1 plans T = 10 steps for M = 1, 3, 5 occluded regions on seeded planner-onl
 (``tests/planning_scenes.py``): the cold first solve (slope continuation from the seed) and the
 receding-horizon warm re-solves (3 steps executed between replans), median and max, wall clock.
 Building the problems and one solver per shape (once per process; solvers again per search, about
-0.5 s per shape) is reported apart ("build", the three box-count shapes together). Part 2 runs ``rf_visual_servo``
-with and without RF on pybullet scenes with 3 occlusions and prints the tool-tip travel of each.
+0.5 s per shape) is reported apart ("build": the shape of the first scene, problem and solver). Part 2 runs
+``rf_visual_servo`` with and without RF on pybullet scenes with 3 occlusions and prints the tool-tip travel of each.
 """
 
 from __future__ import annotations
@@ -27,7 +27,6 @@ import baseline  # noqa: E402
 from planning_scenes import planner_scene, servo_scenario  # noqa: E402
 
 from rfgrasp_bt.planning import GBSPPlanner, PlannerConfig  # noqa: E402
-from rfgrasp_bt.planning.gbsp import BOX_BUCKETS  # noqa: E402
 
 EXECUTED = 3
 WARM_REPLANS = 3
@@ -41,12 +40,13 @@ def _planner(regions: int) -> GBSPPlanner:
     return _PLANNERS[regions]
 
 
-def build(regions: int) -> dict[str, float]:
-    """Seconds to build the problems and solvers of the box-count shapes these scenes use (up to 8 boxes)."""
+def build(regions: int, seed: int = 0) -> dict[str, float]:
+    """Seconds to build the problem and solver of the shape scene ``seed`` uses (once per process and shape: the
+    problem; once per shape after each ``reset``: the solver), as the planner does when it first meets the scene."""
     planner = _planner(regions)
+    scene = planner_scene(seed, regions)
     started = time.perf_counter()
-    for boxes in BOX_BUCKETS[:3]:
-        planner._solver(regions, boxes)
+    planner._setup(scene.q0, scene.regions, scene.tag, scene.tag, scene.boxes, 0)
     return {"build": time.perf_counter() - started}
 
 
@@ -55,7 +55,7 @@ def solves(regions: int, seed: int) -> dict[str, list[float]]:
     planner = _planner(regions)
     scene = planner_scene(seed, regions)
     planner.reset()  # a new search: fresh solvers, built outside the timed calls
-    build(regions)
+    build(regions, seed)
     keys = ("first", "first_cpu", "first_it", "warm", "warm_cpu", "warm_it", "costs", "gain", "fallbacks")
     out: dict[str, list[float]] = {k: [] for k in keys}
     cpu = time.process_time()

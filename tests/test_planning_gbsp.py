@@ -79,8 +79,9 @@ def test_infeasible_solver_result_takes_the_clipped_seed(monkeypatch: pytest.Mon
     seed = planner.plan(scene.q0, scene.regions, scene.tag, []).seed_trajectory
     blocker = ObstacleBox(camera_pose(seed[-1], WORKSPACE.base_pose())[:3, 3], np.full(3, 0.02))  # on the seed
     boxes = [*scene.boxes, blocker]
-    planner._solver(planner.config.max_regions, 4)
-    monkeypatch.setitem(planner._solvers, (planner.config.max_regions, 4), _DivergingSolver())
+    shape = (planner.config.max_regions, gbsp.box_count(len(boxes), planner.config.max_boxes))
+    planner._solver(*shape)
+    monkeypatch.setitem(planner._solvers, shape, _DivergingSolver())
     result = planner.plan(scene.q0, scene.regions, scene.tag, boxes)
     assert result.used_fallback
     assert "infeasible" in result.message and "fell back to the clipped seed" in result.message
@@ -116,8 +117,9 @@ def test_solver_exception_takes_the_fallback(monkeypatch: pytest.MonkeyPatch) ->
     def broken(**_: object) -> None:
         raise RuntimeError("qpOASES: QP infeasible")
 
-    planner._solver(planner.config.max_regions, 4)
-    monkeypatch.setitem(planner._solvers, (planner.config.max_regions, 4), broken)
+    shape = (planner.config.max_regions, gbsp.box_count(len(scene.boxes), planner.config.max_boxes))
+    planner._solver(*shape)
+    monkeypatch.setitem(planner._solvers, shape, broken)
     result = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
     assert result.used_fallback and "raised" in result.message
     assert result.cost == pytest.approx(result.seed_cost) or result.cost <= result.seed_cost
@@ -263,3 +265,23 @@ def test_a_start_with_the_elbow_down_may_raise_it_but_not_lower_it() -> None:
     assert "solved again with the elbow kept up" in result.message
     assert np.all(result.joint_trajectory[:, 1] >= q0[1] - 2e-4)
     assert result.joint_trajectory[:, 1].max() > q0[1] + 0.1  # it does raise it
+
+
+def test_a_problem_carries_the_scenes_own_boxes_and_a_replan_that_meets_one_more_starts_from_the_previous_plan() -> (
+    None
+):
+    """Problems were padded to 2, 4 or 8 boxes, each padding box as dear as a real one; with a shape per box count,
+    the map growing a box between replans must not throw the previous plan away."""
+    assert [gbsp.box_count(n, 8) for n in (0, 1, 5, 8, 11)] == [1, 1, 5, 8, 8]
+    scene = planner_scene(0, regions=3)
+    planner = GBSPPlanner()
+    first = planner.plan(scene.q0, scene.regions, scene.tag, scene.boxes)
+    boxes = [*scene.boxes, ObstacleBox(np.array([0.35, -0.55, 0.02]), np.full(3, 0.02))]  # far from the arm
+    q = first.joint_trajectory[3]
+    warm = planner.plan(q, scene.regions, scene.tag, boxes, elapsed_steps=3, executed_steps=3)
+    planner.forget_plan()
+    cold = planner.plan(q, scene.regions, scene.tag, boxes, elapsed_steps=3)
+    assert not warm.used_fallback and not cold.used_fallback
+    assert warm.slope == first.slope and warm.iterations < cold.iterations, "one stage, from the previous plan"
+    assert warm.cost < warm.seed_cost
+    assert_constraints_hold(warm, boxes, planner.config)

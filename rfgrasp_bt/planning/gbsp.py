@@ -9,10 +9,10 @@ arm's collision spheres above the table and outside every obstacle box.
 
 Solver: casadi ``sqpmethod`` (limited-memory BFGS, qpOASES QPs), the fastest here (see
 ``benchmarks/bench_planning.py``); ``ipopt`` (L-BFGS) is a config switch. The problem is built once per
-(regions, boxes) shape as an SX graph and cached per process (regions are padded to ``max_regions``,
-boxes to a few bucket sizes); each planner owns its solver instances, handed the constraint Jacobian
-assembled from one Jacobian per time step (casadi's own, to the bit, at half the cost). The solver starts from a
-feasible guess (the seed clipped to the constraints, or the previous plan shifted by the executed
+(regions, boxes) shape as an SX graph and cached per process (regions are padded to ``max_regions``; a
+problem carries the scene's own box count, :func:`box_count`); each planner owns its solver instances, handed the
+constraint Jacobian assembled from one Jacobian per time step (casadi's own, to the bit, at half the cost). The
+solver starts from a feasible guess (the seed clipped to the constraints, or the previous plan shifted by the executed
 steps), the sigmoid slope is raised in an outer loop (each stage warm-started) until the soft model
 is close to the 0/1 one (Kahn et al. 2015), and an unconverged but feasible iterate is accepted
 (anytime, receding horizon). Bounds the start itself breaks are relaxed to "no worse than now". A plan that
@@ -49,7 +49,7 @@ from .obstacles import BOX_ROWS, ObstacleBox, boxes_matrix
 from .seed import clear_viewpoint, over_the_top, straight_line_seed
 from .symbolic_kinematics import SymbolicArm, symbolic_frames
 
-__all__ = ["PlannerConfig", "PlanResult", "GBSPPlanner", "RegionLike", "BOX_BUCKETS"]
+__all__ = ["PlannerConfig", "PlanResult", "GBSPPlanner", "RegionLike", "box_count"]
 
 _HARD_SLOPE = 1e4  # a sigmoid this steep is the 0/1 visibility indicator, for reporting
 
@@ -483,7 +483,7 @@ class GBSPPlanner:
         chosen = [regions[i] for i in order]
         M = cfg.max_regions  # padded with weightless regions: one problem shape serves every map
         boxes = self._select_boxes(obstacles, q0, chosen, tag_estimate)
-        B = _bucket(len(boxes), cfg.max_boxes)
+        B = box_count(len(boxes), cfg.max_boxes)
         shared = self._problem(M, B)
         problem = replace(shared, evaluate=_Memoised(shared.evaluate))
         solver = self._solver(M, B)
@@ -573,7 +573,7 @@ class GBSPPlanner:
         x_init = setup.fallback_x if np.any(setup.fallback_x) else setup.seed_x
         previous = self._previous
         cold = _Start(x_init, None, None, list(cfg.slopes))
-        if previous is None or executed_steps is None or previous.key != setup.key:
+        if previous is None or executed_steps is None or previous.key[0] != setup.key[0]:
             return cold
         k = min(executed_steps, T)
         prev_u = previous.controls
@@ -585,7 +585,9 @@ class GBSPPlanner:
             and self._feasible(problem, candidate, final, setup.bounds)
             and self._cost(problem, candidate, final) < self._cost(problem, setup.fallback_x, final)
         ):
-            lam_g = _shift_blocks(previous.lam_g, k, problem.block)
+            assert previous.lam_g is not None
+            refit = _refit_blocks(previous.lam_g, len(previous.lam_g) // T, problem.block)
+            lam_g = _shift_blocks(refit, k, problem.block)
             lam_x = _shift_blocks(previous.lam_x, k, self.arm.dof)
             return _Start(candidate, lam_g, lam_x, [previous.slope])
         return cold
@@ -823,17 +825,26 @@ def _native_stdout_silenced() -> Iterator[None]:
         os.close(saved)
 
 
-#: Box counts problems are built for (a scene's boxes are padded up to the next one), so that a few
-#: shapes serve every scene: each shape costs seconds to build once per process.
-BOX_BUCKETS = (2, 4, 8, 12, 16)
+def box_count(count: int, cap: int) -> int:
+    """The box count a problem is built for, for ``count`` boxes: their own (at least 1, at most ``cap``).
+
+    Each box a problem carries costs its occlusion terms for every region and its distance to every arm sphere at
+    each evaluation, a padding box far below the table as much as a real one: problems padded to 2, 4 or 8 boxes
+    took 1.4x as long on five boxes. A shape costs about 1 s to build, once per process."""
+    return max(1, min(count, cap))
 
 
-def _bucket(count: int, cap: int) -> int:
-    """The padded box count for ``count`` boxes (at most ``cap``)."""
-    for size in BOX_BUCKETS:
-        if count <= size:
-            return min(size, max(cap, 1))
-    return cap
+def _refit_blocks(values: np.ndarray, block: int, new_block: int) -> np.ndarray:
+    """Per-time-step blocks of multipliers from a problem with ``block`` constraints per step to one with
+    ``new_block``: the joint and table rows, then the rows of the boxes both have; a box the new problem adds
+    starts at 0 (as a padding box's did)."""
+    if new_block == block:
+        return values
+    old = values.reshape(-1, block)
+    out = np.zeros((old.shape[0], new_block))
+    keep = min(block, new_block)
+    out[:, :keep] = old[:, :keep]
+    return out.ravel()
 
 
 def _shift_blocks(values: np.ndarray, k: int, block: int) -> np.ndarray:
