@@ -315,10 +315,6 @@ def test_a_box_over_the_tables_edge_is_mapped_whole_but_the_search_stays_on_the_
     top = margin.heightmaps().highest_along(past_edge[0, :2], past_edge[0, :2], 0.002)
     assert top == pytest.approx(0.10, abs=0.01), "and the height maps show it"
     assert table_only.heightmaps().highest_along(past_edge[0, :2], past_edge[0, :2], 0.002) == 0.0
-    unseen = np.array([-0.43, 0.0])  # past the near edge, behind the camera
-    column = tuple(margin.grid.index_of(np.array([[*unseen, 0.05]]))[0, :2])
-    assert not margin.grid.observed[column].any(), "no frame saw into it"
-    assert margin.cautious_heightmaps().highest_along(unseen, unseen, 0.002) == 0.0, "off the table: nothing unseen"
     regions, table_regions = margin.occluded_regions(), table_only.occluded_regions()
     assert len(regions) == len(table_regions) >= 1
     for region, table_region in zip(regions, table_regions, strict=True):

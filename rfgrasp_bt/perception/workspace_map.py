@@ -222,9 +222,7 @@ class WorkspaceMap:
         saw free space. A column with nothing occupied holds the bottom of its lowest voxel a camera saw
         (0 where a frame saw the table; the map's top where no frame saw into it at all: a box hidden under
         a cover that was taken away, or out of every view so far, is no table). The height maps keep only
-        points some camera saw, so they put such a wall lower than it is and an unseen box at 0. A column of the
-        margin past the table's edge holds something only where a frame saw it (0 otherwise): nothing stands
-        off the table but what overhangs it, and the margin past the far edges is out of most views.
+        points some camera saw, so they put such a wall lower than it is and an unseen box at 0.
         """
         if "possible_tops" not in self._cache:
             occupied, known = self.grid.occupied, ~self.grid.unknown
@@ -233,9 +231,6 @@ class WorkspaceMap:
             highest = np.where(occupied.any(axis=2), nz - 1 - np.argmax(occupied[:, :, ::-1], axis=2), -1)
             known_above = known & (levels[None, None, :] > highest[:, :, None])
             first_known = np.where(known_above.any(axis=2), np.argmax(known_above, axis=2), nz)
-            off_table = np.ones(first_known.shape, dtype=bool)
-            off_table[self._table[:2]] = False
-            first_known[off_table & (highest < 0)] = 0  # past the edge only what a frame saw stands, as off the map
             self._cache["possible_tops"] = self.grid.origin[2] + first_known * self.voxel_size
         return np.array(self._cache["possible_tops"])
 
