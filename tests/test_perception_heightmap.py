@@ -39,7 +39,7 @@ def _footprint_cells(maps, box: Box, inset: float) -> tuple[slice, slice]:
 def test_heights_match_block_tops_within_one_voxel() -> None:
     maps = _fused_map(Scene(BLOCKS)).heightmaps()
     assert maps.resolution == GraspingConfig().heightmap_resolution
-    assert maps.shape == (450, 650), "the table (0.8 x 1.2 m) and 5 cm round it at 2 mm"
+    assert maps.shape == (400, 600)
     for box in BLOCKS:
         rows, cols = _footprint_cells(maps, box, inset=0.004)
         top = maps.height[rows, cols]
@@ -58,12 +58,12 @@ def test_pixel_world_helpers_round_trip() -> None:
     rc = maps.world_to_pixel(xy)
     assert maps.contains(rc).all()
     np.testing.assert_allclose(maps.pixel_to_world(rc), xy, atol=maps.resolution / 2 + 1e-12)
-    np.testing.assert_allclose(maps.pixel_to_world(np.array([0, 0])), [-0.449, -0.649])
+    np.testing.assert_allclose(maps.pixel_to_world(np.array([0, 0])), [-0.399, -0.599])
 
 
 def test_other_resolutions_are_set_at_construction() -> None:
     coarse = WorkspaceMap(heightmap_resolution=0.004)
-    assert coarse.heightmaps(0.004).shape == (226, 326), "5 cm round the table, rounded up to whole cells"
+    assert coarse.heightmaps(0.004).shape == (200, 300)
     with pytest.raises(ValueError, match="heightmap_resolution=0.003"):
         coarse.heightmaps(0.003)
 

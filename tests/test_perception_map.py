@@ -301,29 +301,6 @@ def test_the_wall_map_raises_a_wall_seen_from_the_side_but_not_the_space_no_fram
     assert walls.highest_along(behind, behind, 0.01) < 0.005, "nothing occupied there: as the height map has it"
 
 
-def test_a_box_over_the_tables_edge_is_mapped_whole_but_the_search_stays_on_the_table() -> None:
-    """Stress multi_pile 1190, 1201: an open box's wall 1-3 cm past the table's edge was out of the map, and the palm
-    came down on it. The map reaches 5 cm past the edges; its regions, frontiers and visible fractions do not."""
-    overhanging = Box.on_table((0.36, 0.0), (0.10, 0.10, 0.10))  # reaches x = 0.41, 1 cm past the edge
-    eye, target = np.array([0.10, 0.0, 0.55]), (0.36, 0.0, 0.0)
-    margin, table_only = WorkspaceMap(), WorkspaceMap(margin=0.0)
-    for world_map in (margin, table_only):
-        world_map.integrate(view(Scene([overhanging]), eye, target))
-    past_edge = np.array([[0.405, 0.0, 0.09]])  # in the wall past the edge
-    assert margin.obstacle_distance(past_edge)[0] < 0.011, "the wall past the edge is an obstacle"
-    assert table_only.obstacle_distance(past_edge)[0] > 0.011
-    top = margin.heightmaps().highest_along(past_edge[0, :2], past_edge[0, :2], 0.002)
-    assert top == pytest.approx(0.10, abs=0.01), "and the height maps show it"
-    assert table_only.heightmaps().highest_along(past_edge[0, :2], past_edge[0, :2], 0.002) == 0.0
-    regions, table_regions = margin.occluded_regions(), table_only.occluded_regions()
-    assert len(regions) == len(table_regions) >= 1
-    for region, table_region in zip(regions, table_regions, strict=True):
-        np.testing.assert_allclose(region.mean, table_region.mean, atol=1e-9)
-    np.testing.assert_allclose(np.sort(margin.frontiers(), axis=0), np.sort(table_only.frontiers(), axis=0), atol=1e-9)
-    vicinity = (np.array([0.38, 0.0, 0.05]), (0.1, 0.1, 0.1))
-    assert margin.visible_fraction(*vicinity) == table_only.visible_fraction(*vicinity)
-
-
 def test_a_sphere_reaches_into_unseen_space_only_where_no_frame_saw_down_to_it() -> None:
     """The servo's check before each waypoint (paper M4N13/25: a box no frame had seen, the palm into it)."""
     wall = Box.on_table((0.10, 0.0), (0.03, 0.20, 0.25))

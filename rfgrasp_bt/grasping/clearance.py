@@ -299,9 +299,7 @@ def jaws_span(
     return reach <= gripper.stroke
 
 
-def closes_on_item(
-    heightmaps: HeightMaps, position: np.ndarray, fixtures: Callable[[np.ndarray], np.ndarray] | None = None
-) -> bool:
+def closes_on_item(heightmaps: HeightMaps, position: np.ndarray) -> bool:
     """Whether what a grasp at ``position`` closes on can be an item, not the top edge of a wall.
 
     A divider's top is a 2 cm ridge: it fits between the jaws, both fingers come down beside it (or one on the
@@ -310,16 +308,12 @@ def closes_on_item(
     contact). A top higher than :data:`MAX_ITEM_TOP` is an item only where it stands on others: where the seen
     cells :data:`SUPPORT_RING` (m) around it stand, by their median, at most :data:`WALL_DROP` lower (stress
     multi_pile seed 230: five items heaped in an open box, the top one 15 cm up). Around a wall's edge most of
-    them are the floor either side of it. With ``fixtures`` (:func:`fixture_tops` of the same map), such a top on a
-    fixture's top patch is none either: the jaws straddle a box's top as wide as they open (a 22 cm box, 6 cm across).
+    them are the floor either side of it.
     """
     center = np.asarray(position, dtype=float)[:2]
     top = heightmaps.highest_along(center, center, GRASPED_TOP_RADIUS)
     if top <= MAX_ITEM_TOP:
         return True
-    highest = heightmaps.highest_cell(center, GRASPED_TOP_RADIUS) if fixtures is not None else None
-    if fixtures is not None and highest is not None and bool(fixtures(highest[None])[0]):
-        return False
     inner, outer = SUPPORT_RING
     low = np.maximum(heightmaps.world_to_pixel(center - outer), 0)
     high = np.minimum(heightmaps.world_to_pixel(center + outer) + 1, heightmaps.shape)
@@ -494,8 +488,7 @@ def feasibility(
 
     def an_item(decision: GraspDecision) -> bool:
         return all(
-            jaws_span(m, decision.position, decision.yaw, extent=extent)
-            and closes_on_item(m, decision.position, fixtures if m is maps[-1] else None)
+            jaws_span(m, decision.position, decision.yaw, extent=extent) and closes_on_item(m, decision.position)
             for m, extent in zip(maps, extents, strict=True)
         )
 

@@ -91,15 +91,6 @@ class HeightMaps:
         cells = cells[self.contains(cells)]
         return float(self.height[cells[:, 0], cells[:, 1]].max()) if len(cells) else 0.0
 
-    def highest_cell(self, center_xy: np.ndarray, radius: float) -> np.ndarray | None:
-        """The (row, col) of the highest cell in the disc of ``radius`` about ``center_xy`` (the one
-        :meth:`highest_along` reads for a point); None where the disc lies off the map."""
-        cells = self.world_to_pixel(
-            np.asarray(center_xy, dtype=float)[:2] + _disc_offsets(float(radius), self.resolution)
-        )
-        cells = cells[self.contains(cells)]
-        return cells[int(np.argmax(self.height[cells[:, 0], cells[:, 1]]))] if len(cells) else None
-
     def surface_distance(self, points: np.ndarray, reach: float) -> np.ndarray:
         """Distance (m) from each world point (N, 3) to what the map shows within ``reach`` of it (each cell a column
         from the table up to its height at the cell's centre; the table top at 0 counts), at most ``reach``.
@@ -189,20 +180,15 @@ def without_spheres(frame: CameraFrame, spheres: np.ndarray) -> CameraFrame:
 class HeightMapFusion:
     """Accumulates heightmaps frame by frame (see the module docstring for the fusion rule)."""
 
-    def __init__(
-        self, workspace: Workspace = WORKSPACE, resolution: float = 0.002, fill_radius: int = 2, margin: float = 0.0
-    ) -> None:
-        """Maps over ``workspace``'s table and ``margin`` (m, rounded up to whole cells) round it."""
+    def __init__(self, workspace: Workspace = WORKSPACE, resolution: float = 0.002, fill_radius: int = 2) -> None:
         if resolution <= 0:
             raise ValueError(f"heightmap resolution must be positive, got {resolution}")
         self.workspace = workspace
         self.resolution = float(resolution)
         self.fill_radius = int(fill_radius)
-        self._rim = int(np.ceil(margin / resolution - 1e-9))
-        self._table_origin = np.array([workspace.x_range[0], workspace.y_range[0]], dtype=np.float64)
-        self.origin = self._table_origin - self._rim * self.resolution
+        self.origin = np.array([workspace.x_range[0], workspace.y_range[0]], dtype=np.float64)
         size = np.array(workspace.size[:2])
-        self.shape = tuple(int(n) + 2 * self._rim for n in np.maximum(np.round(size / resolution), 1))
+        self.shape = tuple(int(n) for n in np.maximum(np.round(size / resolution), 1))
         self._height = np.zeros(self.shape, dtype=np.float32)
         self._color = np.zeros((*self.shape, 3), dtype=np.uint8)
         self._observed = np.zeros(self.shape, dtype=bool)
@@ -214,9 +200,8 @@ class HeightMapFusion:
         pixels = np.flatnonzero(valid)
         xyz, rgb = points.reshape(-1, 3), np.asarray(frame.rgb).reshape(-1, 3)
         inverse = np.float32(1.0 / self.resolution)
-        # Cells counted from the table's corner: a margin leaves the table's cells as they were, to the bit.
-        rows = np.floor((xyz[pixels, 0] - np.float32(self._table_origin[0])) * inverse).astype(np.int32) + self._rim
-        cols = np.floor((xyz[pixels, 1] - np.float32(self._table_origin[1])) * inverse).astype(np.int32) + self._rim
+        rows = np.floor((xyz[pixels, 0] - np.float32(self.origin[0])) * inverse).astype(np.int32)
+        cols = np.floor((xyz[pixels, 1] - np.float32(self.origin[1])) * inverse).astype(np.int32)
         heights = xyz[pixels, 2] - np.float32(self.workspace.z_range[0])
         # Points a little below the table top are depth noise on the table; far below is the floor.
         keep = (heights >= -0.01) & (heights <= np.float32(self.workspace.size[2]))

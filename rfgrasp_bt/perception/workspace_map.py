@@ -52,18 +52,8 @@ class TerminationResult:
     visible_fraction: float
 
 
-#: How far (m) the map reaches past the table's edges: a bin or a box standing over an edge is seen whole, where
-#: a map of the table alone left its overhanging wall out of every check (stress multi_pile 1190, 1201: the palm
-#: came down on an open box's wall 1-3 cm past the edge).
-MAP_MARGIN = 0.05
-
-
 class WorkspaceMap:
-    """Fused RGB-D map of the workspace box (default 0.8 x 1.2 x 0.3 m at 1 cm voxels) and ``margin`` round it.
-
-    The margin is rounded up to whole voxels. The occluded regions, frontiers and visible fractions are the table's
-    (what the search explores); obstacles, possible tops and height maps reach over the margin too (what a motion
-    must clear)."""
+    """Fused RGB-D map of the workspace box (default 0.8 x 1.2 x 0.3 m at 1 cm voxels)."""
 
     def __init__(
         self,
@@ -73,23 +63,12 @@ class WorkspaceMap:
         max_weight: float = 10.0,
         min_region_voxels: int = 27,
         heightmap_resolution: float = GraspingConfig.heightmap_resolution,
-        margin: float = MAP_MARGIN,
     ) -> None:
-        if margin < 0:
-            raise ValueError(f"the map's margin must be >= 0, got {margin} m")
         self.workspace = workspace
         self.voxel_size = float(voxel_size)
         self.min_region_voxels = int(min_region_voxels)
-        rim = int(np.ceil(margin / voxel_size - 1e-9))  # whole voxels
-        (x0, x1), (y0, y1) = workspace.x_range, workspace.y_range
-        reach = rim * self.voxel_size
-        mapped = replace(workspace, x_range=(x0 - reach, x1 + reach), y_range=(y0 - reach, y1 + reach))
-        self.grid = TSDFGrid(mapped, voxel_size, truncation_voxels, max_weight)
-        self.heights = HeightMapFusion(workspace, heightmap_resolution, margin=reach)
-        nx, ny, _ = self.grid.shape
-        #: The voxels over the table, not the margin: their index box (low, high inclusive) and slices.
-        self._table_box = (np.array([rim, rim, 0]), np.array([nx - 1 - rim, ny - 1 - rim, self.grid.shape[2] - 1]))
-        self._table = (slice(rim, nx - rim), slice(rim, ny - rim), slice(None))
+        self.grid = TSDFGrid(workspace, voxel_size, truncation_voxels, max_weight)
+        self.heights = HeightMapFusion(workspace, heightmap_resolution)
         self._cache: dict[str, object] = {}
         self._cell_columns: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -127,9 +106,9 @@ class WorkspaceMap:
         """Occluded regions as Gaussians, largest first; the one containing/nearest the tag has ``is_target``."""
         key = "regions" if tag_position is None else f"regions:{np.asarray(tag_position, dtype=float).tobytes()!r}"
         if key not in self._cache:
-            occluded = np.zeros_like(self.grid.occluded)
-            occluded[self._table] = self.grid.occluded[self._table]
-            regions = extract_regions(occluded, self.grid.origin, self.voxel_size, self.min_region_voxels, tag_position)
+            regions = extract_regions(
+                self.grid.occluded, self.grid.origin, self.voxel_size, self.min_region_voxels, tag_position
+            )
             self._cache[key] = regions
         return list(self._cache[key])  # type: ignore[arg-type]
 
@@ -139,22 +118,22 @@ class WorkspaceMap:
     def frontiers(self) -> np.ndarray:
         """World centres (K, 3) of unknown voxels next to free ones."""
         if "frontiers" not in self._cache:
-            mask = frontier_mask(self.grid.unknown[self._table], self.grid.free[self._table])
-            self._cache["frontiers"] = self.grid.centre_of(np.argwhere(mask) + self._table_box[0])
+            mask = frontier_mask(self.grid.unknown, self.grid.free)
+            self._cache["frontiers"] = self.grid.centre_of(np.argwhere(mask))
         return np.array(self._cache["frontiers"])
 
     def visible_fraction(self, center: np.ndarray, extent: tuple[float, float, float] | np.ndarray) -> float:
         """Fraction of the voxels centred inside the box ``center +- extent / 2`` that a camera has seen.
 
-        Only voxels over the table count (the part of a vicinity box below the table top is not
-        space anyone can see, nor is the map's margin searched); a box entirely off it has fraction 0.
+        Only voxels inside the map count (the part of a vicinity box below the table top is not
+        space anyone can see); a box entirely outside the map has fraction 0.
         """
         center = np.asarray(center, dtype=np.float64).reshape(3)
         half = np.asarray(extent, dtype=np.float64).reshape(3) / 2.0
         lo = np.ceil((center - half - self.grid.origin) / self.voxel_size - 0.5).astype(int)
         hi = np.floor((center + half - self.grid.origin) / self.voxel_size - 0.5).astype(int)
-        lo = np.maximum(lo, self._table_box[0])
-        hi = np.minimum(hi, self._table_box[1])
+        lo = np.maximum(lo, 0)
+        hi = np.minimum(hi, np.array(self.grid.shape) - 1)
         if np.any(hi < lo):
             return 0.0
         block = self.grid.weight[lo[0] : hi[0] + 1, lo[1] : hi[1] + 1, lo[2] : hi[2] + 1]
