@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..interfaces import Robot
-from ..kinematics import CAMERA_BODY_SIZE, GRIPPER, UR5E, ArmModel, GripperGeometry, tips_below_tool
+from ..kinematics import CAMERA_BODY_SIZE, GRIPPER, UR5E, ArmModel, GripperGeometry, arm_spheres, tips_below_tool
 from ..motion.grasp import APPROACH_HEIGHT, camera_body_ends, wrist_points
 from ..motion.links import link_clearances, way_clear
 from ..motion.poses import tool_yaw, top_down_pose
@@ -62,8 +62,6 @@ ARM_TRANSIT_CEILING = 0.55
 _GRASP_LINKS = ("upper_arm", "forearm")
 #: The wrist's spheres, which a grasp beside a tall box may only graze (see :func:`links_clear`).
 _WRIST_LINKS = ("wrist1", "wrist2")
-#: How far (m) a wrist sphere looks for the height map's surface: beyond its largest radius, nothing it can touch.
-_WRIST_REACH = 0.07
 #: The palm must stay this far (m) above what the map shows under it at the grasp.
 PALM_CLEARANCE = 0.01
 #: The wrist camera's housing, as a sphere (m) about its optical centre (the planner's camera sphere).
@@ -418,7 +416,7 @@ def links_clear(
     clearances = link_clearances(obstacle_distance, _GRASP_LINKS + (_WRIST_LINKS if wrist else ()), arm)
     if not wrist or heightmaps is None:
         return lambda q: bool(np.all(clearances(q) >= 0.0))
-    reach = _WRIST_REACH
+    reach = max(s.radius for s in arm_spheres(arm) if s.name.startswith(_WRIST_LINKS))  # farther: no contact
     on_map = link_clearances(lambda points: heightmaps.surface_distance(points, reach), _WRIST_LINKS, arm)
     return lambda q: bool(np.all(clearances(q) >= 0.0) and np.all(on_map(q) >= 0.0))
 

@@ -93,21 +93,19 @@ class HeightMaps:
 
     def surface_distance(self, points: np.ndarray, reach: float) -> np.ndarray:
         """Distance (m) from each world point (N, 3) to what the map shows within ``reach`` of it (each cell a column
-        from the table up to its height at the cell's centre; the table top at 0 counts), at most ``reach``.
+        from the table up to its height at the cell's centre; off the map, the table top), at most ``reach``.
 
         What a sphere must keep from a height map: a box top no frame saw stands, on a cautious map, as high as the
         free space seen above it, where the voxels' obstacle distance has nothing."""
+        points = np.atleast_2d(np.asarray(points, dtype=float))
         offsets = _disc_offsets(float(reach), float(self.resolution))
-        horizontal = np.linalg.norm(offsets, axis=1)
-        out = np.empty(len(points))
-        for i, point in enumerate(np.atleast_2d(np.asarray(points, dtype=float))):
-            cells = self.world_to_pixel(point[:2] + offsets)
-            inside = self.contains(cells)
-            tops = np.zeros(len(cells))
-            tops[inside] = self.height[cells[inside, 0], cells[inside, 1]]
-            above = np.maximum(point[2] - tops, 0.0)
-            out[i] = min(float(np.sqrt(horizontal**2 + above**2).min()), max(float(point[2]), 0.0), reach)
-        return out
+        cells = self.world_to_pixel(points[:, None, :2] + offsets)  # (N, K, 2)
+        inside = self.contains(cells)
+        clipped = np.clip(cells, 0, np.array(self.shape) - 1)
+        tops = np.where(inside, self.height[clipped[..., 0], clipped[..., 1]], 0.0)
+        above = np.maximum(points[:, 2:3] - tops, 0.0)
+        distance = np.sqrt(np.sum(offsets**2, axis=1) + above**2).min(axis=1)
+        return np.minimum(distance, reach)
 
 
 @functools.lru_cache(maxsize=64)

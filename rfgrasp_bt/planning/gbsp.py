@@ -177,7 +177,6 @@ class _Setup:
 
     problem: _Problem
     solver: ca.Function
-    key: tuple[int, int]  # (regions, boxes): the problem shape
     params: _Parameters
     bounds: tuple[np.ndarray, np.ndarray]  # (lbg, ubg), relaxed where the start breaks them
     relaxed: int  # bounds the start breaks, relaxed to no-worse-than-now
@@ -219,7 +218,6 @@ class _WarmStart:
     controls: np.ndarray  # (T, 6)
     lam_g: np.ndarray | None
     lam_x: np.ndarray | None
-    key: tuple[int, int]
     slope: float
 
 
@@ -513,7 +511,6 @@ class GBSPPlanner:
         return _Setup(
             problem=problem,
             solver=solver,
-            key=(M, B),
             params=params,
             bounds=bounds,
             relaxed=relaxed,
@@ -573,7 +570,7 @@ class GBSPPlanner:
         x_init = setup.fallback_x if np.any(setup.fallback_x) else setup.seed_x
         previous = self._previous
         cold = _Start(x_init, None, None, list(cfg.slopes))
-        if previous is None or executed_steps is None or previous.key[0] != setup.key[0]:
+        if previous is None or executed_steps is None:  # every problem of a planner has max_regions regions
             return cold
         k = min(executed_steps, T)
         prev_u = previous.controls
@@ -614,9 +611,7 @@ class GBSPPlanner:
             chosen_x, used_fallback, message = fallback_x, True, f"{stage.failure}; fell back to the clipped seed"
             self._previous = None
         else:
-            self._previous = _WarmStart(
-                stage.x.reshape(self.config.horizon, -1), stage.lam_g, stage.lam_x, setup.key, stage.slope
-            )
+            self._previous = _WarmStart(stage.x.reshape(self.config.horizon, -1), stage.lam_g, stage.lam_x, stage.slope)
             if self._cost(problem, stage.x, final_p) > self._cost(problem, fallback_x, final_p) + 1e-9:
                 chosen_x, used_fallback = fallback_x, True
                 message = f"optimised trajectory ({stage.status}) costlier than the clipped seed; kept the seed"
